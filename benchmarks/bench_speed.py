@@ -10,18 +10,22 @@ import time
 
 import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant
-from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Saturation
 
 from convergence import paper_config
-from cobra_drake.diagram import build_tumbling_parts, plant_config, set_initial_state
+from cobra_drake.diagram import (
+    build_tumbling_parts,
+    plant_config,
+    posture_controller,
+    set_initial_state,
+)
 from cobra_drake.plant import add_cobra, add_ground, add_latch, cobra_parts, configure_robot_geometry
 from cobra_drake.simulate import make_simulator, run_scenario
 
 
 def bare_plant_wall_time(config) -> float:
-    """Plant + SceneGraph + Drake's PidController and Saturation: the minimal closed
+    """Plant + SceneGraph + the workbench's posture controller and Saturation: the minimal closed
     loop, with the workbench's initial state; no loggers, monitor, kicks or observers."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
@@ -38,15 +42,14 @@ def bare_plant_wall_time(config) -> float:
     n = len(joints)
     idx = [j.index() for j in joints]
     source = builder.AddSystem(ConstantVectorSource(np.concatenate([parts.posture.q, np.zeros(n)])))
-    k = config.controller
-    pid = builder.AddSystem(PidController(plant.MakeStateSelectorMatrix(idx),
-                                          plant.MakeActuatorSelectorMatrix(idx),
-                                          np.full(n, k.kp), np.full(n, k.ki), np.full(n, k.kd)))
+    pid = builder.AddSystem(posture_controller(plant.MakeStateSelectorMatrix(idx),
+                                               plant.MakeActuatorSelectorMatrix(idx),
+                                               config.controller, n))
     limit = config.model.effort_limit
     sat = builder.AddSystem(Saturation(np.full(n, -limit), np.full(n, limit)))
-    builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
-    builder.Connect(source.get_output_port(), pid.get_input_port_desired_state())
-    builder.Connect(pid.get_output_port_control(), sat.get_input_port())
+    builder.Connect(plant.get_state_output_port(), pid.GetInputPort("estimated_state"))
+    builder.Connect(source.get_output_port(), pid.GetInputPort("desired_state"))
+    builder.Connect(pid.GetOutputPort("control"), sat.get_input_port())
     builder.Connect(sat.get_output_port(), plant.get_actuation_input_port())
     diagram = builder.Build()
     simulator = make_simulator(config, diagram)

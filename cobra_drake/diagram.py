@@ -23,9 +23,15 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Saturation
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Multiplexer,
+    Saturation,
+)
 
-from cobra_drake.config import ScenarioConfig
+from cobra_drake.config import ControllerConfig, ScenarioConfig
 from cobra_drake.plant import (
     add_cobra,
     add_ground,
@@ -55,6 +61,29 @@ def plant_config(config: ScenarioConfig) -> MultibodyPlantConfig:
 def make_meshcat() -> Meshcat:
     """A Meshcat server on loopback only, on a free port; it opens no browser."""
     return Meshcat(MeshcatParams(host="localhost", port=0))
+
+
+def posture_controller(state_projection, output_projection, gains: ControllerConfig,
+                       n_joints: int):
+    """The joints' PID: u = kp e + ki integral(e) + kd de/dt, e = q_d - q (rad), with
+    ports named as Drake's PidController's ("estimated_state", "desired_state" in,
+    "control" out, N m). With ki = 0 it is that law without the integral's state, a
+    stateless gain on [x_d; x]: continuous state would make the simulator integrate
+    every step and ask every Python system in the diagram for derivatives it does not
+    have (each such call costs an exception inside the bindings)."""
+    kp, ki, kd = (np.full(n_joints, g) for g in (gains.kp, gains.ki, gains.kd))
+    if gains.ki != 0.0:
+        return PidController(state_projection=state_projection,
+                             output_projection=output_projection, kp=kp, ki=ki, kd=kd)
+    K = np.hstack([np.diag(kp), np.diag(kd)])  # on [q_d - q; v_d - v]
+    builder = DiagramBuilder()
+    stack = builder.AddSystem(Multiplexer([2 * n_joints, state_projection.shape[1]]))
+    gain = builder.AddSystem(MatrixGain(output_projection @ np.hstack([K, -K @ state_projection])))
+    builder.Connect(stack.get_output_port(), gain.get_input_port())
+    builder.ExportInput(stack.get_input_port(1), "estimated_state")
+    builder.ExportInput(stack.get_input_port(0), "desired_state")
+    builder.ExportOutput(gain.get_output_port(), "control")
+    return builder.Build()
 
 
 @dataclass
@@ -105,17 +134,15 @@ def build_tumbling_parts(config: ScenarioConfig, meshcat: Meshcat | None = None)
     else:
         source = builder.AddNamedSystem("posture_source", ConstantVectorSource(desired))
         desired_port = source.get_output_port()
-    k = config.controller
-    pid = builder.AddNamedSystem("posture_controller", PidController(
-        state_projection=plant.MakeStateSelectorMatrix(joint_indices),
-        output_projection=plant.MakeActuatorSelectorMatrix(joint_indices),
-        kp=np.full(n_joints, k.kp), ki=np.full(n_joints, k.ki), kd=np.full(n_joints, k.kd)))
+    pid = builder.AddNamedSystem("posture_controller", posture_controller(
+        plant.MakeStateSelectorMatrix(joint_indices),
+        plant.MakeActuatorSelectorMatrix(joint_indices), config.controller, n_joints))
     limit = config.model.effort_limit
     saturation = builder.AddNamedSystem(
         "torque_limit", Saturation(np.full(n_joints, -limit), np.full(n_joints, limit)))
-    builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
-    builder.Connect(desired_port, pid.get_input_port_desired_state())
-    builder.Connect(pid.get_output_port_control(), saturation.get_input_port())
+    builder.Connect(plant.get_state_output_port(), pid.GetInputPort("estimated_state"))
+    builder.Connect(desired_port, pid.GetInputPort("desired_state"))
+    builder.Connect(pid.GetOutputPort("control"), saturation.get_input_port())
     builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
 
     X_WG = ground_frame(config.environment.slope_deg)
