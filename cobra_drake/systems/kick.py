@@ -56,9 +56,17 @@ class KickSource(LeafSystem):
         self._state = [self.DeclareDiscreteState(5) for _ in self._kicks]
         if self._kicks:
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._latch)
+        # Without kicks the outputs do not depend on time: Drake then caches them, and
+        # the plant's every-step evaluation of its applied-force input costs nothing.
+        external = {self.input_port_ticket(self._external.get_index())}
+        timed = {self.time_ticket(), self.all_state_ticket()} if self._kicks else set()
         self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](),
-                                       self._calc_forces)
-        self.DeclareVectorOutputPort("kick_force", 6, self._calc_kick_force)
+                                       self._calc_forces,
+                                       prerequisites_of_calc=external | timed)
+        self.DeclareVectorOutputPort(
+            "kick_force", 6, self._calc_kick_force,
+            prerequisites_of_calc=(timed | {self.input_port_ticket(self._poses.get_index())}
+                                   if self._kicks else {self.nothing_ticket()}))
 
     def _positions(self, context):
         poses = self._poses.Eval(context)
