@@ -57,21 +57,26 @@ class DivergenceMonitor:
         self._radii = np.array([m.diameter / 2 for m in modules(config.model)])
         self._n = parts.X_WG.rotation().col(2)
         self._limits = config.limits
-        self._next_depth_check = -np.inf
+        self._next_check = -np.inf
         self.message: str | None = None
 
+    # Divergence is slow next to a step and the logs until then are kept, so 100 Hz
+    # is enough; returning at once in between keeps the every-step monitor cheap.
+    CHECK_PERIOD = 0.01  # s
+
     def __call__(self, root_context):
+        t = root_context.get_time()
+        if t < self._next_check:
+            return EventStatus.DidNothing()
+        self._next_check = t + self.CHECK_PERIOD
         context = self._plant.GetMyContextFromRoot(root_context)
         x = self._plant.GetPositionsAndVelocities(context)
-        t = root_context.get_time()
         if not np.all(np.isfinite(x)):
             self.message = f"state became NaN/inf at t = {t:.4f} s"
         elif np.max(np.abs(x[self._plant.num_positions():])) > self._limits.max_speed:
             self.message = (f"a velocity exceeded limits.max_speed = {self._limits.max_speed} "
                             f"at t = {t:.4f} s")
-        elif t >= self._next_depth_check:
-            # Sinking is slow next to a step: checking at 100 Hz keeps the monitor cheap.
-            self._next_depth_check = t + 0.01
+        else:
             heights = np.array([self._plant.EvalBodyPoseInWorld(context, b).translation()
                                 for b in self._bodies]) @ self._n
             depth = np.max(self._radii - heights)
