@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.common.value import Value
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem
 
-from cobra_drake.geometry import cross
 from cobra_drake.model import MODULE_NAMES
 
 N = len(MODULE_NAMES)
@@ -18,6 +19,7 @@ FORCE = slice(2 * N, 2 * N + 3)  # total ground force on the robot, world frame,
 MOMENT = slice(2 * N + 3, 2 * N + 6)  # its moment about the world origin, N m
 COP = slice(2 * N + 6, 2 * N + 9)  # normal-force-weighted contact point, m (0 if none)
 SIZE = 2 * N + 9
+_ZERO = (0.0, 0.0, 0.0)
 
 
 class ModuleContactForces(LeafSystem):
@@ -29,7 +31,7 @@ class ModuleContactForces(LeafSystem):
 
     def __init__(self, plant, instance, n_W):
         super().__init__()
-        self._n = np.asarray(n_W, dtype=float)
+        self._n_list = [float(c) for c in n_W]
         self._module_of_body = {}
         self._module_of_geometry = {}
         for k, name in enumerate(MODULE_NAMES):
@@ -41,41 +43,63 @@ class ModuleContactForces(LeafSystem):
         self.DeclareVectorOutputPort("module_forces", SIZE, self._calc)
 
     def _calc(self, context, output):
+        # Plain floats: with a few contacts, numpy's per-call cost would dominate (this
+        # runs at every log sample).
         results = self.get_input_port(0).Eval(context)
-        forces = np.zeros((N, 3))
-        total_moment = np.zeros(3)
-        weighted_point = np.zeros(3)
+        nx, ny, nz = self._n_list
+        touched = {}  # module -> [fx, fy, fz]
+        moment = [0.0, 0.0, 0.0]
+        weighted = [0.0, 0.0, 0.0]
+        normal_sum = 0.0
+
+        def add(k, f, m, p):
+            nonlocal normal_sum
+            acc = touched.setdefault(k, [0.0, 0.0, 0.0])
+            fx, fy, fz = f
+            px, py, pz = p
+            acc[0] += fx
+            acc[1] += fy
+            acc[2] += fz
+            moment[0] += m[0] + py * fz - pz * fy
+            moment[1] += m[1] + pz * fx - px * fz
+            moment[2] += m[2] + px * fy - py * fx
+            fn = max(fx * nx + fy * ny + fz * nz, 0.0)
+            normal_sum += fn
+            weighted[0] += fn * px
+            weighted[1] += fn * py
+            weighted[2] += fn * pz
+
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
-            f_B = info.contact_force()  # on body B, applied at the contact point
+            f_B = info.contact_force().tolist()  # on body B, applied at the contact point
             k = self._module_of_body.get(int(info.bodyB_index()))
             if k is None:
-                k, f_B = self._module_of_body.get(int(info.bodyA_index())), -f_B
-            if k is None:
-                continue
-            p = info.contact_point()
-            forces[k] += f_B
-            total_moment += cross(p, f_B)
-            weighted_point += max(f_B @ self._n, 0.0) * p
+                k, f_B = self._module_of_body.get(int(info.bodyA_index())), [-c for c in f_B]
+            if k is not None:
+                add(k, f_B, _ZERO, info.contact_point().tolist())
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
             F = info.F_Ac_W()  # on the body of geometry M, at the centroid
             k = self._module_of_geometry.get(surface.id_M())
-            f, m = F.translational(), F.rotational()
+            f, m = F.translational().tolist(), F.rotational().tolist()
             if k is None:
-                k, f, m = self._module_of_geometry.get(surface.id_N()), -f, -m
-            if k is None:
-                continue
-            c = surface.centroid()
-            forces[k] += f
-            total_moment += m + cross(c, f)
-            weighted_point += max(f @ self._n, 0.0) * c
-        fn = forces @ self._n
-        ft = np.linalg.norm(forces - np.outer(fn, self._n), axis=1)
-        total = forces.sum(axis=0)
-        normal_sum = np.clip(fn, 0.0, None).sum()
-        out = np.empty(SIZE)
-        out[FN], out[FT], out[FORCE], out[MOMENT] = fn, ft, total, total_moment
-        out[COP] = weighted_point / normal_sum if normal_sum > 0 else 0.0
-        output.SetFromVector(out)
+                k = self._module_of_geometry.get(surface.id_N())
+                f, m = [-c for c in f], [-c for c in m]
+            if k is not None:
+                add(k, f, m, surface.centroid().tolist())
+        out = [0.0] * SIZE
+        total = [0.0, 0.0, 0.0]
+        for k, (fx, fy, fz) in touched.items():
+            fn = fx * nx + fy * ny + fz * nz
+            tx, ty, tz = fx - fn * nx, fy - fn * ny, fz - fn * nz
+            out[FN.start + k] = fn
+            out[FT.start + k] = math.sqrt(tx * tx + ty * ty + tz * tz)
+            total[0] += fx
+            total[1] += fy
+            total[2] += fz
+        out[FORCE] = total
+        out[MOMENT] = moment
+        if normal_sum > 0:
+            out[COP] = [w / normal_sum for w in weighted]
+        output.SetFromVector(np.array(out))
