@@ -187,35 +187,10 @@ def timeseries(parts: TumblingParts, root) -> pd.DataFrame:
     t = logs[0].sample_times()[:n]
     x, tau, contact, kick = (log.data()[:, :n] for log in logs)
     bodies, joints = cobra_parts(plant, instance)
-    context = plant.CreateDefaultContext()
     nq = plant.num_positions()
     n_G = parts.X_WG.rotation().col(2)
     downhill_W = parts.X_WG.rotation().col(0)
-    socket, plug = latch_frames(plant, instance)
-
-    com = np.zeros((n, 3))
-    vcom = np.zeros((n, 3))
-    sigma = np.zeros((n, 3))
-    positions = np.zeros((n, len(bodies), 3))
-    omegas = np.zeros((n, len(bodies), 3))
-    long_axes = np.zeros((n, len(bodies), 3))
-    latch = np.zeros(n)
-    index = [int(b.index()) for b in bodies]
-    poses_port = plant.get_body_poses_output_port()
-    velocities_port = plant.get_body_spatial_velocities_output_port()
-    # Only plant queries in the loop; the geometry is vectorized over samples below.
-    for k in range(n):
-        plant.SetPositionsAndVelocities(context, x[:, k])
-        p = plant.CalcCenterOfMassPositionInWorld(context)
-        com[k] = p
-        vcom[k] = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
-        sigma[k] = plant.CalcSpatialMomentumInWorldAboutPoint(context, p).rotational()
-        poses = poses_port.Eval(context)
-        velocities = velocities_port.Eval(context)
-        positions[k] = [poses[i].translation() for i in index]
-        omegas[k] = [velocities[i].rotational() for i in index]
-        long_axes[k] = [poses[i].rotation().col(2) for i in index]
-        latch[k] = np.linalg.norm(plug.CalcPose(context, socket).translation())
+    com, vcom, sigma, positions, omegas, long_axes, latch = state_kinematics(parts, x)
     normal = _loop_normals(positions)
     tilt = np.degrees(np.arcsin(np.clip(normal @ n_G, -1.0, 1.0)))
     # Positive spin rolls downhill: about (ground normal x downhill), i.e. G's +y.
@@ -259,10 +234,49 @@ def timeseries(parts: TumblingParts, root) -> pd.DataFrame:
     # The contact observers' estimates and their truth (config.observer.enabled).
     from cobra_drake.analysis.observer_metrics import observer_columns
 
-    columns.update(observer_columns(parts, root, n, columns))
+    seen = (com, positions, long_axes)
+    if parts.diagram.HasSubsystemNamed("observer_state_log"):  # noisy: what they saw
+        seen = state_kinematics(parts, _log(parts, root, "observer_state_log").data()[:, :n])
+        seen = (seen[0], seen[3], seen[5])
+    columns.update(observer_columns(parts, root, n, columns, seen))
     df = pd.DataFrame(columns)
     df.attrs["nq"] = nq
     return df
+
+
+def state_kinematics(parts: TumblingParts, x: np.ndarray) -> tuple:
+    """Per sample of the states `x` (nx, n): the CoM (n, 3, m), its velocity (m/s), the
+    angular momentum about it (N m s), each module's centre, angular velocity and long
+    (z) axis (n, 12, 3), and the latch's position error (n, m)."""
+    plant, instance = parts.plant, parts.instance
+    bodies, _ = cobra_parts(plant, instance)
+    socket, plug = latch_frames(plant, instance)
+    context = plant.CreateDefaultContext()
+    n = x.shape[1]
+    com = np.zeros((n, 3))
+    vcom = np.zeros((n, 3))
+    sigma = np.zeros((n, 3))
+    positions = np.zeros((n, len(bodies), 3))
+    omegas = np.zeros((n, len(bodies), 3))
+    long_axes = np.zeros((n, len(bodies), 3))
+    latch = np.zeros(n)
+    index = [int(b.index()) for b in bodies]
+    poses_port = plant.get_body_poses_output_port()
+    velocities_port = plant.get_body_spatial_velocities_output_port()
+    # Only plant queries in the loop; the geometry is vectorized over samples after.
+    for k in range(n):
+        plant.SetPositionsAndVelocities(context, x[:, k])
+        p = plant.CalcCenterOfMassPositionInWorld(context)
+        com[k] = p
+        vcom[k] = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
+        sigma[k] = plant.CalcSpatialMomentumInWorldAboutPoint(context, p).rotational()
+        poses = poses_port.Eval(context)
+        velocities = velocities_port.Eval(context)
+        positions[k] = [poses[i].translation() for i in index]
+        omegas[k] = [velocities[i].rotational() for i in index]
+        long_axes[k] = [poses[i].rotation().col(2) for i in index]
+        latch[k] = np.linalg.norm(plug.CalcPose(context, socket).translation())
+    return com, vcom, sigma, positions, omegas, long_axes, latch
 
 
 def _loop_normals(positions: np.ndarray) -> np.ndarray:

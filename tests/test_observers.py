@@ -18,7 +18,7 @@ from cobra_drake.diagram import build_tumbling_parts, set_initial_state
 from cobra_drake.errors import ConfigError
 from cobra_drake.plant import add_cobra, cobra_parts
 from cobra_drake.posture import hexagon_posture
-from cobra_drake.simulate import run_scenario
+from cobra_drake.simulate import run_scenario, state_kinematics
 from cobra_drake.systems import observers as OB
 from cobra_drake.systems.kick import ForceList
 
@@ -113,7 +113,10 @@ def test_constant_force_on_free_floating_robot_is_recovered_whatever_the_gains(
     n = parts.X_WG.rotation().col(2)
     p_app = _points(parts, state.data()[:, settled], "L05")
     expected = p_app - np.outer(p_app @ n / (force @ n), force)
-    assert np.abs(est[OB.COP].T - expected).max() < 0.05 * np.linalg.norm(p_app - expected, axis=1).min()
+    com, _, _, centres, _, axes, _ = state_kinematics(parts, state.data()[:, settled])
+    observer = parts.diagram.GetSubsystemByName("centroidal_observer")
+    cop, _ = observer.estimates_from(est.T, com, centres, axes)
+    assert np.abs(cop - expected).max() < 0.05 * np.linalg.norm(p_app - expected, axis=1).min()
 
 
 def test_told_kick_is_left_out_and_untold_kick_is_estimated():
@@ -275,6 +278,31 @@ def test_noise_is_seeded_and_costs_accuracy(paper_config):
     clean = OM.contact_metrics(runs["clean"], n)["force_rel_rms"]
     noisy = OM.contact_metrics(runs["noisy"], n)["force_rel_rms"]
     assert noisy > 2 * clean
+
+
+@pytest.mark.parametrize("noise_position", [0.0, 1e-3])
+def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(paper_config,
+                                                                        noise_position):
+    """The table's est_cop and est_contact_module, computed after the run from the
+    logged wrench and the state the observer saw, equal what the observer's `estimate`
+    port gives online at the same instant (noisy state included)."""
+    from cobra_drake.simulate import make_simulator, timeseries
+
+    paper_config.duration = 0.33  # ends during a vertex impact, in contact
+    paper_config.observer.noise_position = noise_position
+    parts = build_tumbling_parts(paper_config)
+    simulator = make_simulator(paper_config, parts.diagram)
+    root = simulator.get_mutable_context()
+    set_initial_state(paper_config, parts, parts.plant.GetMyMutableContextFromRoot(root))
+    simulator.AdvanceTo(paper_config.duration)
+    observer = parts.diagram.GetSubsystemByName("centroidal_observer")
+    online = observer.GetOutputPort("estimate").Eval(observer.GetMyContextFromRoot(root))
+    last = timeseries(parts, root).iloc[-1]
+    assert last["t"] == pytest.approx(paper_config.duration)
+    assert online[OB.MODULE] > 0 and last["est_contact_module"] == online[OB.MODULE]
+    np.testing.assert_allclose([last[f"est_grf_{a}"] for a in "xyz"], online[OB.FORCE])
+    np.testing.assert_allclose([last[f"est_cop_{a}"] for a in "xyz"], online[OB.COP],
+                               atol=1e-12)
 
 
 def test_observer_can_be_switched_off(paper_config):

@@ -28,9 +28,11 @@ def _velocity_names(plant, instance) -> list[str]:
     return [n.removeprefix(prefix) for n in plant.GetVelocityNames()]
 
 
-def observer_columns(parts, root, n: int, columns: dict) -> dict:
+def observer_columns(parts, root, n: int, columns: dict, seen) -> dict:
     """The observers' columns of `simulate.timeseries` (empty if the diagram has none),
-    given the first `n` log samples and the truth columns already built:
+    given the first `n` log samples, the truth columns already built and `seen`, the
+    kinematics of the state the observers saw (CoM (n, 3), module centres and axes
+    (n, 12, 3)), from which the centroidal observer's geometry is computed:
     est_grf_x/y/z (N) and est_moment_x/y/z (N m, about the CoM): the estimated contact
     wrench; true_moment_x/y/z, the true one about the CoM; est_cop_x/y/z (m, NaN without
     contact); est_contact_module and true_contact_module (1..12, 0 for none; the true
@@ -42,7 +44,9 @@ def observer_columns(parts, root, n: int, columns: dict) -> dict:
         return {}
     out = {}
     est = diagram.GetSubsystemByName("observer_log").FindLog(root).data()[:, :n]
-    threshold = diagram.GetSubsystemByName("centroidal_observer").contact_threshold
+    observer = diagram.GetSubsystemByName("centroidal_observer")
+    threshold = observer.contact_threshold
+    cop, module = observer.estimates_from(est.T, *seen)
     for i, a in enumerate(XYZ):
         out[f"est_grf_{a}"] = est[OB.FORCE][i]
     for i, a in enumerate(XYZ):
@@ -54,9 +58,9 @@ def observer_columns(parts, root, n: int, columns: dict) -> dict:
     for i, a in enumerate(XYZ):
         out[f"true_moment_{a}"] = true_moment[:, i]
     for i, a in enumerate(XYZ):
-        out[f"est_cop_{a}"] = est[OB.COP][i]
+        out[f"est_cop_{a}"] = cop[:, i]
     fn = contact[CF.FN]
-    out["est_contact_module"] = est[OB.MODULE].astype(int)
+    out["est_contact_module"] = module.astype(int)
     out["true_contact_module"] = np.where(fn.max(axis=0) > threshold, fn.argmax(axis=0) + 1, 0)
     if diagram.HasSubsystemNamed("gm_observer_log"):
         names = _velocity_names(parts.plant, parts.instance)

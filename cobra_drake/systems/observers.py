@@ -66,17 +66,73 @@ def quaternion_starts(plant) -> list[int]:
     return starts
 
 
+class PlantDynamics:
+    """The plant's quantities at one measured state [q; v], each computed at most once
+    and shared by the observers that see that state (they update at the same
+    instants): mass matrix, tau_g - C v, velocities, the robot's CoM, in world.
+    `at(x)` selects the state; the getters evaluate lazily. Plain Python, keyed by the
+    state's bytes, so the answer is right whichever context asks."""
+
+    def __init__(self, plant, instance=None):
+        self.plant = plant
+        self.context = plant.CreateDefaultContext()
+        self._instances = None if instance is None else [instance]
+        self.key = None
+        self.memo: dict = {}  # values at the selected state, cleared when it changes
+
+    def at(self, x: np.ndarray) -> "PlantDynamics":
+        key = x.tobytes()
+        if key != self.key:
+            self.plant.SetPositionsAndVelocities(self.context, x)
+            self.key, self.memo = key, {}
+        return self
+
+    def mass_matrix(self) -> np.ndarray:
+        memo = self.memo
+        if "M" not in memo:
+            memo["M"] = self.plant.CalcMassMatrix(self.context)
+        return memo["M"]
+
+    def velocities(self) -> np.ndarray:
+        memo = self.memo
+        if "v" not in memo:
+            memo["v"] = self.plant.GetVelocities(self.context)
+        return memo["v"]
+
+    def gravity_minus_bias(self) -> np.ndarray:
+        """tau_g(q) - C(q, v) v, generalized (N m or N); do not modify in place."""
+        memo = self.memo
+        if "g-Cv" not in memo:
+            memo["g-Cv"] = (self.plant.CalcGravityGeneralizedForces(self.context)
+                            - self.plant.CalcBiasTerm(self.context))
+        return memo["g-Cv"]
+
+    def com(self) -> np.ndarray:
+        """The CoM of the instance given at construction (else of all bodies), m."""
+        memo = self.memo
+        if "com" not in memo:
+            memo["com"] = (self.plant.CalcCenterOfMassPositionInWorld(self.context)
+                           if self._instances is None else
+                           self.plant.CalcCenterOfMassPositionInWorld(self.context,
+                                                                      self._instances))
+        return memo["com"]
+
+
 class _ResidualObserver(LeafSystem):
     """The residual filter shared by both observers. A subclass provides the momentum
     p(x) (`_momentum`) and the known rate of change (`_known`), or overrides `_sample`
     and `_external` for another discrete form; this class keeps the discrete state
-    [t_k, r_k, sample_k] (sample = [p_k, known_k, extra]) and evaluates r at any time."""
+    [t_k, r_k, sample_k] (sample = [p_k, known_k, extra]) and evaluates r at any time.
+    The plant is evaluated through `dynamics` (a PlantDynamics, shared with other
+    observers of the same state, else its own)."""
 
-    def __init__(self, plant, size: int, gain: float, rate: float, extra: int = 0):
+    def __init__(self, plant, size: int, gain: float, rate: float, extra: int = 0,
+                 dynamics: PlantDynamics | None = None):
         super().__init__()
         check_gain_rate(gain, rate)
         self._plant = plant
-        self._scratch = plant.CreateDefaultContext()
+        self._dyn = dynamics if dynamics is not None else PlantDynamics(plant)
+        self._scratch = self._dyn.context
         self._n = size
         self.gain = float(gain)
         self.rate = float(rate)
@@ -89,60 +145,91 @@ class _ResidualObserver(LeafSystem):
         # updates at one instant all see the same (pre-update) context.
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / self.rate, 0.0, self._update)
-        self._memo_key = None
-        self._memo = None
+        self._r_key = None
+        self._r = None
 
-    # --- The measured state and what is computed from it, memoised: the logger and
-    # the update at one instant see the same state, so the plant is evaluated once.
-    def _measured(self, context) -> dict:
-        x = self._state_port.Eval(context)
-        key = x.tobytes()
-        if key != self._memo_key:
-            self._plant.SetPositionsAndVelocities(self._scratch, x)
-            self._memo_key, self._memo = key, {}
-        return self._memo
+    def _measured(self, context) -> PlantDynamics:
+        """The plant at the measured state: the logger and the update at one instant
+        see the same state, so it is evaluated once."""
+        return self._dyn.at(self._state_port.Eval(context))
 
-    def _momentum(self, memo) -> np.ndarray:  # p at the measured state, size n
+    def _momentum(self, dyn) -> np.ndarray:  # p at the measured state, size n
         raise NotImplementedError
 
-    def _known(self, context, memo) -> np.ndarray:  # dp/dt of the known forces, size n
+    def _known(self, context, dyn) -> np.ndarray:  # dp/dt of the known forces, size n
         raise NotImplementedError
 
-    def _sample(self, context, memo) -> np.ndarray:
+    def _sample(self, context, dyn) -> np.ndarray:
         """What an update stores: [p, known]."""
-        return np.concatenate([self._momentum(memo), self._known(context, memo)])
+        return np.concatenate([self._momentum(dyn), self._known(context, dyn)])
 
-    def _external(self, context, memo, sample, dt) -> np.ndarray:
+    def _external(self, context, dyn, sample, dt) -> np.ndarray:
         """The mean unknown rate of change of p since the last update, dt s ago."""
         n = self._n
-        return (self._momentum(memo) - sample[:n]) / dt - sample[n:2 * n]
+        return (self._momentum(dyn) - sample[:n]) / dt - sample[n:2 * n]
 
-    def residual(self, context, memo=None) -> np.ndarray:
+    def residual(self, context, dyn: PlantDynamics | None = None) -> np.ndarray:
         """The estimate r of the unknown rate of change of p, at the context's time."""
         z = context.get_discrete_state(self._xd).get_value()
         n, t = self._n, context.get_time()
         dt = t - z[0]
         if dt <= 1e-12:
-            return z[1:1 + n]
-        memo = self._measured(context) if memo is None else memo
-        key = (t, z.tobytes())
-        if memo.get("r_key") != key:
+            return z[1:1 + n].copy()
+        dyn = self._measured(context) if dyn is None else dyn
+        key = (dyn.key, t, z.tobytes())
+        if key != self._r_key:
             r_k = z[1:1 + n]
             beta = -math.expm1(-self.gain * dt)  # 1 - exp(-K dt), accurate for small K dt
-            memo["r"] = r_k + beta * (self._external(context, memo, z[1 + n:], dt) - r_k)
-            memo["r_key"] = key
-        return memo["r"]
+            self._r = r_k + beta * (self._external(context, dyn, z[1 + n:], dt) - r_k)
+            self._r_key = key
+        return self._r
 
     def _initialize(self, context, state):
-        memo = self._measured(context)
-        z = np.concatenate([[context.get_time()], np.zeros(self._n), self._sample(context, memo)])
+        dyn = self._measured(context)
+        z = np.concatenate([[context.get_time()], np.zeros(self._n), self._sample(context, dyn)])
         state.get_mutable_discrete_state(self._xd).SetFromVector(z)
 
     def _update(self, context, state):
-        memo = self._measured(context)
-        z = np.concatenate([[context.get_time()], self.residual(context, memo),
-                            self._sample(context, memo)])
+        dyn = self._measured(context)
+        z = np.concatenate([[context.get_time()], self.residual(context, dyn),
+                            self._sample(context, dyn)])
         state.get_mutable_discrete_state(self._xd).SetFromVector(z)
+
+
+def center_of_pressure(force, moment_cm, p_cm, X_WG, threshold: float) -> np.ndarray:
+    """Rows of the points on the ground plane (X_WG: its z is the normal, its origin on
+    the plane) where `force` (N, world) with `moment_cm` (N m, about `p_cm`, m) acts as
+    one force plus a moment about the plane normal (force-plate centre of pressure);
+    NaN where the normal force is below `threshold` (N). Arguments are rows (n, 3)."""
+    R, o = X_WG.rotation().matrix(), X_WG.translation()
+    force, moment_cm, p_cm = (np.atleast_2d(np.asarray(a, float)) for a in (force, moment_cm, p_cm))
+    f_G = force @ R  # rows of R_GW f
+    m_G = (moment_cm + cross(p_cm - o, force)) @ R
+    ok = f_G[:, 2] >= threshold
+    fz = np.where(ok, f_G[:, 2], 1.0)
+    cop = o + np.outer(-m_G[:, 1] / fz, R[:, 0]) + np.outer(m_G[:, 0] / fz, R[:, 1])
+    cop[~ok] = np.nan
+    return cop
+
+
+def nearest_module(points, positions, axes, half_lengths, radii) -> np.ndarray:
+    """For each row of `points` (n, 3), the 1-based index of the module whose shell is
+    nearest it, 0 where the point is NaN. `positions` and `axes` (n, modules, 3) are the
+    shells' centres and unit axes in world, `half_lengths` and `radii` (modules,) their
+    sizes, m. Distance to a cylinder: radial beyond the shell, axial beyond the end
+    faces. (A capsule would not do: at a hexagon vertex the neighbour's end cap reaches
+    the rim where the contact is.)"""
+    points = np.atleast_2d(np.asarray(points, float))
+    d = points[:, None, :] - positions
+    s = np.einsum("nmk,nmk->nm", d, axes)
+    d2 = np.einsum("nmk,nmk->nm", d, d)
+    radial = np.sqrt(np.maximum(d2 - s * s, 0.0)) - radii
+    axial = np.abs(s) - half_lengths
+    gap = (np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0))
+           + np.minimum(np.maximum(radial, axial), 0.0))
+    finite = np.isfinite(points).all(axis=1)
+    best = np.argmin(np.where(finite[:, None], gap, 0.0), axis=1) + 1
+    return np.where(finite, best, 0)
 
 
 class CentroidalMomentumObserver(_ResidualObserver):
@@ -161,6 +248,9 @@ class CentroidalMomentumObserver(_ResidualObserver):
     - `contact_module` (1): the module whose shell is nearest that point, 1..12, else 0.
     - `estimate` (10): all of the above, laid out as FORCE, MOMENT, COP, MODULE.
 
+    The wrench is the filter; the point and the module are geometry on it at the same
+    state, also available for logged samples (`estimates_from`).
+
     `gain` K (1/s) and `rate` (Hz) as in the module docstring. `X_WG` is the ground
     frame (its z is the normal; its origin lies on the ground plane); `module_shapes` is
     [(length, radius)] of L01..L12 (m), the shells as cylinders along each body's z.
@@ -177,37 +267,34 @@ class CentroidalMomentumObserver(_ResidualObserver):
     """
 
     def __init__(self, plant, instance, X_WG, module_shapes, gain: float, rate: float,
-                 contact_threshold: float = 2.0, time_step: float = 0.0):
+                 contact_threshold: float = 2.0, time_step: float = 0.0,
+                 dynamics: PlantDynamics | None = None):
         discrete = bool(time_step > 0 and rate > 0 and abs(rate * time_step - 1.0) < 1e-9)
         super().__init__(plant, 6, gain, rate,
-                         extra=6 * plant.num_velocities() + 3 if discrete else 0)
+                         extra=6 * plant.num_velocities() + 3 if discrete else 0,
+                         dynamics=dynamics if dynamics is not None
+                         else PlantDynamics(plant, instance))
         self.discrete_form = discrete
         if not contact_threshold > 0:
             raise ConfigError(f"observer.contact_threshold: must be > 0 N, "
                               f"got {contact_threshold!r}")
         self._instance = [instance]
         self._mass = plant.CalcTotalMass(self._scratch, self._instance)
+        self._gravity_force = self._mass * plant.gravity_field().gravity_vector()
         self.contact_threshold = float(contact_threshold)
-        self._R_WG = X_WG.rotation().matrix()
-        self._p_WGo = X_WG.translation()
+        self.X_WG = X_WG
         self._bodies = [plant.GetBodyByName(n, instance) for n in MODULE_NAMES]
         base = plant.GetUniqueFloatingBaseBodyOrThrow(instance)
         self._base = base
         self._base_v = slice(base.floating_velocities_start_in_v(),
                              base.floating_velocities_start_in_v() + 6)  # [w; v] in world
         shapes = np.asarray(module_shapes, dtype=float)
-        self._half_length, self._radius = (shapes[:, 0] / 2).tolist(), shapes[:, 1].tolist()
-        self._bound = np.hypot(shapes[:, 0] / 2, shapes[:, 1]).tolist()  # centre to rim, m
+        self.half_lengths, self.radii = shapes[:, 0] / 2, shapes[:, 1].copy()
         self._kick_port = self.DeclareVectorInputPort("kick_force", 6)
         self.DeclareVectorOutputPort("contact_wrench", 6, self._calc_wrench)
         self.DeclareVectorOutputPort("center_of_pressure", 3, self._calc_cop)
         self.DeclareVectorOutputPort("contact_module", 1, self._calc_module)
         self.DeclareVectorOutputPort("estimate", SIZE, self._calc_estimate)
-
-    def _com(self, memo) -> np.ndarray:
-        if "cm" not in memo:
-            memo["cm"] = self._plant.CalcCenterOfMassPositionInWorld(self._scratch, self._instance)
-        return memo["cm"]
 
     def _kick(self, context):
         """(force N, point m) of the known kick, or None."""
@@ -217,93 +304,66 @@ class CentroidalMomentumObserver(_ResidualObserver):
         return kick[:3], kick[3:]
 
     # --- Continuous form: p = [P; sigma about the CoM].
-    def _momentum(self, memo):
-        if "p" not in memo:
+    def _momentum(self, dyn):
+        memo = dyn.memo
+        if "P,sigma" not in memo:
             h = self._plant.CalcSpatialMomentumInWorldAboutPoint(
-                self._scratch, self._instance, self._com(memo))
-            memo["p"] = np.concatenate([h.translational(), h.rotational()])
-        return memo["p"]
+                self._scratch, self._instance, dyn.com())
+            memo["P,sigma"] = np.concatenate([h.translational(), h.rotational()])
+        return memo["P,sigma"]
 
-    def _known(self, context, memo):
-        known = np.concatenate([self._mass * self._plant.gravity_field().gravity_vector(),
-                                np.zeros(3)])
+    def _known(self, context, dyn):
+        known = np.concatenate([self._gravity_force, np.zeros(3)])
         kick = self._kick(context)
         if kick is not None:
             known[:3] += kick[0]
-            known[3:] += cross(kick[1] - self._com(memo), kick[0])
+            known[3:] += cross(kick[1] - dyn.com(), kick[0])
         return known
 
     # --- Discrete form: sample = [h_Bo (6), known (6), base rows of M (6 nv), p_Bo (3)],
     # wrenches as [moment about the base origin Bo; force], world frame.
-    def _sample(self, context, memo):
+    def _sample(self, context, dyn):
         if not self.discrete_form:
-            return super()._sample(context, memo)
-        plant, ctx, b = self._plant, self._scratch, self._base_v
-        M_base = plant.CalcMassMatrix(ctx)[b]
-        h = M_base @ plant.GetVelocities(ctx)
-        known = plant.CalcGravityGeneralizedForces(ctx)[b] - plant.CalcBiasTerm(ctx)[b]
-        p_Bo = plant.EvalBodyPoseInWorld(ctx, self._base).translation()
+            return super()._sample(context, dyn)
+        b = self._base_v
+        M_base = dyn.mass_matrix()[b]
+        known = dyn.gravity_minus_bias()[b].copy()
+        p_Bo = self._plant.EvalBodyPoseInWorld(self._scratch, self._base).translation()
         kick = self._kick(context)
         if kick is not None:
             known[:3] += cross(kick[1] - p_Bo, kick[0])
             known[3:] += kick[0]
-        return np.concatenate([h, known, M_base.ravel(), p_Bo])
+        return np.concatenate([M_base @ dyn.velocities(), known, M_base.ravel(), p_Bo])
 
-    def _external(self, context, memo, sample, dt):
+    def _external(self, context, dyn, sample, dt):
         if not self.discrete_form:
-            return super()._external(context, memo, sample, dt)
+            return super()._external(context, dyn, sample, dt)
         M_base = sample[12:-3].reshape(6, -1)
-        w = (M_base @ self._plant.GetVelocities(self._scratch) - sample[:6]) / dt - sample[6:12]
+        w = (M_base @ dyn.velocities() - sample[:6]) / dt - sample[6:12]
         force = w[3:]
-        return np.concatenate([force, w[:3] - cross(self._com(memo) - sample[-3:], force)])
+        return np.concatenate([force, w[:3] - cross(dyn.com() - sample[-3:], force)])
 
-    def center_of_pressure(self, force, moment_cm, p_cm) -> np.ndarray:
-        """The point on the ground plane where `force` (N, world) with `moment_cm`
-        (N m, about `p_cm`) acts as one force plus a moment about the plane normal;
-        NaN if the normal force is below the contact threshold."""
-        R = self._R_WG
-        f_G = force @ R  # = R_GW force
-        if f_G[2] < self.contact_threshold:
-            return np.full(3, np.nan)
-        m_G = (moment_cm + cross(p_cm - self._p_WGo, force)) @ R
-        return self._p_WGo + R[:, 0] * (-m_G[1] / f_G[2]) + R[:, 1] * (m_G[0] / f_G[2])
-
-    def nearest_module(self, memo, point) -> int:
-        """1-based index of the module whose shell (a cylinder along its z) is
-        nearest `point`, at the measured state; 0 if `point` is NaN."""
-        x, y, z = (float(c) for c in point)
-        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
-            return 0
-        if "frames" not in memo:
-            memo["frames"] = [self._plant.EvalBodyPoseInWorld(self._scratch, b).GetAsMatrix34()
-                              .tolist() for b in self._bodies]
-        # Distance to each cylinder: radial beyond the shell, axial beyond the end faces.
-        # (A capsule would not do: at a hexagon vertex the neighbour's end cap reaches
-        # the rim where the contact is.) Plain floats, skipping modules whose bounding
-        # sphere is already farther than the best: numpy calls cost more at this size.
-        best, best_gap = 0, math.inf
-        for k, ((_, _, ax, cx), (_, _, ay, cy), (_, _, az, cz)) in enumerate(memo["frames"]):
-            dx, dy, dz = x - cx, y - cy, z - cz
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 > (best_gap + self._bound[k]) ** 2:
-                continue
-            s = dx * ax + dy * ay + dz * az
-            radial = math.sqrt(max(d2 - s * s, 0.0)) - self._radius[k]
-            axial = abs(s) - self._half_length[k]
-            gap = (math.hypot(max(radial, 0.0), max(axial, 0.0))
-                   + min(max(radial, axial), 0.0))
-            if gap < best_gap:
-                best, best_gap = k + 1, gap
-        return best
+    def estimates_from(self, wrench, p_cm, positions, axes):
+        """(centre of pressure rows (n, 3), module (n,)) for wrench rows (n, 6: force,
+        moment about the CoM) at states with CoM `p_cm` (n, 3) and module centres and
+        axes `positions`, `axes` (n, 12, 3): the outputs' geometry, for logged samples."""
+        wrench = np.atleast_2d(wrench)
+        cop = center_of_pressure(wrench[:, FORCE], wrench[:, MOMENT], p_cm, self.X_WG,
+                                 self.contact_threshold)
+        return cop, nearest_module(cop, positions, axes, self.half_lengths, self.radii)
 
     def estimate(self, context) -> np.ndarray:
         """The `estimate` vector (FORCE, MOMENT, COP, MODULE) at the context's time."""
-        memo = self._measured(context)
-        r = self.residual(context, memo)
-        cop = self.center_of_pressure(r[:3], r[3:], self._com(memo))
+        dyn = self._measured(context)
+        r = self.residual(context, dyn)
+        memo = dyn.memo
+        if "module frames" not in memo:
+            poses = [self._plant.EvalBodyPoseInWorld(self._scratch, b) for b in self._bodies]
+            memo["module frames"] = (np.array([X.translation() for X in poses])[None],
+                                     np.array([X.rotation().col(2) for X in poses])[None])
+        cop, module = self.estimates_from(r, dyn.com()[None], *memo["module frames"])
         out = np.empty(SIZE)
-        out[FORCE], out[MOMENT], out[COP] = r[:3], r[3:], cop
-        out[MODULE] = self.nearest_module(memo, cop)
+        out[FORCE], out[MOMENT], out[COP], out[MODULE] = r[:3], r[3:], cop[0], module[0]
         return out
 
     def _calc_wrench(self, context, output: BasicVector):
@@ -373,10 +433,12 @@ class GeneralizedMomentumObserver(_ResidualObserver):
     `discrete_form` says which is in use.
     """
 
-    def __init__(self, plant, gain: float, rate: float, time_step: float = 0.0):
+    def __init__(self, plant, gain: float, rate: float, time_step: float = 0.0,
+                 dynamics: PlantDynamics | None = None):
         nv = plant.num_velocities()
         discrete = bool(time_step > 0 and rate > 0 and abs(rate * time_step - 1.0) < 1e-9)
-        super().__init__(plant, nv, gain, rate, extra=nv * nv if discrete else 0)
+        super().__init__(plant, nv, gain, rate, extra=nv * nv if discrete else 0,
+                         dynamics=dynamics)
         self.discrete_form = discrete
         self._fd = plant.CreateDefaultContext()
         self._B = plant.MakeActuationMatrix()
@@ -390,37 +452,31 @@ class GeneralizedMomentumObserver(_ResidualObserver):
         self.DeclareVectorOutputPort("generalized_force", nv,
                                      lambda context, out: out.SetFromVector(self.residual(context)))
 
-    def _mass_matrix(self, memo):
-        if "M" not in memo:
-            memo["M"] = self._plant.CalcMassMatrix(self._scratch)
-        return memo["M"]
+    def _momentum(self, dyn):
+        memo = dyn.memo
+        if "Mv" not in memo:
+            memo["Mv"] = dyn.mass_matrix() @ dyn.velocities()
+        return memo["Mv"]
 
-    def _momentum(self, memo):
-        if "p" not in memo:
-            memo["p"] = self._mass_matrix(memo) @ self._plant.GetVelocities(self._scratch)
-        return memo["p"]
-
-    def _known(self, context, memo):
+    def _known(self, context, dyn):
         plant, ctx = self._plant, self._scratch
-        v = plant.GetVelocities(ctx)
         u = self._actuation_port.Eval(context)
-        return (self._B @ u + plant.CalcGravityGeneralizedForces(ctx) - self._damping * v
+        return (self._B @ u + plant.CalcGravityGeneralizedForces(ctx)
+                - self._damping * dyn.velocities()
                 + coriolis_transpose_times_v(plant, ctx, self._fd))
 
     # Discrete form: sample = [M v, B u + tau_g - C v, M flattened].
-    def _sample(self, context, memo):
+    def _sample(self, context, dyn):
         if not self.discrete_form:
-            return super()._sample(context, memo)
-        plant, ctx = self._plant, self._scratch
-        known = (self._B @ self._actuation_port.Eval(context)
-                 + plant.CalcGravityGeneralizedForces(ctx) - plant.CalcBiasTerm(ctx))
-        return np.concatenate([self._momentum(memo), known, self._mass_matrix(memo).ravel()])
+            return super()._sample(context, dyn)
+        known = self._B @ self._actuation_port.Eval(context) + dyn.gravity_minus_bias()
+        return np.concatenate([self._momentum(dyn), known, dyn.mass_matrix().ravel()])
 
-    def _external(self, context, memo, sample, dt):
+    def _external(self, context, dyn, sample, dt):
         if not self.discrete_form:
-            return super()._external(context, memo, sample, dt)
+            return super()._external(context, dyn, sample, dt)
         n = self._n
-        v = self._plant.GetVelocities(self._scratch)
+        v = dyn.velocities()
         M_k = sample[2 * n:].reshape(n, n)
         # Joint damping acts implicitly, on the new velocity.
         return (M_k @ v - sample[:n]) / dt - sample[n:2 * n] + self._damping * v
@@ -478,16 +534,20 @@ def observer_rate(config) -> float:
 
 
 def add_observers(builder, config, plant, instance, X_WG, actuation_port, kick_port):
-    """Adds the observers of `config.observer` to a tumbling diagram, with their
-    loggers: "observer_log" (the centroidal `estimate`), "gm_observer_log" (the
-    generalised observer's estimate) and "generalized_contact_log" (the plant's
-    generalised contact forces, its ground truth). Returns the named systems added."""
+    """Adds the observers of `config.observer` to a tumbling diagram, sharing one
+    PlantDynamics (they see the same state), with their loggers: "observer_log" (the
+    centroidal `contact_wrench`; the centre of pressure and module are computed from it
+    after the run, `estimates_from`), "observer_state_log" (with sensor noise: the state
+    the observers saw), "gm_observer_log" (the generalised observer's estimate) and
+    "generalized_contact_log" (the plant's generalised contact forces, its ground
+    truth). Returns the named systems added."""
     from pydrake.systems.primitives import LogVectorOutput
 
     from cobra_drake.model import modules
 
     o = config.observer
     rate = observer_rate(config)
+    dt = config.output.log_period
     added = {}
     state = plant.get_state_output_port()
     if o.noise_position > 0 or o.noise_velocity > 0:
@@ -496,20 +556,21 @@ def add_observers(builder, config, plant, instance, X_WG, actuation_port, kick_p
         builder.Connect(state, sensor.get_input_port())
         state = sensor.GetOutputPort("measured_state")
         added["state_sensor"] = sensor
+        LogVectorOutput(state, builder, dt).set_name("observer_state_log")
+    dynamics = PlantDynamics(plant, instance)
     shapes = [(m.length, m.diameter / 2) for m in modules(config.model)]
     centroidal = builder.AddNamedSystem("centroidal_observer", CentroidalMomentumObserver(
         plant, instance, X_WG, shapes, o.gain, rate, o.contact_threshold,
-        time_step=plant.time_step()))
+        time_step=plant.time_step(), dynamics=dynamics))
     builder.Connect(state, centroidal.GetInputPort("state"))
     if o.told_kicks:
         builder.Connect(kick_port, centroidal.GetInputPort("kick_force"))
     added["centroidal_observer"] = centroidal
-    dt = config.output.log_period
-    LogVectorOutput(centroidal.GetOutputPort("estimate"), builder, dt).set_name("observer_log")
+    LogVectorOutput(centroidal.GetOutputPort("contact_wrench"), builder, dt).set_name(
+        "observer_log")
     if o.generalized:
-        gm = builder.AddNamedSystem("generalized_observer",
-                                    GeneralizedMomentumObserver(plant, o.gain, rate,
-                                                                plant.time_step()))
+        gm = builder.AddNamedSystem("generalized_observer", GeneralizedMomentumObserver(
+            plant, o.gain, rate, plant.time_step(), dynamics=dynamics))
         builder.Connect(state, gm.GetInputPort("state"))
         builder.Connect(actuation_port, gm.GetInputPort("actuation"))
         added["generalized_observer"] = gm
