@@ -221,3 +221,42 @@ def test_meshcat_binds_to_localhost_only():
 
     meshcat = make_meshcat()
     assert meshcat.web_url().startswith("http://localhost:")
+
+
+@pytest.mark.parametrize("ki", [0.0, 60.0])
+def test_posture_controller_is_the_pid_law_and_stateless_without_integral(ki):
+    """With ki = 0 the posture controller has no state (so the diagram has none: the
+    simulator integrates nothing) and gives Drake's PidController's output; with ki > 0
+    it is Drake's PidController."""
+    from pydrake.systems.controllers import PidController
+
+    from cobra_drake.config import ControllerConfig
+    from cobra_drake.diagram import posture_controller
+
+    rng = np.random.default_rng(7)
+    n, nx = 3, 8
+    S = np.zeros((2 * n, nx))
+    S[np.arange(2 * n), [1, 2, 4, 5, 6, 7]] = 1.0  # some of x, as a plant's selector
+    P = np.eye(n)[[2, 0, 1]]  # joints to actuators
+    gains = ControllerConfig(kp=60.0, ki=ki, kd=1.5)
+    ours = posture_controller(S, P, gains, n)
+    drake = PidController(state_projection=S, output_projection=P, kp=np.full(n, 60.0),
+                          ki=np.full(n, ki), kd=np.full(n, 1.5))
+    assert ours.num_continuous_states() == (0 if ki == 0 else n)
+    x, x_d = rng.normal(size=nx), rng.normal(size=2 * n)
+    outputs = []
+    for system in (ours, drake):
+        context = system.CreateDefaultContext()
+        system.GetInputPort("estimated_state").FixValue(context, x)
+        system.GetInputPort("desired_state").FixValue(context, x_d)
+        outputs.append(system.GetOutputPort("control").Eval(context))
+    np.testing.assert_allclose(outputs[0], outputs[1], rtol=1e-14, atol=1e-12)
+
+
+def test_paper_diagram_has_no_continuous_state():
+    from cobra_drake.config import load_scenario
+    from cobra_drake.diagram import build_tumbling_diagram
+    from conftest import SCENARIOS
+
+    config = load_scenario(SCENARIOS / "paper_tumble.yaml", ["output.recording=false"])
+    assert build_tumbling_diagram(config).num_continuous_states() == 0
