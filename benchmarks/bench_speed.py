@@ -1,6 +1,7 @@
 """Speed of the paper scenario (10 s) with the full workbench diagram at the default
 integrator setting, and the overhead of the workbench's own systems: the full
-diagram's wall time over that of the bare plant with Drake's PID at the same setting.
+diagram's wall time over that of the bare plant with the same posture controller at the
+same setting, and where the rest goes.
 Medians over repeated runs; Drake runs single-threaded, i.e. on one core."""
 
 from __future__ import annotations
@@ -63,9 +64,26 @@ def bare_plant_wall_time(config) -> float:
 def run(quick: bool = False) -> dict:
     duration, repeats = (0.3, 1) if quick else (10.0, 3)
     config = paper_config(duration)
-    full = [run_scenario(config).summary["wall_time"] for _ in range(repeats)]
-    bare = [bare_plant_wall_time(config) for _ in range(repeats)]
-    full_t, bare_t = statistics.median(full), statistics.median(bare)
+    steps = duration / config.integrator.time_step
+
+    def full_wall(overrides=()):
+        c = paper_config(duration, overrides)
+        return statistics.median(run_scenario(c).summary["wall_time"] for _ in range(repeats))
+
+    full_t = full_wall()
+    bare_t = statistics.median(bare_plant_wall_time(config) for _ in range(repeats))
+    # Where the workbench's time goes, as microseconds per plant step.
+    no_observers = full_wall(["observer.enabled=false"])
+    no_logs = full_wall(["observer.enabled=false", f"output.log_period={duration}"])
+    no_gm = full_wall(["observer.generalized=false"])
+    per_step = {
+        "bare_plant": bare_t / steps * 1e6,
+        "full_diagram": full_t / steps * 1e6,
+        "centroidal_observer": (no_gm - no_observers) / steps * 1e6,
+        "generalized_observer": (full_t - no_gm) / steps * 1e6,
+        "loggers_and_contact_summary_at_log_period": (no_observers - no_logs) / steps * 1e6,
+        "kick_monitor_and_rest": (no_logs - bare_t) / steps * 1e6,
+    }
     return {
         "setting": {"scheme": config.integrator.scheme, "time_step": config.integrator.time_step,
                     "accuracy": config.integrator.accuracy, "contact": config.contact.model,
@@ -76,5 +94,9 @@ def run(quick: bool = False) -> dict:
         "bare_plant_wall_s": bare_t,
         "bare_plant_realtime_factor": duration / bare_t,
         "overhead_ratio": full_t / bare_t,
-        "targets": {"realtime_factor_min": 30.0, "overhead_ratio_max": 1.3},
+        "without_observers": {"wall_s": no_observers, "realtime_factor": duration / no_observers,
+                              "overhead_ratio": no_observers / bare_t},
+        "us_per_step": per_step,
+        "targets": {"realtime_factor_min": 30.0, "overhead_ratio_max": 1.3,
+                    "us_per_step_for_30x": config.integrator.time_step / 30.0 * 1e6},
     }
