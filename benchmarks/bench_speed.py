@@ -25,14 +25,20 @@ from cobra_drake.plant import add_cobra, add_ground, add_latch, cobra_parts, con
 from cobra_drake.simulate import make_simulator, run_scenario
 
 
-def bare_plant_wall_time(config) -> float:
+def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> float:
     """Plant + SceneGraph + the workbench's posture controller and Saturation: the minimal closed
-    loop, with the workbench's initial state; no loggers, monitor, kicks or observers."""
+    loop, with the workbench's initial state; no loggers, monitor, kicks or observers.
+    `latch=False` leaves out the weld, `ground=False` the ground and gravity (the loop
+    then spins in free space holding its posture): what the plant's parts cost."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
     instance = add_cobra(plant, config.model)
-    add_ground(plant, config.environment, config.contact)
-    add_latch(plant, instance)
+    if ground:
+        add_ground(plant, config.environment, config.contact)
+    else:
+        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
+    if latch:
+        add_latch(plant, instance)
     configure_robot_geometry(plant, scene_graph, instance, config.contact)
     plant.Finalize()
     _, joints = cobra_parts(plant, instance)
@@ -76,7 +82,14 @@ def run(quick: bool = False) -> dict:
     no_observers = full_wall(["observer.enabled=false"])
     no_logs = full_wall(["observer.enabled=false", f"output.log_period={duration}"])
     no_gm = full_wall(["observer.generalized=false"])
+    tree = statistics.median(bare_plant_wall_time(config, latch=False, ground=False)
+                             for _ in range(repeats))
+    tree_weld = statistics.median(bare_plant_wall_time(config, latch=True, ground=False)
+                                  for _ in range(repeats))
     per_step = {
+        "plant_tree_alone_no_weld_no_contact": tree / steps * 1e6,
+        "plant_weld_latch": (tree_weld - tree) / steps * 1e6,
+        "plant_ground_contact_and_gravity": (bare_t - tree_weld) / steps * 1e6,
         "bare_plant": bare_t / steps * 1e6,
         "full_diagram": full_t / steps * 1e6,
         "centroidal_observer": (no_gm - no_observers) / steps * 1e6,

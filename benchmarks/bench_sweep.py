@@ -42,17 +42,24 @@ def _throughput(cases, workers: int) -> dict:
             "runner_overhead_s": wall - sum(per_case) / workers}
 
 
-def run(quick: bool = False) -> dict:
-    n, duration = (2, 0.1) if quick else (8, 2.0)
+def _compare(n: int, duration: float) -> dict:
     cases = _cases(n, duration)
     one = _throughput(cases, 1)
     two = _throughput(cases, 2)
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return {"settings": {"cases": n, "simulated_s_per_case": duration,
-                         "scenario": "paper_tumble, point contact, SAP 1 ms, no observers",
-                         "cores": os.cpu_count(), "load_average_1min_at_end": load},
-            "one_worker": one, "two_workers": two,
-            "speedup_2_over_1": two["cases_per_s"] / one["cases_per_s"],
+    return {"cases": n, "simulated_s_per_case": duration, "one_worker": one,
+            "two_workers": two, "speedup_2_over_1": two["cases_per_s"] / one["cases_per_s"],
             # > 1 when the two workers slow each other (or others share the cores).
-            "case_slowdown_with_2": two["mean_case_wall_s"] / one["mean_case_wall_s"],
-            "target_speedup": 1.8}
+            "case_slowdown_with_2": two["mean_case_wall_s"] / one["mean_case_wall_s"]}
+
+
+def run(quick: bool = False) -> dict:
+    # Two sizes: a small sweep, where the pool's start and each case's diagram build
+    # weigh most, and one the size of a small study (the target's).
+    sizes = {"small": (2, 0.1)} if quick else {"small": (8, 2.0), "study": (16, 3.0)}
+    results = {name: _compare(n, duration) for name, (n, duration) in sizes.items()}
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    results["settings"] = {"scenario": "paper_tumble, point contact, SAP 1 ms, no observers",
+                           "cores": os.cpu_count(), "load_average_1min_at_end": load}
+    results["target_speedup"] = 1.8
+    results["target_checked_on"] = "study" if "study" in results else "small"
+    return results
