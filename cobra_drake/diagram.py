@@ -4,8 +4,9 @@ loggers and (optionally) Meshcat.
 Subsystems are named so callers can find them: "plant", "scene_graph",
 "posture_source", "posture_controller", "torque_limit", "kick_source",
 "contact_forces" (Drake contact) or "paper_ground" and "applied_forces" (the paper's
-ground law, `contact.model: paper`), with `maneuver.enabled` the "mode_supervisor" in
-place of "posture_source" (cobra_drake/maneuver.py), and the loggers "state_log",
+ground law, `contact.model: paper`), "divergence_monitor" (systems/divergence.py),
+with `maneuver.enabled` the "mode_supervisor" in place of "posture_source"
+(cobra_drake/maneuver.py), and the loggers "state_log",
 "torque_log", "contact_log", "kick_log". Exported ports: input "external_forces" (a list of
 ExternallyAppliedSpatialForce added to the configured kicks); outputs "state",
 "contact_results" (empty under the paper's law), "joint_torques", "module_forces"
@@ -32,6 +33,7 @@ from pydrake.systems.primitives import (
 )
 
 from cobra_drake.config import ControllerConfig, ScenarioConfig
+from cobra_drake.model import modules
 from cobra_drake.plant import (
     add_cobra,
     add_ground,
@@ -42,6 +44,7 @@ from cobra_drake.plant import (
 )
 from cobra_drake.posture import ClosedPosture, posture_angles
 from cobra_drake.systems.contact_forces import ModuleContactForces
+from cobra_drake.systems.divergence import DivergenceMonitor
 from cobra_drake.systems.kick import KickSource
 from cobra_drake.systems.paper_ground import ForceListSum, PaperGround
 
@@ -155,8 +158,6 @@ def build_tumbling_parts(config: ScenarioConfig, meshcat: Meshcat | None = None)
 
     if config.contact.model == "paper":
         # The paper's law as applied forces: the ground has no collision geometry.
-        from cobra_drake.model import modules
-
         cylinders = [(b, m.length, m.diameter / 2) for b, m in zip(bodies, modules(config.model))]
         ground = builder.AddNamedSystem(
             "paper_ground", PaperGround(plant, cylinders, X_WG, config.contact.paper))
@@ -176,6 +177,11 @@ def build_tumbling_parts(config: ScenarioConfig, meshcat: Meshcat | None = None)
                                          ModuleContactForces(plant, instance, n_W))
         builder.Connect(plant.get_contact_results_output_port(), contact.get_input_port())
         module_forces = contact.get_output_port()
+
+    monitor = builder.AddNamedSystem("divergence_monitor", DivergenceMonitor(
+        plant, bodies, [m.diameter / 2 for m in modules(config.model)], n_W, config.limits))
+    builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("state"))
+    builder.Connect(plant.get_body_poses_output_port(), monitor.GetInputPort("body_poses"))
 
     dt = config.output.log_period
     for name, port in (("state_log", plant.get_state_output_port()),
@@ -223,8 +229,6 @@ def set_initial_state(config: ScenarioConfig, parts: TumblingParts, plant_contex
     `initial.gap` above the ground, spinning at `initial.spin_rate` about the loop
     normal: rolling about the resting side when `initial.rolling`, else about the CoM
     (the CoM at rest)."""
-    from cobra_drake.model import modules
-
     plant, instance = parts.plant, parts.instance
     bodies, joints = cobra_parts(plant, instance)
     for joint, q in zip(joints, parts.posture.q):

@@ -9,13 +9,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import EventStatus
 from pydrake.systems.primitives import VectorLogSink
 
 from cobra_drake.config import ScenarioConfig
 from cobra_drake.diagram import TumblingParts, build_tumbling_parts, make_meshcat, set_initial_state
 from cobra_drake.errors import SimulationDiverged, first_line
-from cobra_drake.model import JOINT_NAMES, MODULE_NAMES, modules
+from cobra_drake.model import JOINT_NAMES, MODULE_NAMES
 from cobra_drake.plant import cobra_parts, latch_frames
 from cobra_drake.systems import contact_forces as CF
 from cobra_drake.geometry import cross
@@ -46,49 +45,6 @@ def make_simulator(config: ScenarioConfig, diagram) -> Simulator:
     return simulator
 
 
-class DivergenceMonitor:
-    """Stops the simulation when the state is not finite, a velocity runs away, or a
-    module sinks deeper than `limits.max_penetration` into the ground."""
-
-    def __init__(self, config: ScenarioConfig, parts: TumblingParts):
-        self._plant = parts.plant
-        self._system = parts.diagram
-        self._bodies, _ = cobra_parts(parts.plant, parts.instance)
-        self._radii = np.array([m.diameter / 2 for m in modules(config.model)])
-        self._n = parts.X_WG.rotation().col(2)
-        self._limits = config.limits
-        self._next_check = -np.inf
-        self.message: str | None = None
-
-    # Divergence is slow next to a step and the logs until then are kept, so 100 Hz
-    # is enough; returning at once in between keeps the every-step monitor cheap.
-    CHECK_PERIOD = 0.01  # s
-
-    def __call__(self, root_context):
-        t = root_context.get_time()
-        if t < self._next_check:
-            return EventStatus.DidNothing()
-        self._next_check = t + self.CHECK_PERIOD
-        context = self._plant.GetMyContextFromRoot(root_context)
-        x = self._plant.GetPositionsAndVelocities(context)
-        if not np.all(np.isfinite(x)):
-            self.message = f"state became NaN/inf at t = {t:.4f} s"
-        elif np.max(np.abs(x[self._plant.num_positions():])) > self._limits.max_speed:
-            self.message = (f"a velocity exceeded limits.max_speed = {self._limits.max_speed} "
-                            f"at t = {t:.4f} s")
-        else:
-            heights = np.array([self._plant.EvalBodyPoseInWorld(context, b).translation()
-                                for b in self._bodies]) @ self._n
-            depth = np.max(self._radii - heights)
-            if depth > self._limits.max_penetration:
-                self.message = (f"runaway penetration: a module is {depth:.3f} m into the "
-                                f"ground (limits.max_penetration = "
-                                f"{self._limits.max_penetration} m) at t = {t:.4f} s")
-        if self.message:
-            return EventStatus.Failed(self._system, self.message)
-        return EventStatus.DidNothing()
-
-
 def run_scenario(config: ScenarioConfig, record: bool | None = None, meshcat=None) -> RunResult:
     """Simulates `config` for `config.duration` s and returns the logs as a DataFrame
     plus a summary dict. `record` (default `config.output.recording`) makes a Meshcat
@@ -107,8 +63,7 @@ def run_scenario(config: ScenarioConfig, record: bool | None = None, meshcat=Non
         maneuver.set_lying_state(config, parts, plant_context)
     else:
         set_initial_state(config, parts, plant_context)
-    monitor = DivergenceMonitor(config, parts)
-    simulator.set_monitor(monitor)
+    monitor = parts.diagram.GetSubsystemByName("divergence_monitor")
     if record:
         _aim_camera(meshcat, parts, config)
         parts.visualizer.StartRecording()

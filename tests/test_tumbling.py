@@ -260,3 +260,28 @@ def test_paper_diagram_has_no_continuous_state():
 
     config = load_scenario(SCENARIOS / "paper_tumble.yaml", ["output.recording=false"])
     assert build_tumbling_diagram(config).num_continuous_states() == 0
+
+
+def test_divergence_monitor_names_a_runaway_velocity_and_a_non_finite_state(paper_config):
+    """The diagram's divergence_monitor fails the run (RuntimeError from the Simulator)
+    at its first check and says why; a non-finite state (which Drake's setters refuse,
+    so it is given to the monitor alone) is named too."""
+    from cobra_drake.diagram import build_tumbling_parts, set_initial_state
+    from cobra_drake.simulate import make_simulator
+
+    parts = build_tumbling_parts(_config(paper_config, duration=0.1))
+    simulator = make_simulator(paper_config, parts.diagram)
+    context = parts.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    set_initial_state(paper_config, parts, context)
+    v = parts.plant.GetVelocities(context)
+    v[-1] = 1e3
+    parts.plant.SetVelocities(context, v)
+    monitor = parts.diagram.GetSubsystemByName("divergence_monitor")
+    with pytest.raises(RuntimeError):
+        simulator.AdvanceTo(0.1)
+    assert "limits.max_speed = 100.0 at t = 0.0000 s" in monitor.message
+    alone = monitor.CreateDefaultContext()
+    x = parts.plant.GetPositionsAndVelocities(context)
+    x[0] = math.nan
+    monitor.GetInputPort("state").FixValue(alone, x)
+    assert "NaN/inf" in monitor.diagnose(alone)

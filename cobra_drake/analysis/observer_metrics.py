@@ -207,8 +207,7 @@ def run_observed(config, latched: bool = True):
     import time
 
     from cobra_drake.diagram import build_tumbling_parts, set_initial_state
-    from cobra_drake.simulate import (DivergenceMonitor, RunResult, make_simulator,
-                                      summarize, timeseries)
+    from cobra_drake.simulate import RunResult, make_simulator, summarize, timeseries
 
     parts = build_tumbling_parts(config)
     simulator = make_simulator(config, parts.diagram)
@@ -216,8 +215,7 @@ def run_observed(config, latched: bool = True):
     plant_context = parts.plant.GetMyMutableContextFromRoot(root)
     set_initial_state(config, parts, plant_context)
     parts.plant.SetConstraintActiveStatus(plant_context, parts.latch_id, latched)
-    monitor = DivergenceMonitor(config, parts)
-    simulator.set_monitor(monitor)
+    monitor = parts.diagram.GetSubsystemByName("divergence_monitor")
     error = None
     wall = time.perf_counter()
     try:

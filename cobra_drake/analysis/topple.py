@@ -214,12 +214,12 @@ class LoopGauge:
 
 
 class _ToppleMonitor:
-    """Simulator monitor: the divergence checks of `simulate.DivergenceMonitor`, and
-    every `check_period` s the tilt (stopping the run once it passes `tilt_deg` after
-    `watch_from`), the spin, and the applied kick force (to integrate its impulse)."""
+    """Simulator monitor: every `check_period` s the tilt (stopping the run once it
+    passes `tilt_deg` after `watch_from`) and the spin, and every step the applied kick
+    force (to integrate its impulse). The diagram's divergence_monitor stops a run that
+    diverges."""
 
-    def __init__(self, divergence, gauge: LoopGauge, kick_port, topple: ToppleConfig):
-        self.divergence = divergence
+    def __init__(self, gauge: LoopGauge, kick_port, topple: ToppleConfig):
         self.gauge = gauge
         self.kick_port = kick_port
         self.topple = topple
@@ -235,9 +235,6 @@ class _ToppleMonitor:
         self.last_force = 0.0
 
     def __call__(self, root):
-        status = self.divergence(root)
-        if status.severity() == EventStatus.Severity.kFailed:
-            return status
         t = root.get_time()
         # The kick force is piecewise smooth: integrate it every step (trapezoid).
         force = float(np.linalg.norm(self.kick_port.Eval(
@@ -269,7 +266,7 @@ class KickProbe:
 
     def __init__(self, config: ScenarioConfig, topple: ToppleConfig):
         from cobra_drake.diagram import build_tumbling_parts, set_initial_state
-        from cobra_drake.simulate import DivergenceMonitor, make_simulator
+        from cobra_drake.simulate import make_simulator
 
         self.topple = topple
         self.config = kick_scenario(config, topple, magnitude=0.0)
@@ -280,10 +277,9 @@ class KickProbe:
         self.simulator = make_simulator(self.config, self.parts.diagram)
         root = self.simulator.get_mutable_context()
         set_initial_state(self.config, self.parts, self.parts.plant.GetMyMutableContextFromRoot(root))
-        self._divergence_class = DivergenceMonitor
+        self.divergence = self.parts.diagram.GetSubsystemByName("divergence_monitor")
         kick_port = self.parts.diagram.GetSubsystemByName("kick_source").GetOutputPort("kick_force")
-        self.monitor = _ToppleMonitor(DivergenceMonitor(self.config, self.parts),
-                                      LoopGauge(self.parts), kick_port, topple)
+        self.monitor = _ToppleMonitor(LoopGauge(self.parts), kick_port, topple)
         self.simulator.set_monitor(self.monitor)
         # Stop half a plant step before the kick: its start is then the next sample
         # time for the probes and for a run from t = 0 alike.
@@ -306,7 +302,7 @@ class KickProbe:
             return self.simulator.AdvanceTo(t_end)
         except RuntimeError as e:
             first = (str(e).strip().splitlines() or [type(e).__name__])[0]
-            message = self.monitor.divergence.message or first
+            message = self.divergence.message or first
             raise SimulationDiverged(f"{what} diverged: {message}",
                                      self.simulator.get_context().get_time()) from None
 
@@ -316,7 +312,7 @@ class KickProbe:
         self.kick.magnitude = float(magnitude)
         root = self.simulator.get_mutable_context()
         root.SetTimeStateAndParametersFrom(self.saved)
-        self.monitor.divergence = self._divergence_class(self.config, self.parts)
+        self.divergence.reset()
         self.monitor.reset(watch_from=self.topple.kick_time)
         self.n_simulations += 1
         status = self._advance(self.topple.kick_time + self.topple.horizon,

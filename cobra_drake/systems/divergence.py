@@ -1,0 +1,69 @@
+"""Stops a run that diverges: a LeafSystem checking the plant's state at 100 Hz."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from cobra_drake.config import LimitsConfig
+
+# Divergence is slow next to a step and the logs until then are kept, so 100 Hz is
+# enough. A periodic event of a system costs nothing between its instants; a Simulator
+# monitor would be called, in Python, after every step.
+CHECK_PERIOD = 0.01  # s
+
+
+class DivergenceMonitor(LeafSystem):
+    """Fails the simulation (the Simulator raises RuntimeError) when the state is not
+    finite, a generalized velocity exceeds `limits.max_speed` (m/s or rad/s), or a
+    module's lowest point sinks deeper than `limits.max_penetration` (m) below the
+    ground plane. Inputs `state` (the plant's [q; v]) and `body_poses` (the plant's).
+    `message` holds the reason once it failed (`reset()` clears it); `bodies` and
+    `radii` (m) are the modules and their shells' radii, `n_ground` the plane's normal
+    (its origin is on the plane)."""
+
+    def __init__(self, plant, bodies, radii, n_ground, limits: LimitsConfig,
+                 period: float = CHECK_PERIOD):
+        super().__init__()
+        self._plant = plant
+        self._nq = plant.num_positions()
+        self._index = [int(b.index()) for b in bodies]
+        self._radii = np.asarray(radii, dtype=float)
+        self._n = np.asarray(n_ground, dtype=float)
+        self._limits = limits
+        self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", plant.get_body_poses_output_port().Allocate())
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._check)
+        self.message: str | None = None
+
+    def reset(self) -> None:
+        self.message = None
+
+    def diagnose(self, context) -> str | None:
+        """Why the state in `context` counts as diverged, or None."""
+        x = self._state.Eval(context)
+        t = context.get_time()
+        if not np.all(np.isfinite(x)):
+            return f"state became NaN/inf at t = {t:.4f} s"
+        if np.max(np.abs(x[self._nq:])) > self._limits.max_speed:
+            return (f"a velocity exceeded limits.max_speed = {self._limits.max_speed} "
+                    f"at t = {t:.4f} s")
+        poses = self._poses.Eval(context)
+        heights = np.array([poses[i].translation() for i in self._index]) @ self._n
+        depth = float(np.max(self._radii - heights))
+        if depth > self._limits.max_penetration:
+            return (f"runaway penetration: a module is {depth:.3f} m into the ground "
+                    f"(limits.max_penetration = {self._limits.max_penetration} m) at "
+                    f"t = {t:.4f} s")
+        return None
+
+    def _check(self, context):
+        message = self.diagnose(context)
+        if message is None:
+            return EventStatus.DidNothing()
+        self.message = message
+        # Blamed on the plant, whose state diverged: naming a Python system in the
+        # Simulator's error message crashes pydrake 1.58 (it looks up the Python class
+        # name without holding the GIL).
+        return EventStatus.Failed(self._plant, message)
