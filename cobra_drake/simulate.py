@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -191,18 +192,30 @@ def timeseries(parts: TumblingParts, root) -> pd.DataFrame:
 
     seen = (com, positions, long_axes)
     if parts.diagram.HasSubsystemNamed("observer_state_log"):  # noisy: what they saw
-        seen = state_kinematics(parts, _log(parts, root, "observer_state_log").data()[:, :n])
-        seen = (seen[0], seen[3], seen[5])
+        k = state_kinematics(parts, _log(parts, root, "observer_state_log").data()[:, :n])
+        seen = (k.com, k.positions, k.long_axes)
     columns.update(observer_columns(parts, root, n, columns, seen))
     df = pd.DataFrame(columns)
     df.attrs["nq"] = nq
     return df
 
 
-def state_kinematics(parts: TumblingParts, x: np.ndarray) -> tuple:
-    """Per sample of the states `x` (nx, n): the CoM (n, 3, m), its velocity (m/s), the
-    angular momentum about it (N m s), each module's centre, angular velocity and long
-    (z) axis (n, 12, 3), and the latch's position error (n, m)."""
+class StateKinematics(NamedTuple):
+    """Per sample: CoM (n, 3, m), its velocity (m/s), the angular momentum about it
+    (N m s); each module's centre (m), angular velocity (rad/s) and long (z) axis
+    (n, 12, 3); the latch's position error (n, m)."""
+
+    com: np.ndarray
+    vcom: np.ndarray
+    sigma: np.ndarray
+    positions: np.ndarray
+    omegas: np.ndarray
+    long_axes: np.ndarray
+    latch: np.ndarray
+
+
+def state_kinematics(parts: TumblingParts, x: np.ndarray) -> StateKinematics:
+    """The StateKinematics of each of the states `x` (nx, n)."""
     plant, instance = parts.plant, parts.instance
     bodies, _ = cobra_parts(plant, instance)
     socket, plug = latch_frames(plant, instance)
@@ -231,7 +244,7 @@ def state_kinematics(parts: TumblingParts, x: np.ndarray) -> tuple:
         omegas[k] = [velocities[i].rotational() for i in index]
         long_axes[k] = [poses[i].rotation().col(2) for i in index]
         latch[k] = np.linalg.norm(plug.CalcPose(context, socket).translation())
-    return com, vcom, sigma, positions, omegas, long_axes, latch
+    return StateKinematics(com, vcom, sigma, positions, omegas, long_axes, latch)
 
 
 def _loop_normals(positions: np.ndarray) -> np.ndarray:
