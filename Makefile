@@ -18,13 +18,17 @@ demo: $(STAMP)
 	@echo "Outputs of the paper's tumbling scenario are in $(OUT)/"
 
 test: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'
 	$(PY) benchmarks/run_all.py
 
+# The packaged copy (package data, resolved as package://cobra_drake/...) and the user-facing copy.
 model: $(STAMP)
+	$(VENV)/bin/cobra-drake model --out cobra_drake/models/sdf/cobra.sdf
 	$(VENV)/bin/cobra-drake model --out models/sdf/cobra.sdf
 
 clean:

@@ -4,10 +4,12 @@ L10 loads, penetration and cost (wall time per simulated second)."""
 
 from __future__ import annotations
 
-from cobra_drake.analysis.contact_comparison import compare
+from cobra_drake.studies.contact_comparison import compare
 from cobra_drake.config import load_scenario
-from cobra_drake.model import REPO_ROOT
-from cobra_drake.simulate import run_scenario
+from cobra_drake.run.runner import run_scenario
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SCENARIOS = REPO_ROOT / "scenarios"
 KEYS = ("downhill_distance", "mean_speed", "mean_spin_rate", "peak_fn_L10", "mean_fn_L10",

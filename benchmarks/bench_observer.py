@@ -11,8 +11,10 @@ import time
 
 from cobra_drake.analysis.observer_metrics import observe
 from cobra_drake.config import load_scenario
-from cobra_drake.model import REPO_ROOT
-from cobra_drake.simulate import run_scenario
+from cobra_drake.run.runner import run_scenario
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SCENARIO = REPO_ROOT / "scenarios" / "paper_tumble.yaml"
 KEYS = ("force_rel_rms", "moment_rel_rms", "force_rel_rms_10ms", "cop_error_median",

@@ -15,14 +15,14 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Saturation
 
 from convergence import paper_config
-from cobra_drake.diagram import (
+from cobra_drake.station.station import (
     build_tumbling_parts,
     plant_config,
     posture_controller,
     set_initial_state,
 )
-from cobra_drake.plant import add_cobra, add_ground, add_latch, cobra_parts, configure_robot_geometry
-from cobra_drake.simulate import make_simulator, run_scenario
+from cobra_drake.robot.plant import add_cobra, add_ground, add_latch, cobra_parts, configure_robot_geometry
+from cobra_drake.run.runner import make_simulator, run_scenario
 
 
 def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> float:

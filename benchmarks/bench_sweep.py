@@ -13,8 +13,9 @@ from pathlib import Path
 
 import yaml
 
-from cobra_drake.analysis import sweeps
-from cobra_drake.model import REPO_ROOT
+from cobra_drake.studies import sweeps
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def _cases(n: int, duration: float) -> list[dict]:

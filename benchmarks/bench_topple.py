@@ -1,12 +1,14 @@
-"""Wall time of one topple threshold (cobra_drake.analysis.topple.find_threshold): the
+"""Wall time of one topple threshold (cobra_drake.studies.topple.find_threshold): the
 paper's tumble on 10 deg from a 4 rad/s start, a 50 ms half-sine sideways kick at the
 top module after 1 s, toppled = 60 deg within 1.5 s, 2 % tolerance; and how many
 simulations it took. One process (Drake is single-threaded)."""
 
 from __future__ import annotations
 
-from cobra_drake.analysis.topple import find_threshold, load_topple
-from cobra_drake.model import REPO_ROOT
+from cobra_drake.studies.topple import find_threshold, load_topple
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(quick: bool = False) -> dict:

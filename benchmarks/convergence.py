@@ -6,8 +6,10 @@ from __future__ import annotations
 import time
 
 from cobra_drake.config import load_scenario
-from cobra_drake.model import REPO_ROOT
-from cobra_drake.simulate import run_scenario
+from cobra_drake.run.runner import run_scenario
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 # The convergence criterion. The instantaneous peak of a vertex impact is set by the
 # step that resolves it and does not converge (it is reported beside, as

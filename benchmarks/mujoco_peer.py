@@ -1,7 +1,7 @@
 """The MuJoCo peer: the same COBRA scenario simulated in MuJoCo, with the same outputs
 (downhill distance, mean spin rate, peak normal force on L10).
 
-MJCF comes from cobra_drake.model_mjcf (same parameters as the SDF); the initial state
+MJCF comes from cobra_drake.robot.model_mjcf (same parameters as the SDF); the initial state
 is the one the Drake workbench computes, mapped to MuJoCo's free-joint convention.
 MuJoCo is a benchmark extra (`pip install -e '.[bench]'`), not a package dependency.
 """
@@ -14,11 +14,11 @@ import numpy as np
 
 from convergence import windowed_peak
 from cobra_drake.config import ScenarioConfig
-from cobra_drake.diagram import build_tumbling_parts, set_initial_state
-from cobra_drake.model import JOINT_NAMES, MODULE_NAMES
-from cobra_drake.model_mjcf import generate_mjcf
-from cobra_drake.plant import cobra_parts
-from cobra_drake.geometry import loop_normal
+from cobra_drake.station.station import build_tumbling_parts, set_initial_state
+from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES
+from cobra_drake.robot.model_mjcf import generate_mjcf
+from cobra_drake.robot.plant import cobra_parts
+from cobra_drake.kinematics import loop_normal
 
 
 def drake_initial_state(config: ScenarioConfig):

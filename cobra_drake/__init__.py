@@ -1,8 +1,8 @@
 """cobra_drake: a Drake model-and-control workbench for COBRA, the tumbling snake robot."""
 
-from pathlib import Path
+from importlib.metadata import PackageNotFoundError, version
 
-__version__ = "0.1.0"
-
-# The repository root holds package.xml, so `package://cobra_drake/...` resolves there.
-REPO_ROOT = Path(__file__).resolve().parents[1]
+try:
+    __version__ = version("cobra_drake")
+except PackageNotFoundError:  # running from a source tree that was never installed
+    __version__ = "0.1.0"

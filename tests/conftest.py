@@ -5,7 +5,9 @@ import os
 import pytest
 
 from cobra_drake.config import ScenarioConfig, load_scenario
-from cobra_drake.model import REPO_ROOT
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SCENARIOS = REPO_ROOT / "scenarios"
 

@@ -3,8 +3,10 @@
 import importlib.util
 
 import pytest
+from pathlib import Path
 
-from cobra_drake.model import REPO_ROOT
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
 
 BENCH = REPO_ROOT / "benchmarks"
 spec = importlib.util.spec_from_file_location("run_all", BENCH / "run_all.py")

@@ -8,11 +8,11 @@ import pandas as pd
 import pytest
 
 from cobra_drake.config import load_scenario
-from cobra_drake.model import JOINT_NAMES, MODULE_NAMES, generate_sdf
+from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES, generate_sdf
 
 from conftest import SCENARIOS
 
-CLI = [sys.executable, "-m", "cobra_drake.cli"]
+CLI = [sys.executable, "-m", "cobra_drake.cli.main"]
 
 
 def cli(*args, check=True):

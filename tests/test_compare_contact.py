@@ -16,9 +16,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cobra_drake.cli import main
+from cobra_drake.cli.main import main
 from cobra_drake.config import ModelConfig
-from cobra_drake.model import REPO_ROOT, total_mass
+from cobra_drake.robot.model import total_mass
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SCENARIOS = REPO_ROOT / "scenarios"
 

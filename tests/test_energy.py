@@ -10,8 +10,9 @@ from pydrake.symbolic import Expression, Variable, cos, exp, sin
 
 from cobra_drake.analysis import energy, momentum
 from cobra_drake.analysis.symbolic import Tape, compile_source, python_source
-from cobra_drake.cli import main
+from cobra_drake.cli.main import main
 from cobra_drake.config import ModelConfig
+from cobra_drake.robot.plant import make_plant
 
 
 @pytest.fixture(scope="module")
@@ -87,7 +88,7 @@ def test_dK_domega_is_sigma_cm_only_in_com_coordinates(cobra, chain):
 def test_paper_euler_rates_give_E_transpose_sigma(cobra):
     """dK/d(roll', pitch', yaw') on Drake's RPY base is E^T sigma_cm, and differs from
     sigma_cm away from q_H = 0."""
-    plant, _ = momentum.rpy_plant()
+    plant = make_plant(base_joint="rpy").plant
     context = plant.CreateDefaultContext()
     q = np.zeros(plant.num_positions())
     q[:3] = [0.4, -0.3, 1.1]

@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 from cobra_drake.analysis import kick as K
-from cobra_drake.cli import main
+from cobra_drake.cli.main import main
 from cobra_drake.errors import ConfigError
 
 

@@ -8,16 +8,16 @@ import pytest
 from cobra_drake import constants as C
 from cobra_drake.config import ScenarioConfig, load_scenario
 from cobra_drake.errors import ConfigError
-from cobra_drake.model import JOINT_NAMES
-from cobra_drake.plant import cobra_parts
-from cobra_drake.simulate import run_scenario
+from cobra_drake.robot.model import JOINT_NAMES
+from cobra_drake.robot.plant import cobra_parts
+from cobra_drake.run.runner import run_scenario
 from cobra_drake.systems.mode_supervisor import (
     CURLING,
     LATCHED,
     LATCHING,
     ModeSupervisor,
-    check_commands,
 )
+from cobra_drake.config.schema import check_commands
 from conftest import SCENARIOS
 
 FAST = ["output.recording=false", "output.figures=false", "output.log_period=0.005",
@@ -116,10 +116,11 @@ def test_unlatching_releases_the_loop(flat_run):
 
 def _supervisor_context(config, q):
     """A supervisor on a free plant, its input fixed to joint angles `q`, in curling."""
-    from cobra_drake.maneuver import build_plan
-    from cobra_drake.plant import free_plant
+    from cobra_drake.station.maneuver import build_plan
+    from cobra_drake.robot.plant import make_plant
 
-    plant, instance = free_plant(config.model)
+    robot = make_plant(config.model)
+    plant, instance = robot.plant, robot.instance
     supervisor = ModeSupervisor(plant, instance, build_plan(config),
                                 config.maneuver.commands, [0, 1, 0], 0.01)
     context = supervisor.CreateDefaultContext()
@@ -129,14 +130,14 @@ def _supervisor_context(config, q):
         joint.set_angle(plant_context, angle)
     x = plant.GetPositionsAndVelocities(plant_context)
     supervisor.get_input_port().FixValue(context, x)
-    context.SetDiscreteState(np.array([CURLING, 0.0, 0.0, 0.0, 1.0, 0.0]))
+    supervisor.set_state_vector(context, np.array([CURLING, 0.0, 0.0, 0.0, 1.0, 0.0]))
     context.SetTime(5.0)
     return supervisor, context
 
 
 def _offset_posture(config, offset):
-    from cobra_drake.maneuver import solve_approach
-    from cobra_drake.posture import hexagon_posture
+    from cobra_drake.station.maneuver import solve_approach
+    from cobra_drake.robot.posture import hexagon_posture
 
     hexagon = np.array(hexagon_posture(config.model).q)
     return solve_approach(config.model, hexagon, offset)
@@ -149,9 +150,9 @@ def test_latch_engages_only_within_tolerance(offset, engages):
     assert config.maneuver.latch_tolerance == 0.01
     supervisor, context = _supervisor_context(config, _offset_posture(config, offset))
     assert supervisor.latch_error(context)[0] == pytest.approx(offset, abs=1e-6)
-    x = supervisor.next_state(context.get_discrete_state_vector().get_value(), context)
+    x = supervisor.next_state(supervisor.state_vector(context), context)
     assert int(x[0]) == (LATCHING if engages else CURLING)
-    context.SetDiscreteState(x)
+    supervisor.set_state_vector(context, x)
     latch = supervisor.GetOutputPort("latch_active").Eval(context)[0]
     assert latch == (1.0 if engages else 0.0)
 
@@ -160,12 +161,12 @@ def test_latching_falls_back_when_the_head_drifts_out():
     config = ScenarioConfig()
     config.maneuver.enabled = True
     supervisor, context = _supervisor_context(config, _offset_posture(config, 0.03))
-    context.SetDiscreteState(np.array([LATCHING, 4.0, 0.0, 0.0, 1.0, 0.0]))
-    x = supervisor.next_state(context.get_discrete_state_vector().get_value(), context)
+    supervisor.set_state_vector(context, np.array([LATCHING, 4.0, 0.0, 0.0, 1.0, 0.0]))
+    x = supervisor.next_state(supervisor.state_vector(context), context)
     assert int(x[0]) == CURLING  # engagement time over, head outside: fins retract
     supervisor, context = _supervisor_context(config, _offset_posture(config, 0.004))
-    context.SetDiscreteState(np.array([LATCHING, 4.0, 0.0, 0.0, 1.0, 0.0]))
-    x = supervisor.next_state(context.get_discrete_state_vector().get_value(), context)
+    supervisor.set_state_vector(context, np.array([LATCHING, 4.0, 0.0, 0.0, 1.0, 0.0]))
+    x = supervisor.next_state(supervisor.state_vector(context), context)
     assert int(x[0]) == LATCHED
 
 
@@ -198,7 +199,7 @@ def test_bad_input_is_one_line_naming_the_field(override, field):
 def test_derived_set_points_beyond_the_joint_limit_are_rejected():
     # Each given bend is within +-90 deg, but closing the lean then needs J03 and J09 at
     # 180 - 10 - 70 = 100 deg.
-    from cobra_drake.maneuver import build_plan
+    from cobra_drake.station.maneuver import build_plan
 
     config = load_scenario(SCENARIOS / "latch_and_tumble.yaml",
                            ["maneuver.shift_vertex_deg=10", "maneuver.shift_opposite_deg=70"])

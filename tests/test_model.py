@@ -1,6 +1,7 @@
 """The generated COBRA model: one source of truth, the paper's numbers, a closed loop."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -8,7 +9,7 @@ import pytest
 from cobra_drake import constants as C
 from cobra_drake.config import ModelConfig
 from cobra_drake.errors import ConfigError
-from cobra_drake.model import (
+from cobra_drake.robot.model import (
     JOINT_NAMES,
     MODEL_PATH,
     MODULE_NAMES,
@@ -17,17 +18,22 @@ from cobra_drake.model import (
     generate_sdf,
     total_mass,
 )
-from cobra_drake.plant import cobra_parts, free_plant
-from cobra_drake.posture import closure_error, hexagon_posture, solve_closed_posture
+from cobra_drake.robot.plant import cobra_parts, make_plant
+from cobra_drake.robot.posture import closure_error, hexagon_posture, solve_closed_posture
 
 
 def test_checked_in_sdf_is_the_generators_default_output():
+    """The packaged SDF (what package://cobra_drake/models/sdf/cobra.sdf resolves to) and
+    the user-facing copy in models/sdf are both the generator's output."""
     assert MODEL_PATH.read_text() == generate_sdf(), (
-        "models/sdf/cobra.sdf is stale: run `make model`")
+        "cobra_drake/models/sdf/cobra.sdf is stale: run `make model`")
+    user_copy = Path(__file__).resolve().parents[1] / "models" / "sdf" / "cobra.sdf"
+    assert user_copy.read_text() == generate_sdf(), "models/sdf/cobra.sdf is stale: run `make model`"
 
 
 def test_mass_and_inertias_are_the_papers():
-    plant, instance = free_plant()
+    robot = make_plant()
+    plant, instance = robot.plant, robot.instance
     context = plant.CreateDefaultContext()
     bodies, _ = cobra_parts(plant, instance)
     assert plant.CalcTotalMass(context) == pytest.approx(12 * 0.5, rel=1e-12)
@@ -42,7 +48,8 @@ def test_mass_and_inertias_are_the_papers():
 
 
 def test_joints_alternate_yaw_and_pitch_with_limits():
-    plant, instance = free_plant()
+    robot = make_plant()
+    plant, instance = robot.plant, robot.instance
     _, joints = cobra_parts(plant, instance)
     assert len(joints) == 11 and plant.num_actuators() == 11
     assert [j.name() for j in joints] == JOINT_NAMES
@@ -64,7 +71,8 @@ def test_default_posture_is_a_closed_hexagon():
     np.testing.assert_allclose(q[PITCH_JOINTS], 0.0, atol=1e-12)
     assert posture.position_error < 1e-9 and posture.angle_error < 1e-9
     # Independent check: the six sides of a planar hexagon with equal 60 deg turns.
-    plant, instance = free_plant()
+    robot = make_plant()
+    plant, instance = robot.plant, robot.instance
     context = plant.CreateDefaultContext()
     bodies, joints = cobra_parts(plant, instance)
     for joint, angle in zip(joints, posture.q):

@@ -4,8 +4,10 @@
 import nbformat
 import pytest
 from nbclient import NotebookClient
+from pathlib import Path
 
-from cobra_drake.model import REPO_ROOT
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
 
 NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.ipynb"))
 
@@ -14,6 +16,7 @@ NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.ipynb"))
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("COBRA_DRAKE_TEST", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
+    monkeypatch.setenv("COBRA_DRAKE_REPO", str(REPO_ROOT))
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(nb, timeout=600, kernel_name="python3",
                             resources={"metadata": {"path": str(tmp_path)}})

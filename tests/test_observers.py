@@ -1,4 +1,5 @@
-"""Momentum observers (cobra_drake/systems/observers.py): physics, wiring and errors."""
+"""Momentum observers (cobra_drake/systems/*_observer.py, station/observers.py): physics,
+wiring and errors."""
 
 import math
 
@@ -7,20 +8,23 @@ import pytest
 from pydrake.common.value import Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import PidController
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Saturation
 
 from cobra_drake.analysis import observer_metrics as OM
 from cobra_drake.config import load_scenario
-from cobra_drake.diagram import build_tumbling_parts, set_initial_state
 from cobra_drake.errors import ConfigError
-from cobra_drake.plant import add_cobra, cobra_parts
-from cobra_drake.posture import hexagon_posture
-from cobra_drake.simulate import run_scenario, state_kinematics
-from cobra_drake.systems import observers as OB
-from cobra_drake.systems.kick import ForceList
+from cobra_drake.robot.plant import add_cobra, cobra_parts
+from cobra_drake.robot.posture import hexagon_posture
+from cobra_drake.robot.state_kinematics import state_kinematics
+from cobra_drake.run.runner import Run, run_scenario
+from cobra_drake.run.timeseries import timeseries
+from cobra_drake.systems import centroidal_observer as OB
+from cobra_drake.systems import plant_dynamics as PD
+from cobra_drake.systems.force_sum import ForceList
+from cobra_drake.systems.generalized_observer import GeneralizedMomentumObserver
 
 SCENARIO = OM.__file__.rsplit("cobra_drake", 1)[0] + "scenarios/paper_tumble.yaml"
 
@@ -35,13 +39,11 @@ def _airborne(overrides=(), duration=0.12, force=None, module="L05", latched=Tru
     logs)."""
     config = load_scenario(SCENARIO, ["initial.gap=20", "initial.spin_rate=6",
                                       "initial.rolling=false", "observer.generalized=false",
+                                      "output.recording=false", f"initial.latched={latched}",
                                       *overrides])
-    parts = build_tumbling_parts(config)
-    simulator = Simulator(parts.diagram)
-    root = simulator.get_mutable_context()
+    run = Run(config)
+    parts, root = run.station, run.root
     plant_context = parts.plant.GetMyMutableContextFromRoot(root)
-    set_initial_state(config, parts, plant_context)
-    parts.plant.SetConstraintActiveStatus(plant_context, parts.latch_id, latched)
     bodies, joints = cobra_parts(parts.plant, parts.instance)
     for k, joint in enumerate(joints):
         joint.set_angle(plant_context, joint.get_angle(plant_context)
@@ -54,8 +56,7 @@ def _airborne(overrides=(), duration=0.12, force=None, module="L05", latched=Tru
         applied.F_Bq_W = SpatialForce(np.zeros(3), np.asarray(force, float))
         forces.append(applied)
     parts.diagram.GetInputPort("external_forces").FixValue(root, Value[ForceList](forces))
-    simulator.Initialize()
-    simulator.AdvanceTo(duration)
+    assert run.advance(duration) == "finished"
     log = parts.diagram.GetSubsystemByName("observer_log").FindLog(root)
     state = parts.diagram.GetSubsystemByName("state_log").FindLog(root)
     torque = parts.diagram.GetSubsystemByName("torque_log").FindLog(root)
@@ -113,7 +114,8 @@ def test_constant_force_on_free_floating_robot_is_recovered_whatever_the_gains(
     n = parts.X_WG.rotation().col(2)
     p_app = _points(parts, state.data()[:, settled], "L05")
     expected = p_app - np.outer(p_app @ n / (force @ n), force)
-    com, _, _, centres, _, axes, _ = state_kinematics(parts, state.data()[:, settled])
+    com, _, _, centres, _, axes, _ = state_kinematics(parts.plant, parts.instance,
+                                                      state.data()[:, settled])
     observer = parts.diagram.GetSubsystemByName("centroidal_observer")
     cop, _ = observer.estimates_from(est.T, com, centres, axes)
     assert np.abs(cop - expected).max() < 0.05 * np.linalg.norm(p_app - expected, axis=1).min()
@@ -155,7 +157,7 @@ def _open_chain(tau_ext, time_step, rate, duration=0.06):
     builder.Connect(limit.get_output_port(), plant.get_actuation_input_port())
     tau = builder.AddSystem(ConstantVectorSource(tau_ext))
     builder.Connect(tau.get_output_port(), plant.get_applied_generalized_force_input_port())
-    gm = builder.AddSystem(OB.GeneralizedMomentumObserver(plant, gain=3000.0, rate=rate,
+    gm = builder.AddSystem(GeneralizedMomentumObserver(plant, gain=3000.0, rate=rate,
                                                           time_step=time_step))
     builder.Connect(plant.get_state_output_port(), gm.GetInputPort("state"))
     builder.Connect(limit.get_output_port(), gm.GetInputPort("actuation"))
@@ -199,7 +201,7 @@ def test_open_chain_residual_observer_recovers_a_known_generalized_force(time_st
         gap = []
         for x in xlog.data()[:, settled].T:
             plant.SetPositionsAndVelocities(context, x)
-            ctv = OB.coriolis_transpose_times_v(plant, context, scratch)
+            ctv = PD.coriolis_transpose_times_v(plant, context, scratch)
             gap.append(np.abs(ctv - plant.CalcBiasTerm(context)).max())
         assert min(gap) > 10 * err
 
@@ -219,10 +221,10 @@ def test_coriolis_transpose_term_matches_autodiff_and_the_christoffel_identity()
     plant.SetPositions(context, q)
     v = rng.normal(0, 2.0, plant.num_velocities())
     plant.SetVelocities(context, v)
-    fd = OB.mdot_times_v(plant, context, scratch)
-    exact = OB.mdot_times_v_autodiff(plant, context)
+    fd = PD.mdot_times_v(plant, context, scratch)
+    exact = PD.mdot_times_v_autodiff(plant, context)
     np.testing.assert_allclose(fd, exact, rtol=0, atol=1e-6 * np.abs(exact).max())
-    ctv = OB.coriolis_transpose_times_v(plant, context, scratch)
+    ctv = PD.coriolis_transpose_times_v(plant, context, scratch)
     h = 1e-6
     for i in range(11):
         qp, qm = q.copy(), q.copy()
@@ -248,7 +250,7 @@ def test_paper_scenario_meets_the_targets_and_controller_gains_do_not_matter(pap
         paper_config.controller.kp = kp
         result = run_scenario(paper_config, record=False)
         assert result.error is None
-        n = result.parts.X_WG.rotation().col(2)
+        n = result.station.X_WG.rotation().col(2)
         m = OM.contact_metrics(result.timeseries, n, paper_config.observer.contact_threshold)
         assert m["contact_samples"] > 500
         assert m["force_rel_rms"] < 0.10
@@ -286,15 +288,11 @@ def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(paper_co
     """The table's est_cop and est_contact_module, computed after the run from the
     logged wrench and the state the observer saw, equal what the observer's `estimate`
     port gives online at the same instant (noisy state included)."""
-    from cobra_drake.simulate import make_simulator, timeseries
-
     paper_config.duration = 0.33  # ends during a vertex impact, in contact
     paper_config.observer.noise_position = noise_position
-    parts = build_tumbling_parts(paper_config)
-    simulator = make_simulator(paper_config, parts.diagram)
-    root = simulator.get_mutable_context()
-    set_initial_state(paper_config, parts, parts.plant.GetMyMutableContextFromRoot(root))
-    simulator.AdvanceTo(paper_config.duration)
+    run = Run(paper_config)
+    run.advance(paper_config.duration)
+    parts, root = run.station, run.root
     observer = parts.diagram.GetSubsystemByName("centroidal_observer")
     online = observer.GetOutputPort("estimate").Eval(observer.GetMyContextFromRoot(root))
     last = timeseries(parts, root).iloc[-1]
@@ -309,7 +307,7 @@ def test_observer_can_be_switched_off(paper_config):
     paper_config.duration = 0.05
     paper_config.observer.enabled = False
     result = run_scenario(paper_config, record=False)
-    assert not result.parts.diagram.HasSubsystemNamed("centroidal_observer")
+    assert not result.station.diagram.HasSubsystemNamed("centroidal_observer")
     assert not any(c.startswith(("est_", "gm_")) for c in result.timeseries.columns)
 
 
@@ -327,10 +325,8 @@ def test_bad_observer_settings_are_one_line_errors(field, value, message):
 
 
 def test_observer_follows_a_changed_plant_step():
-    from cobra_drake.systems.observers import observer_rate
-
     config = load_scenario(SCENARIO, ["integrator.time_step=2e-3"])
-    assert observer_rate(config) == pytest.approx(500.0)
+    assert config.observer.update_rate(config.integrator) == pytest.approx(500.0)
 
 
 def test_observer_systems_reject_bad_gain_and_rate():
@@ -338,15 +334,15 @@ def test_observer_systems_reject_bad_gain_and_rate():
     add_cobra(plant)
     plant.Finalize()
     with pytest.raises(ConfigError, match="gain"):
-        OB.GeneralizedMomentumObserver(plant, gain=0.0, rate=1000.0)
+        GeneralizedMomentumObserver(plant, gain=0.0, rate=1000.0)
     with pytest.raises(ConfigError, match="rate"):
-        OB.GeneralizedMomentumObserver(plant, gain=100.0, rate=0.0)
+        GeneralizedMomentumObserver(plant, gain=100.0, rate=0.0)
 
 
 def test_observe_command_writes_metrics(tmp_path):
     import json
 
-    from cobra_drake.cli import main
+    from cobra_drake.cli.main import main
 
     out = tmp_path / "obs"
     assert main(["observe", SCENARIO, "--out", str(out), "--set", "duration=0.6"]) == 0

@@ -22,14 +22,15 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from cobra_drake import constants as C
-from cobra_drake.config import ConfigError, PaperGroundConfig, load_scenario
-from cobra_drake.plant import ground_frame
+from cobra_drake.config import PaperGroundConfig, load_scenario
+from cobra_drake.errors import ConfigError
+from cobra_drake.kinematics import lowest_points
+from cobra_drake.robot.plant import ground_frame
 from cobra_drake.systems.paper_ground import (
     PaperGround,
     creep_speed_bound,
     ground_law,
     ground_spring_energy,
-    lowest_points,
     stribeck,
 )
 
@@ -109,7 +110,7 @@ def test_lowest_point_of_a_cylinder():
     # lower end's rim, on the side the axis leans away from.
     a = np.array([math.sin(math.radians(30)), 0.0, math.cos(math.radians(30))])
     R = np.column_stack([np.cross([0, 1.0, 0], a), [0, 1.0, 0], a])[None]
-    p = lowest_points(R, np.zeros((1, 3)), lengths, radii, n)[0]
+    p = lowest_points(R[:, :, 2], np.zeros((1, 3)), lengths, radii, n)[0]
     expected_z = -0.1 * math.cos(math.radians(30)) - 0.05 * math.sin(math.radians(30))
     assert p[2] == pytest.approx(expected_z, abs=1e-12)
     # Brute force over the surface agrees.
@@ -118,9 +119,9 @@ def test_lowest_point_of_a_cylinder():
                                  + np.outer(np.sin(theta), R[0, :, 1])) for s in (-1, 1)]
     assert min(r[:, 2].min() for r in rims) == pytest.approx(expected_z, abs=1e-6)
     # Lying flat: the middle of the bottom line; standing: the end face's centre.
-    flat = lowest_points(R_GB.matrix()[None], np.zeros((1, 3)), lengths, radii, n)[0]
+    flat = lowest_points(R_GB.matrix()[None][:, :, 2], np.zeros((1, 3)), lengths, radii, n)[0]
     np.testing.assert_allclose(flat, [0, 0, -0.05], atol=1e-12)
-    standing = lowest_points(np.eye(3)[None], np.zeros((1, 3)), lengths, radii, n)[0]
+    standing = lowest_points(np.eye(3)[None][:, :, 2], np.zeros((1, 3)), lengths, radii, n)[0]
     np.testing.assert_allclose(standing, [0, 0, -0.1], atol=1e-12)
 
 
@@ -306,8 +307,8 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     rolling onto the slope: its energy never exceeds the start's, and what rises there
     are (CENIC at the scenario's accuracy 1e-3, a weld it holds compliantly) is a few
     per cent of what is lost."""
-    from cobra_drake.analysis.contact_comparison import penetration
-    from cobra_drake.simulate import run_scenario
+    from cobra_drake.studies.contact_comparison import penetration
+    from cobra_drake.run.runner import run_scenario
 
     config = paper_config
     config.contact.model = "paper"
@@ -316,7 +317,7 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     config.controller.kp = config.controller.kd = config.controller.ki = 0.0
     result = run_scenario(config, record=False)
     assert result.error is None
-    plant = result.parts.plant
+    plant = result.station.plant
     probe = plant.CreateDefaultContext()
     energy = []
     for x, depth in zip(result.states, penetration(result)):

@@ -12,10 +12,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from cobra_drake.analysis import sweeps
+from cobra_drake.studies import sweeps
 from cobra_drake.errors import ConfigError
-from cobra_drake.model import REPO_ROOT
 from conftest import SCENARIOS
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
 
 # Short plain simulations: 0.3 s each, coarse logs, no observers.
 SHORT = ["duration=0.3", "output.log_period=0.01", "output.recording=false",
@@ -186,7 +187,7 @@ def test_dask_reruns_the_case_of_a_worker_that_died(tmp_path, dask_client):
 
 def test_killed_sweep_resumes_with_every_case_exactly_once(tmp_path):
     out = tmp_path / "sweep"
-    command = [sys.executable, "-m", "cobra_drake.cli", "sweep",
+    command = [sys.executable, "-m", "cobra_drake.cli.main", "sweep",
                str(SCENARIOS / "paper_tumble.yaml"), "--out", str(out),
                "--grid", "slope=4,6,8,10,12", "--workers", "1"]
     for item in SHORT:

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from cobra_drake.analysis.topple import (
+from cobra_drake.studies.topple import (
     Probe,
     ToppleConfig,
     bracket_and_bisect,
@@ -122,7 +122,7 @@ def test_bad_topple_settings_name_the_field(override, field):
     (["--set", "topple.horizon=-1"], "topple.horizon"),
 ])
 def test_topple_command_reports_bad_arguments_in_one_line(args, message, tmp_path, capsys):
-    from cobra_drake.cli import main
+    from cobra_drake.cli.main import main
 
     code = main(["topple", str(SCENARIOS / "topple_paper.yaml"), "--out", str(tmp_path)] + args)
     err = capsys.readouterr().err.strip()

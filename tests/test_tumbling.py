@@ -8,8 +8,8 @@ import pytest
 
 from cobra_drake import constants as C
 from cobra_drake.config import KickConfig
-from cobra_drake.model import JOINT_NAMES
-from cobra_drake.simulate import run_scenario
+from cobra_drake.robot.model import JOINT_NAMES
+from cobra_drake.run.runner import run_scenario
 
 TAU = [f"tau_{j}" for j in JOINT_NAMES]
 Q = [f"q_{j}" for j in JOINT_NAMES]
@@ -69,7 +69,7 @@ def test_distance_matches_rolling_without_slip(paper_run):
 
 def test_posture_held_within_tolerance_and_torques_within_limits(paper_run):
     df = paper_run.timeseries
-    error = np.degrees(np.abs(df[Q].to_numpy() - np.asarray(paper_run.parts.posture.q)))
+    error = np.degrees(np.abs(df[Q].to_numpy() - np.asarray(paper_run.station.posture.q)))
     assert error.max() < POSTURE_MAX_DEG
     assert np.percentile(error, 95) < POSTURE_P95_DEG
     assert np.abs(df[TAU].to_numpy()).max() <= C.ACTUATOR_EFFORT_LIMIT + 1e-9
@@ -98,9 +98,9 @@ def _free_flight(config, scheme, **integrator):
     for k, v in integrator.items():
         setattr(config.integrator, k, v)
     result = run_scenario(config)
-    plant = result.parts.plant
+    plant = result.station.plant
     context = plant.CreateDefaultContext()
-    q_d = np.asarray(result.parts.posture.q)
+    q_d = np.asarray(result.station.posture.q)
     energy = []
     for x, q in zip(result.states, result.timeseries[Q].to_numpy()):
         plant.SetPositionsAndVelocities(context, x)
@@ -194,30 +194,27 @@ def test_external_force_input_pushes_the_robot(paper_config):
     from pydrake.multibody.math import SpatialForce
     from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 
-    from cobra_drake.diagram import build_tumbling_parts, set_initial_state
-    from cobra_drake.simulate import make_simulator
-    from cobra_drake.systems.kick import ForceList
+    from cobra_drake.run.runner import Run
+    from cobra_drake.systems.force_sum import ForceList
 
     config = _config(paper_config, duration=0.2)
     config.environment.gravity = 0.0
     config.initial.gap, config.initial.spin_rate = 1.0, 0.0
-    parts = build_tumbling_parts(config)
-    simulator = make_simulator(config, parts.diagram)
-    root = simulator.get_mutable_context()
-    plant_context = parts.plant.GetMyMutableContextFromRoot(root)
-    set_initial_state(config, parts, plant_context)
+    run = Run(config)
+    station = run.station
     push = ExternallyAppliedSpatialForce_[float]()
-    push.body_index = parts.plant.GetBodyByName("L07", parts.instance).index()
+    push.body_index = station.plant.GetBodyByName("L07", station.instance).index()
     push.p_BoBq_B = np.zeros(3)
     push.F_Bq_W = SpatialForce(np.zeros(3), [0.0, 12.0, 0.0])
-    parts.diagram.GetInputPort("external_forces").FixValue(root, Value[ForceList]([push]))
-    simulator.AdvanceTo(0.2)
-    v = parts.plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)
+    station.diagram.GetInputPort("external_forces").FixValue(run.root, Value[ForceList]([push]))
+    assert run.advance(0.2) == "finished"
+    plant_context = station.plant.GetMyContextFromRoot(run.root)
+    v = station.plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)
     assert v[1] == pytest.approx(12.0 / (12 * C.MODULE_MASS) * 0.2, rel=0.02)
 
 
 def test_meshcat_binds_to_localhost_only():
-    from cobra_drake.diagram import make_meshcat
+    from cobra_drake.station.station import make_meshcat
 
     meshcat = make_meshcat()
     assert meshcat.web_url().startswith("http://localhost:")
@@ -231,7 +228,7 @@ def test_posture_controller_is_the_pid_law_and_stateless_without_integral(ki):
     from pydrake.systems.controllers import PidController
 
     from cobra_drake.config import ControllerConfig
-    from cobra_drake.diagram import posture_controller
+    from cobra_drake.station.station import posture_controller
 
     rng = np.random.default_rng(7)
     n, nx = 3, 8
@@ -255,33 +252,65 @@ def test_posture_controller_is_the_pid_law_and_stateless_without_integral(ki):
 
 def test_paper_diagram_has_no_continuous_state():
     from cobra_drake.config import load_scenario
-    from cobra_drake.diagram import build_tumbling_diagram
+    from cobra_drake.station import addons_for, build_station
     from conftest import SCENARIOS
 
     config = load_scenario(SCENARIOS / "paper_tumble.yaml", ["output.recording=false"])
-    assert build_tumbling_diagram(config).num_continuous_states() == 0
+    assert build_station(config, addons_for(config)).diagram.num_continuous_states() == 0
 
 
 def test_divergence_monitor_names_a_runaway_velocity_and_a_non_finite_state(paper_config):
     """The diagram's divergence_monitor fails the run (RuntimeError from the Simulator)
-    at its first check and says why; a non-finite state (which Drake's setters refuse,
-    so it is given to the monitor alone) is named too."""
-    from cobra_drake.diagram import build_tumbling_parts, set_initial_state
-    from cobra_drake.simulate import make_simulator
+    at its first check and the runner says why (the cause travels with the failed
+    event); a non-finite state (which Drake's setters refuse, so it is given to the
+    monitor alone) is named too."""
+    from cobra_drake.run.runner import Run
 
-    parts = build_tumbling_parts(_config(paper_config, duration=0.1))
-    simulator = make_simulator(paper_config, parts.diagram)
-    context = parts.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    set_initial_state(paper_config, parts, context)
-    v = parts.plant.GetVelocities(context)
+    run = Run(_config(paper_config, duration=0.1))
+    plant = run.station.plant
+    context = plant.GetMyMutableContextFromRoot(run.root)
+    v = plant.GetVelocities(context)
     v[-1] = 1e3
-    parts.plant.SetVelocities(context, v)
-    monitor = parts.diagram.GetSubsystemByName("divergence_monitor")
-    with pytest.raises(RuntimeError):
-        simulator.AdvanceTo(0.1)
-    assert "limits.max_speed = 100.0 at t = 0.0000 s" in monitor.message
+    plant.SetVelocities(context, v)
+    monitor = run.station.diagram.GetSubsystemByName("divergence_monitor")
+    assert run.advance(0.1) == "diverged"
+    assert run.error == ("a velocity exceeded limits.max_speed = 100.0 at t = 0.0000 s")
+    result = run.collect()
+    assert result.summary["diverged"] and len(result.timeseries) >= 1  # logs kept
     alone = monitor.CreateDefaultContext()
-    x = parts.plant.GetPositionsAndVelocities(context)
+    x = plant.GetPositionsAndVelocities(context)
     x[0] = math.nan
     monitor.GetInputPort("state").FixValue(alone, x)
     assert "NaN/inf" in monitor.diagnose(alone)
+
+
+def test_a_cloned_context_repeats_the_run_exactly(paper_config):
+    """Everything a run needs is in the Context: a run forked mid-way (its Context
+    cloned, a second Simulator on it) and advanced beside the original gives identical
+    logs; with a kick, whose magnitude is a parameter of the Context. The fork is made
+    half a step between samples, as the topple probes save theirs: the second
+    Simulator's initialization dispatches the events due at its start time again."""
+    from cobra_drake.config import KickConfig
+    from cobra_drake.run.runner import Run
+
+    paper_config.duration = 0.6
+    paper_config.kicks = [KickConfig(start=0.35, duration=0.05, magnitude=40.0)]
+    run = Run(paper_config)
+    run.advance(0.2995)
+    twin = run.fork()
+    run.advance(0.6)
+    twin.advance(0.6)
+    a, b = run.collect(), twin.collect()
+    assert len(a.timeseries) == len(b.timeseries) == 601
+    assert a.timeseries["kick_y"].abs().max() > 10.0  # the kick acted in both
+    assert a.timeseries.equals(b.timeseries)
+
+
+def test_the_topple_scenario_can_be_watched(tmp_path):
+    """A scenario with a `topple:` group (in the schema) runs as a plain simulation."""
+    from cobra_drake.cli.main import main
+    from conftest import SCENARIOS
+
+    assert main(["simulate", str(SCENARIOS / "topple_paper.yaml"), "--out", str(tmp_path),
+                 "--set", "duration=0.2", "--no-recording"]) == 0
+    assert (tmp_path / "summary.json").exists()

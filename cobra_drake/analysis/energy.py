@@ -34,8 +34,8 @@ from cobra_drake.analysis.symbolic import (
     quiet,
 )
 from cobra_drake.config import ModelConfig
-from cobra_drake.plant import cobra_parts, free_plant
-from cobra_drake.posture import hexagon_posture
+from cobra_drake.robot.plant import cobra_parts, make_plant
+from cobra_drake.robot.posture import hexagon_posture
 
 
 @dataclass
@@ -71,7 +71,8 @@ class Cobra:
 def cobra(model: ModelConfig | None = None, yaw_deg: float = 60.0) -> Cobra:
     """The free COBRA plant for `model` and its closed tumbling posture."""
     model = model or ModelConfig()
-    plant, instance = free_plant(model)
+    robot = make_plant(model)
+    plant, instance = robot.plant, robot.instance
     bodies, joints = cobra_parts(plant, instance)
     posture = np.array(hexagon_posture(model, yaw_deg).q)
     return Cobra(plant, instance, bodies, joints, chain_data(plant, bodies, joints),
@@ -296,10 +297,9 @@ def tosymbolic_posture(c: Cobra) -> ToSymbolicPosture:
     """CoM, Upsilon_i and sigma_cm from `plant.ToSymbolic()` at the tumbling posture."""
     from pydrake.symbolic import MakeVectorVariable
 
-    from cobra_drake.analysis.momentum import rpy_plant
 
     start = time.perf_counter()
-    numeric, _ = rpy_plant(c.model)
+    numeric = make_plant(c.model, base_joint="rpy").plant
     plant = numeric.ToSymbolic()
     instance = plant.GetModelInstanceByName("cobra")
     bodies, _ = cobra_parts(plant, instance)
@@ -516,7 +516,7 @@ def energy_checks(c: Cobra, g: GeneratedChain | None = None,
     States: `samples` with random joint angles, head pose and velocities; as many at the
     tumbling posture (random head pose and velocities, a third a rigid 10 rad/s spin);
     samples/5 on Drake's RPY floating base; the ToSymbolic route at the posture."""
-    from cobra_drake.analysis.momentum import euler_rate_map, euler_rate_momentum, rpy_plant
+    from cobra_drake.analysis.momentum import euler_rate_map, euler_rate_momentum
 
     g = g or generate_chain(c)
     fixed = fixed or fixed_posture_expressions(c.data, c.posture)
@@ -533,7 +533,7 @@ def energy_checks(c: Cobra, g: GeneratedChain | None = None,
         if i >= samples:
             _fixed_posture_checks(c, fixed, context, worst)
     # The paper's Euler-angle coordinates, on Drake's RPY floating base.
-    rplant, _ = rpy_plant(c.model)
+    rplant = make_plant(c.model, base_joint="rpy").plant
     rcontext = rplant.CreateDefaultContext()
     limit = np.radians(c.model.joint_limit_deg)
     e_vs_sigma = []
@@ -758,7 +758,7 @@ def write_energy(out_dir, model: ModelConfig | None = None, samples: int = 100,
     (out / "expressions.tex").write_text(
         "\\documentclass{article}\n\\usepackage{amsmath,breqn}\n\\begin{document}\n"
         "\\section*{COBRA at the tumbling posture}\n" + body + "\n\\end{document}\n")
-    from cobra_drake.outputs import write_json
+    from cobra_drake.run.outputs import write_json
 
     write_json(out / "checks.json", report)
     return report

@@ -46,6 +46,7 @@ from cobra_drake.analysis.symbolic import (
 )
 from cobra_drake.config import ModelConfig
 from cobra_drake.errors import ConfigError
+from cobra_drake.robot.plant import make_plant
 
 TILT_AXES = ("travel", "vertical")
 LEVERS = ("com", "contact")
@@ -141,8 +142,8 @@ def make_loop(model: ModelConfig | None = None, resting_side: int = 3) -> Loop:
     """The loop from the fixed-posture symbolic expressions (inertia, CoM) and the
     plant's module poses (shell extents for the lever arm)."""
     from cobra_drake.analysis.energy import cobra, fixed_posture_expressions
-    from cobra_drake.model import modules
-    from cobra_drake.geometry import loop_normal
+    from cobra_drake.robot.model import modules
+    from cobra_drake.kinematics import loop_normal
 
     c = cobra(model)
     fixed = fixed_posture_expressions(c.data, c.posture)
@@ -421,34 +422,6 @@ def inverse_dynamics_check(result: KickResult, k: float, samples: int = 100,
             "max_joint_torque_to_hold_posture_Nm": joint_torque}
 
 
-def welded_loop_plant(model: ModelConfig | None, q_joints):
-    """A continuous plant of the loop with every joint replaced by a weld at the posture
-    (the latched, rigid loop), no ground, no gravity. Returns (plant, head body)."""
-    from pydrake.common.eigen_geometry import AngleAxis
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.plant import MultibodyPlant
-    from pydrake.multibody.tree import WeldJoint
-
-    from cobra_drake.plant import add_cobra, cobra_parts
-
-    plant = MultibodyPlant(0.0)
-    instance = add_cobra(plant, model)
-    bodies, joints = cobra_parts(plant, instance)
-    for index in plant.GetJointActuatorIndices():  # (the instance overload is empty here)
-        plant.RemoveJointActuator(plant.get_joint_actuator(index))
-    for joint, q in zip(joints, q_joints):
-        X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
-        X_CM = joint.frame_on_child().GetFixedPoseInBodyFrame()
-        X_FM = RigidTransform(AngleAxis(q, np.asarray(joint.revolute_axis())), np.zeros(3))
-        parent, child, name = joint.parent_body(), joint.child_body(), joint.name()
-        plant.RemoveJoint(joint)
-        plant.AddJoint(WeldJoint(name, parent.body_frame(), child.body_frame(),
-                                 X_PF @ X_FM @ X_CM.inverse()))
-    plant.mutable_gravity_field().set_gravity_vector([0, 0, 0])
-    plant.Finalize()
-    return plant, bodies[0]
-
-
 def _moment_source(fn, args, body_index, com_H, scale):
     from pydrake.common.value import Value
     from pydrake.multibody.math import SpatialForce
@@ -496,7 +469,8 @@ def simulate_kick(result: KickResult, k: float, scale: float = 1.0, samples: int
     s = result.settings
     loop, fn = result.loop, result.function
     args = _args(s, k)
-    plant_, head = welded_loop_plant(model, cobra(model).posture)
+    robot = make_plant(model, welded_posture=cobra(model).posture)
+    plant_, head = robot.plant, robot.parts()[0][0]
     builder = DiagramBuilder()
     plant = builder.AddSystem(plant_)
     source = builder.AddSystem(_moment_source(fn, args, head.index(), loop.com_H, scale))
@@ -560,7 +534,7 @@ def kick_figure(result: KickResult, path) -> Path:
     prescribed tilt above it)."""
     import matplotlib.pyplot as plt
 
-    from cobra_drake.figures import save_figure
+    from cobra_drake.run.figures import save_figure
 
     s = result.settings
     df = result.table
@@ -588,7 +562,7 @@ def write_kick(out_dir, settings: KickSettings | None = None,
                model: ModelConfig | None = None, simulate: bool = True) -> KickResult:
     """`cobra-drake kick`: kick.csv, summary.json (with the independent checks) and
     figures/kick_force.png."""
-    from cobra_drake.outputs import write_json
+    from cobra_drake.run.outputs import write_json
 
     result = kick_analysis(settings, model)
     s = result.settings

@@ -60,21 +60,6 @@ def euler_rate_map(roll: float, pitch: float, yaw: float) -> np.ndarray:
     return np.array([[cy * cp, -sy, 0.0], [sy * cp, cy, 0.0], [-sp, 0.0, 1.0]])
 
 
-def rpy_plant(model=None):
-    """The free COBRA plant with a roll-pitch-yaw floating base (the paper's q_H) instead
-    of a quaternion. Drake's velocities are still (w_WH, v_WHo, qdot)."""
-    from pydrake.multibody.plant import BaseBodyJointType, MultibodyPlant
-
-    from cobra_drake.plant import add_cobra
-
-    plant = MultibodyPlant(0.0)
-    plant.SetBaseBodyJointType(BaseBodyJointType.kRpyFloatingJoint)
-    instance = add_cobra(plant, model)
-    plant.mutable_gravity_field().set_gravity_vector([0, 0, 0])
-    plant.Finalize()
-    return plant, instance
-
-
 def euler_rate_momentum(plant, context) -> tuple[np.ndarray, np.ndarray]:
     """For a plant with an RPY floating base: (dK/d(roll', pitch', yaw') with the CoM
     velocity and joint rates held, sigma_cm). The first uses only Drake's own maps:

@@ -13,64 +13,12 @@ import math
 import numpy as np
 import pandas as pd
 
-from cobra_drake.model import MODULE_NAMES
-from cobra_drake.systems import contact_forces as CF
-from cobra_drake.systems import observers as OB
+from cobra_drake.robot.model import MODULE_NAMES
 
 XYZ = "xyz"
 # The hexagon's sides, as 1-based module numbers (README, "The latch and the closed hexagon").
 HEXAGON_SIDES = [(2, 3), (4, 5), (6, 7), (8, 9), (10, 11), (12, 1)]
 SIDE_OF_MODULE = {m: s for s, side in enumerate(HEXAGON_SIDES) for m in side}
-
-
-def _velocity_names(plant, instance) -> list[str]:
-    prefix = plant.GetModelInstanceName(instance) + "_"
-    return [n.removeprefix(prefix) for n in plant.GetVelocityNames()]
-
-
-def observer_columns(parts, root, n: int, columns: dict, seen) -> dict:
-    """The observers' columns of `simulate.timeseries` (empty if the diagram has none),
-    given the first `n` log samples, the truth columns already built and `seen`, the
-    kinematics of the state the observers saw (CoM (n, 3), module centres and axes
-    (n, 12, 3)), from which the centroidal observer's geometry is computed:
-    est_grf_x/y/z (N) and est_moment_x/y/z (N m, about the CoM): the estimated contact
-    wrench; true_moment_x/y/z, the true one about the CoM; est_cop_x/y/z (m, NaN without
-    contact); est_contact_module and true_contact_module (1..12, 0 for none; the true
-    one carries the largest normal force); with the joint-space observer, gm_est_<v>
-    and gm_true_<v> per generalised velocity v (the estimate and the plant's
-    generalised contact forces)."""
-    diagram = parts.diagram
-    if not diagram.HasSubsystemNamed("observer_log"):
-        return {}
-    out = {}
-    est = diagram.GetSubsystemByName("observer_log").FindLog(root).data()[:, :n]
-    observer = diagram.GetSubsystemByName("centroidal_observer")
-    threshold = observer.contact_threshold
-    cop, module = observer.estimates_from(est.T, *seen)
-    for i, a in enumerate(XYZ):
-        out[f"est_grf_{a}"] = est[OB.FORCE][i]
-    for i, a in enumerate(XYZ):
-        out[f"est_moment_{a}"] = est[OB.MOMENT][i]
-    force = np.column_stack([columns[f"grf_{a}"] for a in XYZ])
-    com = np.column_stack([columns[f"com_{a}"] for a in XYZ])
-    contact = diagram.GetSubsystemByName("contact_log").FindLog(root).data()[:, :n]
-    true_moment = contact[CF.MOMENT].T - np.cross(com, force)
-    for i, a in enumerate(XYZ):
-        out[f"true_moment_{a}"] = true_moment[:, i]
-    for i, a in enumerate(XYZ):
-        out[f"est_cop_{a}"] = cop[:, i]
-    fn = contact[CF.FN]
-    out["est_contact_module"] = module.astype(int)
-    out["true_contact_module"] = np.where(fn.max(axis=0) > threshold, fn.argmax(axis=0) + 1, 0)
-    if diagram.HasSubsystemNamed("gm_observer_log"):
-        names = _velocity_names(parts.plant, parts.instance)
-        gm = diagram.GetSubsystemByName("gm_observer_log").FindLog(root).data()[:, :n]
-        truth = diagram.GetSubsystemByName("generalized_contact_log").FindLog(root).data()[:, :n]
-        for i, name in enumerate(names):
-            out[f"gm_est_{name}"] = gm[i]
-        for i, name in enumerate(names):
-            out[f"gm_true_{name}"] = truth[i]
-    return out
 
 
 # ---------------------------------------------------------------- metrics
@@ -195,57 +143,3 @@ def kick_metrics(df: pd.DataFrame, kicks, skip: float = 0.0) -> list[dict]:
             "ground_impulse_along_kick": float((F[w] @ d) @ dt[w]),
         })
     return out
-
-
-# ---------------------------------------------------------------- runs
-
-def run_observed(config, latched: bool = True):
-    """Runs a scenario headless like `simulate.run_scenario` (no recording) and returns
-    its RunResult; `latched=False` opens the head-tail latch at t = 0 (the open chain
-    the joint-space observer is meant for; the posture controller still holds the
-    hexagon's joint angles)."""
-    import time
-
-    from cobra_drake.diagram import build_tumbling_parts, set_initial_state
-    from cobra_drake.simulate import RunResult, make_simulator, summarize, timeseries
-
-    parts = build_tumbling_parts(config)
-    simulator = make_simulator(config, parts.diagram)
-    root = simulator.get_mutable_context()
-    plant_context = parts.plant.GetMyMutableContextFromRoot(root)
-    set_initial_state(config, parts, plant_context)
-    parts.plant.SetConstraintActiveStatus(plant_context, parts.latch_id, latched)
-    monitor = parts.diagram.GetSubsystemByName("divergence_monitor")
-    error = None
-    wall = time.perf_counter()
-    try:
-        simulator.Initialize()
-        simulator.AdvanceTo(config.duration)
-    except RuntimeError as e:
-        error = monitor.message or f"solver failure at t = {root.get_time():.4f} s: {e}"
-    wall = time.perf_counter() - wall
-    df = timeseries(parts, root)
-    return RunResult(config, df, summarize(config, parts, df, wall, error), None, error, parts)
-
-
-def observe(config, latched: bool = True, skip: float = 0.0):
-    """Runs `config` with its observers and scores them. Returns (RunResult, metrics):
-    metrics has "settings" (the observer config), "contact" (`contact_metrics`),
-    "generalized" (`generalized_metrics`), "kicks" (`kick_metrics`) and "latched"."""
-    import dataclasses
-
-    result = run_observed(config, latched=latched)
-    df = result.timeseries
-    n = result.parts.X_WG.rotation().col(2)
-    threshold = config.observer.contact_threshold
-    metrics = {
-        "scenario": config.name,
-        "latched": latched,
-        "simulated_time": result.summary["simulated_time"],
-        "settings": dataclasses.asdict(config.observer),
-        "contact": contact_metrics(df, n, threshold, skip),
-        "generalized": generalized_metrics(df[df["t"] >= skip]),
-        "kicks": kick_metrics(df, config.kicks, skip),
-        "wall_time": result.summary["wall_time"],
-    }
-    return result, metrics

@@ -9,7 +9,7 @@ from pydrake.common.value import Value
 from pydrake.multibody.plant import ContactResults
 from pydrake.systems.framework import LeafSystem
 
-from cobra_drake.model import MODULE_NAMES
+from cobra_drake.robot.model import MODULE_NAMES
 
 N = len(MODULE_NAMES)
 # Layout of the output vector.

@@ -14,7 +14,10 @@ The latch holds from latching to tumbling and while the fins retract.
 
 A LeafSystem cannot switch the plant's weld constraint (that is a parameter of the
 plant's context), so the supervisor publishes `latch_active` and the runner
-(`maneuver.advance`) applies it between simulator steps of `period`.
+(the Maneuver add-on, station/maneuver.py) applies it between the runner's steps of
+`period`. The mode is abstract state (an int), the times and path positions discrete
+state; decisions are an unrestricted update, so they see the state at their own
+instant, as the observers do.
 """
 
 from __future__ import annotations
@@ -23,16 +26,20 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import Value
 from pydrake.systems.framework import LeafSystem
 
-from cobra_drake.config import MANEUVER_COMMANDS, MANEUVER_MODES, ManeuverCommand
-from cobra_drake.errors import ConfigError
-from cobra_drake.systems.posture_trajectory import Move, MoveSequence, PosturePath
+from cobra_drake.config import MANEUVER_MODES, ManeuverCommand
+from cobra_drake.config.schema import check_commands
+from cobra_drake.robot.plant import cobra_parts, latch_frames
+from cobra_drake.robot.posture_trajectory import Move, MoveSequence, PosturePath
 
 OPEN_CHAIN, CURLING, LATCHING, LATCHED, INITIATING, TUMBLING, UNLATCHING = range(7)
 LATCH_HOLDS = (LATCHING, LATCHED, INITIATING, TUMBLING)
 
-# Discrete state layout.
+# The state: the mode (abstract, an int) and a discrete vector of the times and path
+# positions it needs (the decision logic below reads them as one vector x, x[_MODE] the
+# mode, so that `next_state` stays a plain function of x).
 _MODE, _T_ENTRY, _T_CURL, _S_ENTRY, _NEXT, _UNLATCHED = range(6)
 _N_STATE = 6
 
@@ -54,24 +61,6 @@ class ManeuverPlan:
     return_spin: float  # rad/s
 
 
-def check_commands(commands: list[ManeuverCommand]) -> None:
-    """Raises ConfigError unless the commands go curling -> initiating -> unlatching
-    (each at most once, curling first, later ones optional) at non-decreasing times."""
-    previous, t_previous = -1, -math.inf
-    for k, c in enumerate(commands):
-        if c.mode not in MANEUVER_COMMANDS:
-            raise ConfigError(f"maneuver.commands[{k}].mode: '{c.mode}' cannot be commanded "
-                              f"(choose from {', '.join(MANEUVER_COMMANDS)})")
-        order = MANEUVER_COMMANDS.index(c.mode)
-        if order <= previous or (previous < 0 and order != 0):
-            raise ConfigError(f"maneuver.commands[{k}].mode: '{c.mode}' is out of order "
-                              f"(commands go {' -> '.join(MANEUVER_COMMANDS)})")
-        if c.at < t_previous:
-            raise ConfigError(f"maneuver.commands[{k}].at: {c.at} s is before the previous "
-                              f"command's {t_previous} s")
-        previous, t_previous = order, c.at
-
-
 class ModeSupervisor(LeafSystem):
     """Inputs: `plant_state` ([q; v] of the plant). Outputs: `desired_state` ([q; v] of
     the 11 joints, rad and rad/s, into the PID), `mode` (1: the mode index),
@@ -86,8 +75,6 @@ class ModeSupervisor(LeafSystem):
                  rolling_axis_W, period: float):
         super().__init__()
         check_commands(commands)
-        from cobra_drake.plant import cobra_parts, latch_frames
-
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         self._bodies, joints = cobra_parts(plant, instance)
@@ -99,13 +86,15 @@ class ModeSupervisor(LeafSystem):
         self._n = len(joints)
         self._state_in = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
-        self._state = self.DeclareDiscreteState(_N_STATE)
-        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._decide)
+        self._mode = self.DeclareAbstractState(Value[object](OPEN_CHAIN))
+        self._state = self.DeclareDiscreteState(_N_STATE - 1)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._decide)
+        state = {self.xd_ticket(), self.xa_ticket()}
         self.DeclareVectorOutputPort("desired_state", 2 * self._n, self._calc_desired,
-                                     {self.time_ticket(), self.xd_ticket()})
-        self.DeclareVectorOutputPort("mode", 1, self._calc_mode, {self.xd_ticket()})
+                                     {self.time_ticket()} | state)
+        self.DeclareVectorOutputPort("mode", 1, self._calc_mode, state)
         self.DeclareVectorOutputPort("latch_active", 1, self._calc_latch,
-                                     {self.time_ticket(), self.xd_ticket()})
+                                     {self.time_ticket()} | state)
         self.DeclareVectorOutputPort("spin", 1, self._calc_spin, {self.all_input_ports_ticket()})
 
     # ------------------------------------------------------------ measurements
@@ -163,12 +152,21 @@ class ModeSupervisor(LeafSystem):
             return opening.desired(t - p.engagement_time)
         return np.concatenate([q_latched, zeros])  # latched; unlatching, fins retracting
 
+    def state_vector(self, context) -> np.ndarray:
+        """The supervisor's state as one vector (mode first, see _MODE...)."""
+        mode = context.get_abstract_state(self._mode).get_value()
+        return np.concatenate([[mode], context.get_discrete_state(self._state).get_value()])
+
+    def set_state_vector(self, context, x) -> None:
+        """Sets the supervisor's state in `context` from one vector (`state_vector`)."""
+        context.get_mutable_abstract_state(int(self._mode)).set_value(int(x[_MODE]))
+        context.SetDiscreteState(int(self._state), np.asarray(x[1:], dtype=float))
+
     def _calc_desired(self, context, output):
-        x = context.get_discrete_state(self._state).get_value()
-        output.SetFromVector(self.desired(x, context.get_time()))
+        output.SetFromVector(self.desired(self.state_vector(context), context.get_time()))
 
     def _calc_mode(self, context, output):
-        output.SetAtIndex(0, context.get_discrete_state(self._state).get_value()[_MODE])
+        output.SetAtIndex(0, float(context.get_abstract_state(self._mode).get_value()))
 
     def latch_holds(self, x, time: float) -> bool:
         mode = int(x[_MODE])
@@ -176,7 +174,7 @@ class ModeSupervisor(LeafSystem):
             mode == UNLATCHING and time - x[_T_ENTRY] < self._plan.engagement_time)
 
     def _calc_latch(self, context, output):
-        x = context.get_discrete_state(self._state).get_value()
+        x = self.state_vector(context)
         output.SetAtIndex(0, float(self.latch_holds(x, context.get_time())))
 
     def _calc_spin(self, context, output):
@@ -225,12 +223,13 @@ class ModeSupervisor(LeafSystem):
             x[_UNLATCHED] = 1.0
         return x
 
-    def _decide(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).get_value()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(self.next_state(x, context))
+    def _decide(self, context, state):
+        x = self.next_state(self.state_vector(context), context)
+        state.get_mutable_abstract_state(int(self._mode)).set_value(int(x[_MODE]))
+        state.get_mutable_discrete_state(int(self._state)).SetFromVector(x[1:])
 
     def mode_of(self, context) -> int:
-        return int(context.get_discrete_state(self._state).get_value()[_MODE])
+        return int(context.get_abstract_state(self._mode).get_value())
 
 
 def mode_name(index: int) -> str:

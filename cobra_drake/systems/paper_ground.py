@@ -39,9 +39,8 @@ from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_
 from pydrake.systems.framework import LeafSystem
 
-from cobra_drake.geometry import cross
-from cobra_drake.systems.kick import ForceList
-
+from cobra_drake.kinematics import cross, lowest_points
+from cobra_drake.systems.force_sum import ForceList
 
 
 def layout(n: int) -> dict[str, slice]:
@@ -50,39 +49,6 @@ def layout(n: int) -> dict[str, slice]:
     return {"FN": slice(0, n), "FT": slice(n, 2 * n), "FORCE": slice(2 * n, 2 * n + 3),
             "MOMENT": slice(2 * n + 3, 2 * n + 6), "COP": slice(2 * n + 6, 2 * n + 9),
             "SIZE": 2 * n + 9}
-
-
-def lowest_points(R: np.ndarray, p: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
-                  n: np.ndarray) -> np.ndarray:
-    """Lowest points (m, world) toward the plane with unit normal `n` of cylinders with
-    rotations R (k x 3 x 3), centres p (k x 3), axes along each body's z.
-
-    The support point in direction -n: the end of the axis that is lower, then the rim
-    point furthest along -n. A cylinder lying exactly flat touches along a line; then
-    the line's midpoint is taken (within 1e-9 of flat, so that round-off does not pick
-    an end), and one standing on an end face touches with the face's centre."""
-    return support_points(R[:, :, 2], p, lengths, radii, n)
-
-
-def support_points(a: np.ndarray, p: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
-                   n: np.ndarray) -> np.ndarray:
-    """`lowest_points` from the cylinders' unit axes `a` and centres `p` (any leading
-    shape, ... x 3; lengths and radii broadcast against a[..., 0])."""
-    a_n = a @ n
-    a_n = np.where(np.abs(a_n) > 1e-9, a_n, 0.0)
-    radial = n - a_n[..., None] * a
-    norm = np.linalg.norm(radial, axis=-1, keepdims=True)
-    u = np.divide(radial, norm, out=np.zeros_like(radial), where=norm > 1e-12)
-    return p - (0.5 * lengths * np.sign(a_n))[..., None] * a - radii[..., None] * u
-
-
-def cylinder_dimensions(plant, scene_graph, bodies) -> tuple[np.ndarray, np.ndarray]:
-    """(lengths, radii) in m of each body's collision cylinder (its first collision
-    geometry), for `lowest_points`."""
-    inspector = scene_graph.model_inspector()
-    shapes = [inspector.GetShape(plant.GetCollisionGeometriesForBody(b)[0]) for b in bodies]
-    return (np.array([shape.length() for shape in shapes]),
-            np.array([shape.radius() for shape in shapes]))
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -172,7 +138,7 @@ class PaperGround(LeafSystem):
         X = np.array([poses[i].GetAsMatrix34() for i in self._index])
         V = np.array([velocities[i].get_coeffs() for i in self._index])  # [w; v]
         R, p = X[:, :, :3], X[:, :, 3]
-        p_C = lowest_points(R, p, self._lengths, self._radii, self._n)
+        p_C = lowest_points(R[:, :, 2], p, self._lengths, self._radii, self._n)
         height = (p_C - self._o_W) @ self._n
         v_C = V[:, 3:] + cross(V[:, :3], p_C - p)  # of the body point at C
         f_G = ground_law(height, v_C @ self._R_WG, self._params)
@@ -206,26 +172,6 @@ class PaperGround(LeafSystem):
     def _calc_depth(self, context, output):
         _, _, height, _, _ = self._contacts(context)
         output.SetFromVector(np.maximum(-height, 0.0))
-
-
-class ForceListSum(LeafSystem):
-    """Concatenates `n` lists of ExternallyAppliedSpatialForce (inputs `forces_0`, ...;
-    unconnected ones count as empty) into `spatial_forces`: the plant has a single
-    applied-force input."""
-
-    def __init__(self, n: int):
-        super().__init__()
-        self._inputs = [self.DeclareAbstractInputPort(f"forces_{i}", Value[ForceList]())
-                        for i in range(n)]
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](),
-                                       self._calc)
-
-    def _calc(self, context, output):
-        forces = []
-        for port in self._inputs:
-            if port.HasValue(context):
-                forces.extend(port.Eval(context))
-        output.set_value(forces)
 
 
 def ground_spring_energy(depth: np.ndarray, params) -> float:

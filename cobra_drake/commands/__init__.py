@@ -1,1 +1,0 @@
-"""One module per `cobra-drake` subcommand; each has `register(subparsers)`."""

@@ -1,0 +1,596 @@
+"""The scenario schema: typed dataclasses, one per group of fields, each with its own
+`validate(prefix)` that raises ConfigError naming the first impossible field.
+
+Units are SI (m, kg, s, N, rad) unless a field name ends in `_deg`. Loading from YAML
+and `--set` overrides are in `cobra_drake.config.loading`; the mapping onto Drake's own
+config structs is `cobra_drake.config.drake`.
+"""
+
+# No `from __future__ import annotations`: yaml_load_typed reads the real type hints.
+import dataclasses as dc
+import math
+
+from cobra_drake import constants as C
+from cobra_drake.errors import ConfigError
+
+CONTACT_MODELS = ("point", "hydroelastic", "paper")
+SCHEMES = ("discrete", "cenic")
+PULSE_SHAPES = ("half_sine", "constant")
+MODULES = tuple(f"L{j:02d}" for j in range(1, C.N_MODULES + 1))
+
+
+def require(condition: bool, message: str) -> None:
+    """Raises ConfigError(message) unless `condition`."""
+    if not condition:
+        raise ConfigError(message)
+
+
+def finite_fields(obj, prefix: str = "") -> None:
+    """Raises ConfigError for the first NaN or infinite float in a config (recursively)."""
+    for f in dc.fields(obj):
+        value = getattr(obj, f.name)
+        name = f"{prefix}{f.name}"
+        if dc.is_dataclass(value):
+            finite_fields(value, f"{name}.")
+        elif isinstance(value, list):
+            for i, v in enumerate(value):
+                if dc.is_dataclass(v):
+                    finite_fields(v, f"{name}[{i}].")
+                elif isinstance(v, float):
+                    require(math.isfinite(v), f"{name}[{i}]: must be finite, got {v}")
+        elif isinstance(value, float):
+            require(math.isfinite(value), f"{name}: must be finite, got {value}")
+
+
+def check_gain_rate(gain: float, rate: float, prefix: str = "observer.") -> None:
+    """Raises ConfigError unless an observer's gain (1/s) and rate (Hz) are finite and
+    > 0 (the observers' configs and the observer systems themselves)."""
+    for name, value, unit in (("gain", gain, "1/s"), ("rate", rate, "Hz")):
+        require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+                f"{prefix}{name}: must be > 0 {unit} and finite, got {value!r}")
+
+
+def check_pulse(shape: str, direction: list[float], module: str, prefix: str) -> None:
+    """The checks a kick and the topple search's kick share: shape, direction, module."""
+    require(shape in PULSE_SHAPES,
+            f"{prefix}shape: unknown '{shape}' (choose from {', '.join(PULSE_SHAPES)})")
+    require(len(direction) in (0, 3), f"{prefix}direction: expected [] (the loop normal) "
+            f"or 3 world components, got {direction}")
+    if direction:
+        require(any(v != 0 for v in direction), f"{prefix}direction: must not be zero")
+    require(module == "top" or module in MODULES,
+            f"{prefix}module: unknown '{module}' (choose top or L01..L12)")
+
+
+@dc.dataclass
+class ModelConfig:
+    """Geometry, mass and actuation of the 12-module robot (defaults: the paper's)."""
+
+    head_length: float = C.HEAD_LENGTH  # m
+    body_length: float = C.BODY_LENGTH  # m
+    tail_length: float = C.TAIL_LENGTH  # m
+    head_diameter: float = C.HEAD_DIAMETER  # m
+    body_diameter: float = C.BODY_DIAMETER  # m
+    tail_diameter: float = C.TAIL_DIAMETER  # m
+    head_mass: float = C.MODULE_MASS  # kg
+    body_mass: float = C.MODULE_MASS  # kg
+    tail_mass: float = C.MODULE_MASS  # kg
+    # (Ixx, Iyy, Izz) about the module CoM, kg m^2; z is the module's long axis.
+    head_inertia: list[float] = dc.field(default_factory=lambda: list(C.HEAD_INERTIA))
+    body_inertia: list[float] = dc.field(default_factory=lambda: list(C.BODY_INERTIA))
+    tail_inertia: list[float] = dc.field(default_factory=lambda: list(C.TAIL_INERTIA))
+    latch_insertion: float = C.LATCH_INSERTION  # m the head sits inside the tail
+    joint_limit_deg: float = math.degrees(C.JOINT_LIMIT)  # symmetric, deg
+    effort_limit: float = C.ACTUATOR_EFFORT_LIMIT  # N m
+    velocity_limit: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s (not enforced in simulation)
+    joint_damping: float = 0.0  # N m s/rad, viscous friction in each joint
+
+    def validate(self, prefix: str = "model.") -> None:
+        """Raises ConfigError for impossible geometry or mass."""
+        finite_fields(self, prefix)
+        for part in ("head", "body", "tail"):
+            for quantity in ("length", "diameter", "mass"):
+                value = getattr(self, f"{part}_{quantity}")
+                require(value > 0, f"{prefix}{part}_{quantity}: must be > 0, got {value}")
+            inertia = getattr(self, f"{part}_inertia")
+            name = f"{prefix}{part}_inertia"
+            require(len(inertia) == 3,
+                    f"{name}: expected 3 values (Ixx, Iyy, Izz), got {len(inertia)}")
+            require(all(v > 0 for v in inertia), f"{name}: moments must be > 0, got {inertia}")
+            a, b, c = inertia
+            require(a + b >= c and b + c >= a and a + c >= b,
+                    f"{name}: violates the triangle inequality, no rigid body has {inertia}")
+        shortest = min(self.head_length, self.tail_length)
+        require(0 < self.latch_insertion < shortest,
+                f"{prefix}latch_insertion: must be in (0, {shortest}) m, "
+                f"got {self.latch_insertion}")
+        require(self.head_diameter < self.tail_diameter,
+                f"{prefix}head_diameter: the head ({self.head_diameter} m) must fit inside "
+                f"the tail ({self.tail_diameter} m)")
+        require(0 < self.joint_limit_deg <= 180, f"{prefix}joint_limit_deg: must be in "
+                f"(0, 180], got {self.joint_limit_deg}")
+        for name in ("effort_limit", "velocity_limit"):
+            require(getattr(self, name) > 0,
+                    f"{prefix}{name}: must be > 0, got {getattr(self, name)}")
+        require(self.joint_damping >= 0,
+                f"{prefix}joint_damping: must be >= 0, got {self.joint_damping}")
+
+
+@dc.dataclass
+class EnvironmentConfig:
+    """The inclined ground and gravity."""
+
+    slope_deg: float = C.PAPER_SLOPE_DEG  # downhill is +x of the world
+    # m/s^2; YAML and --set also accept the presets "earth" and "moon".
+    gravity: float = C.EARTH_GRAVITY
+
+    def validate(self, prefix: str = "environment.") -> None:
+        finite_fields(self, prefix)
+        require(0 <= self.slope_deg < 90, f"{prefix}slope_deg: must be in [0, 90) deg "
+                f"(downhill is +x), got {self.slope_deg}")
+        require(self.gravity >= 0, f"{prefix}gravity: must be >= 0 m/s^2, got {self.gravity}")
+
+
+GRAVITY_PRESETS = {"earth": C.EARTH_GRAVITY, "moon": C.MOON_GRAVITY}
+
+
+@dc.dataclass
+class PaperGroundConfig:
+    """The paper's ground law (`contact.model: paper`, see systems/paper_ground.py):
+    normal force k1 (depth) - k2 (rate of height), friction with Stribeck factor
+    mu_c - (mu_c - mu_s) exp(-|v|^2 / v_s^2) plus viscous mu_v v, one point per module.
+
+    `preset` fills every field not given: "measured" (these defaults: Drake point
+    contact's stiffness and SAP damping, so the models compare like for like; isotropic
+    friction) or "paper" (the paper's k1 = 100 N/m, k2 = 1e-3 N s/m, transition width
+    1e-4 m and per-axis friction, which let the robot sink tens of centimetres; see
+    README, "The paper's ground model"). The paper gives no friction values or Stribeck
+    velocity: both presets use ours.
+    """
+
+    preset: str = "measured"
+    k1: float = 2.0e5  # N/m, ground stiffness
+    k2: float = 400.0  # N s/m, ground damping (= k1 x SAP's 2 ms relaxation time)
+    mu_s: float = 0.8  # static friction coefficient (the Stribeck curve at rest)
+    mu_c: float = 0.6  # Coulomb (dynamic) friction coefficient
+    mu_v: float = 0.0  # N s/m, viscous friction
+    v_s: float = 0.01  # m/s, Stribeck velocity
+    # m/s, sgn(v) is taken as tanh(v / sign_velocity). 1e-3 lets a module creep
+    # sideways enough that the rolling loop capsizes within 5 s (README); 1e-4 does not.
+    sign_velocity: float = 1.0e-4
+    transition_width: float = 0.0  # m, normal force ramps in over this depth (0: bare law)
+    # "isotropic" (the law on the tangential velocity vector) or "per_axis" (the paper's
+    # equation as printed: separately along ground x and y; a square friction cone).
+    friction_axes: str = "isotropic"
+
+    def validate(self, prefix: str = "contact.paper.") -> None:
+        """Raises ConfigError for impossible parameters of the paper's ground law."""
+        finite_fields(self, prefix)
+        require(self.preset in PAPER_GROUND_PRESETS, f"{prefix}preset: unknown "
+                f"'{self.preset}' (presets: {', '.join(PAPER_GROUND_PRESETS)})")
+        require(self.k1 > 0, f"{prefix}k1: must be > 0 N/m, got {self.k1}")
+        for name in ("k2", "mu_v", "transition_width", "mu_c", "mu_s"):
+            require(getattr(self, name) >= 0,
+                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+        require(self.v_s > 0, f"{prefix}v_s: must be > 0 m/s (the Stribeck velocity), "
+                f"got {self.v_s}")
+        require(self.sign_velocity > 0, f"{prefix}sign_velocity: must be > 0 m/s (an exact "
+                f"sgn has no continuous-time solution at rest), got {self.sign_velocity}")
+        require(self.friction_axes in ("per_axis", "isotropic"), f"{prefix}friction_axes: "
+                f"unknown '{self.friction_axes}' (choose from per_axis, isotropic)")
+
+
+PAPER_GROUND_PRESETS = {
+    "measured": {},  # the dataclass defaults
+    "paper": {"k1": C.PAPER_GROUND_STIFFNESS, "k2": C.PAPER_GROUND_DAMPING,
+              "transition_width": C.PAPER_TRANSITION_WIDTH, "friction_axes": "per_axis"},
+}
+
+
+@dc.dataclass
+class ContactConfig:
+    """Ground contact: which model, and the materials of robot and ground.
+
+    The paper gives no friction coefficients; 0.8/0.6 is our choice (rubbery shell on
+    packed soil). Drake's discrete solvers use only `mu_dynamic`. `model: paper` is the
+    paper's own law (group `paper`), on a continuous plant (`integrator.scheme: cenic`).
+    """
+
+    model: str = "point"  # "point", "hydroelastic" or "paper"
+    mu_static: float = 0.8
+    mu_dynamic: float = 0.6
+    point_stiffness: float = 2.0e5  # N/m, per contact point
+    hunt_crossley_dissipation: float = 5.0  # s/m (TAMSI, CENIC)
+    relaxation_time: float = 2.0e-3  # s (SAP)
+    hydroelastic_modulus: float = 5.0e6  # Pa, of the compliant ground
+    ground_slab_thickness: float = 0.5  # m, depth of the compliant ground layer
+    mesh_resolution_hint: float = 0.02  # m, tessellation of the rigid robot cylinders
+    paper: PaperGroundConfig = dc.field(default_factory=PaperGroundConfig)
+
+    def validate(self, prefix: str = "contact.") -> None:
+        finite_fields(self, prefix)
+        require(self.model in CONTACT_MODELS, f"{prefix}model: unknown '{self.model}' "
+                f"(choose from {', '.join(CONTACT_MODELS)})")
+        require(self.mu_dynamic >= 0,
+                f"{prefix}mu_dynamic: must be >= 0, got {self.mu_dynamic}")
+        require(self.mu_static >= self.mu_dynamic, f"{prefix}mu_static: must be >= "
+                f"mu_dynamic ({self.mu_dynamic}), got {self.mu_static}")
+        for name in ("point_stiffness", "hydroelastic_modulus", "ground_slab_thickness",
+                     "mesh_resolution_hint"):
+            require(getattr(self, name) > 0,
+                    f"{prefix}{name}: must be > 0, got {getattr(self, name)}")
+        for name in ("hunt_crossley_dissipation", "relaxation_time"):
+            require(getattr(self, name) >= 0,
+                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+        self.paper.validate(f"{prefix}paper.")
+
+
+@dc.dataclass
+class IntegratorConfig:
+    """How time advances: a discrete plant (SAP) or a continuous one (CENIC)."""
+
+    scheme: str = "discrete"  # "discrete" or "cenic"
+    time_step: float = 1.0e-3  # s, discrete plant update period
+    discrete_contact_approximation: str = "sap"  # "sap", "similar" or "lagged"
+    accuracy: float = 1.0e-3  # CENIC error-control accuracy
+    max_step: float = 0.01  # s, CENIC's largest step
+
+    def validate(self, prefix: str = "integrator.") -> None:
+        finite_fields(self, prefix)
+        require(self.scheme in SCHEMES, f"{prefix}scheme: unknown '{self.scheme}' "
+                f"(choose from {', '.join(SCHEMES)})")
+        require(self.time_step > 0, f"{prefix}time_step: must be > 0 s, got {self.time_step}")
+        require(self.discrete_contact_approximation in ("sap", "similar", "lagged"),
+                f"{prefix}discrete_contact_approximation: unknown "
+                f"'{self.discrete_contact_approximation}' (choose from sap, similar, lagged)")
+        require(0 < self.accuracy < 1,
+                f"{prefix}accuracy: must be in (0, 1), got {self.accuracy}")
+        require(self.max_step > 0, f"{prefix}max_step: must be > 0 s, got {self.max_step}")
+
+
+@dc.dataclass
+class PostureConfig:
+    """The posture the controller holds: the solved closed hexagon, or given angles."""
+
+    shape: str = "hexagon"  # "hexagon" (solved for closure) or "explicit"
+    yaw_deg: float = math.degrees(C.HEXAGON_YAW_ANGLE)  # target bend of the 6 yaw joints
+    joint_positions_deg: list[float] = dc.field(default_factory=list)  # 11 values, "explicit"
+
+    def validate(self, joint_limit_deg: float, prefix: str = "posture.") -> None:
+        finite_fields(self, prefix)
+        require(self.shape in ("hexagon", "explicit"), f"{prefix}shape: unknown "
+                f"'{self.shape}' (choose from hexagon, explicit)")
+        if self.shape == "explicit":
+            require(len(self.joint_positions_deg) == C.N_JOINTS,
+                    f"{prefix}joint_positions_deg: expected {C.N_JOINTS} values, "
+                    f"got {len(self.joint_positions_deg)}")
+        for k, q in enumerate(self.joint_positions_deg):
+            require(abs(q) <= joint_limit_deg, f"{prefix}joint_positions_deg[{k}]: {q} deg "
+                    f"is outside the joint limit +-{joint_limit_deg} deg")
+        require(0 < self.yaw_deg <= joint_limit_deg, f"{prefix}yaw_deg: must be in "
+                f"(0, {joint_limit_deg}] deg, got {self.yaw_deg}")
+
+
+@dc.dataclass
+class ControllerConfig:
+    """PID posture controller on all 11 joints (Drake's PidController)."""
+
+    kp: float = 60.0  # N m/rad
+    ki: float = 0.0  # N m/(rad s)
+    kd: float = 1.5  # N m s/rad
+
+    def validate(self, prefix: str = "controller.") -> None:
+        finite_fields(self, prefix)
+        for name in ("kp", "ki", "kd"):
+            require(getattr(self, name) >= 0,
+                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+
+
+@dc.dataclass
+class InitialConfig:
+    """Initial pose and motion of the latched loop, standing upright on the slope."""
+
+    resting_side: int = 3  # which hexagon side (1..6) lies on the ground; 3 is (L6, L7)
+    spin_rate: float = 4.0  # rad/s about the loop normal, positive rolls downhill
+    rolling: bool = True  # CoM velocity of rolling without slip about the contact side
+    heading_deg: float = 0.0  # loop plane's angle from the downhill direction
+    lateral_tilt_deg: float = 0.0  # initial lean of the loop plane from upright
+    gap: float = 1.0e-4  # m between the lowest point and the ground at t = 0
+    # The head-tail latch at t = 0; false opens it (the open chain the joint-space
+    # observer is meant for, the posture controller still holding the hexagon's angles).
+    latched: bool = True
+
+    def validate(self, prefix: str = "initial.") -> None:
+        finite_fields(self, prefix)
+        require(1 <= self.resting_side <= 6,
+                f"{prefix}resting_side: must be 1..6, got {self.resting_side}")
+        require(abs(self.lateral_tilt_deg) < 90, f"{prefix}lateral_tilt_deg: must be in "
+                f"(-90, 90) deg, got {self.lateral_tilt_deg}")
+        require(self.gap >= 0, f"{prefix}gap: must be >= 0 m, got {self.gap}")
+
+
+@dc.dataclass
+class KickConfig:
+    """A force pulse on one module. Direction "lateral" is the loop normal at the
+    moment of the kick; otherwise three world components."""
+
+    start: float = 1.0  # s
+    duration: float = 0.05  # s
+    magnitude: float = 0.0  # N, peak
+    shape: str = "half_sine"  # "half_sine" or "constant"
+    direction: list[float] = dc.field(default_factory=list)  # [] means lateral
+    module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
+
+    def validate(self, prefix: str = "kicks[0].") -> None:
+        finite_fields(self, prefix)
+        require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
+        require(self.duration > 0, f"{prefix}duration: must be > 0 s, got {self.duration}")
+        require(self.magnitude >= 0, f"{prefix}magnitude: must be >= 0 N (set the sign "
+                f"with direction), got {self.magnitude}")
+        check_pulse(self.shape, self.direction, self.module, prefix)
+
+
+@dc.dataclass
+class LimitsConfig:
+    """When a run counts as diverged (it then stops; logs up to then are kept)."""
+
+    max_penetration: float = 0.05  # m a module's shell may sink into the ground
+    max_speed: float = 100.0  # m/s or rad/s of any generalized velocity
+
+    def validate(self, prefix: str = "limits.") -> None:
+        finite_fields(self, prefix)
+        for name, unit in (("max_penetration", "m"), ("max_speed", "m/s or rad/s")):
+            require(getattr(self, name) > 0,
+                    f"{prefix}{name}: must be > 0 {unit}, got {getattr(self, name)}")
+
+
+@dc.dataclass
+class OutputConfig:
+    """What a run records."""
+
+    topple_tilt_deg: float = 60.0  # loop plane's tilt from upright that counts as toppled
+    log_period: float = 1.0e-3  # s between rows of timeseries.csv
+    recording: bool = True  # Meshcat recording.html
+    recording_fps: float = 30.0  # frames per second of the recording
+    figures: bool = True
+
+    def validate(self, prefix: str = "output.") -> None:
+        finite_fields(self, prefix)
+        require(0 < self.topple_tilt_deg < 90, f"{prefix}topple_tilt_deg: must be in "
+                f"(0, 90) deg, got {self.topple_tilt_deg}")
+        require(self.log_period > 0, f"{prefix}log_period: must be > 0 s, got {self.log_period}")
+        require(self.recording_fps > 0,
+                f"{prefix}recording_fps: must be > 0, got {self.recording_fps}")
+
+
+@dc.dataclass
+class ObserverConfig:
+    """Momentum observers of the contact (systems/observers.py; README, "Contact
+    estimation"): a centroidal one (contact wrench, centre of pressure, contacting
+    module; works latched) and a joint-space one (generalised forces, open chain)."""
+
+    enabled: bool = True  # add the observers and their log columns
+    generalized: bool = True  # also the joint-space (De Luca) observer
+    gain: float = 3000.0  # 1/s, K_O: the residual's bandwidth (first-order filter)
+    # On a discrete plant the observers update once per plant step (their exact
+    # discrete form) unless match_plant_step is false; `rate` applies otherwise.
+    match_plant_step: bool = True
+    rate: float = 1000.0  # Hz, update rate; on a discrete plant 1/rate must be whole steps
+    noise_position: float = 0.0  # std of noise on each position the observers see, rad or m
+    noise_velocity: float = 0.0  # std of noise on each velocity, rad/s or m/s
+    seed: int = 0  # of that noise
+    told_kicks: bool = True  # the configured kicks are known to the centroidal observer
+    contact_threshold: float = 2.0  # N of normal force that counts as contact
+
+    def validate(self, integrator: IntegratorConfig, prefix: str = "observer.") -> None:
+        """Raises ConfigError for an impossible observer setting."""
+        finite_fields(self, prefix)
+        check_gain_rate(self.gain, self.rate, prefix)
+        for name in ("noise_position", "noise_velocity"):
+            require(getattr(self, name) >= 0,
+                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+        require(self.seed >= 0, f"{prefix}seed: must be >= 0, got {self.seed}")
+        require(self.contact_threshold > 0, f"{prefix}contact_threshold: must be > 0 N, "
+                f"got {self.contact_threshold}")
+        if integrator.scheme == "discrete" and not self.match_plant_step:
+            # The discrete plant's state changes only at its steps: a period that is not
+            # a whole number of steps would see momentum jumps at irregular intervals.
+            steps = 1.0 / (self.rate * integrator.time_step)
+            require(round(steps) >= 1 and abs(steps - round(steps)) < 1e-6,
+                    f"{prefix}rate: the period 1/rate = {1.0 / self.rate:.6g} s must be a "
+                    f"whole number of integrator.time_step = {integrator.time_step} s")
+
+    def update_rate(self, integrator: IntegratorConfig) -> float:
+        """Hz at which the observers update: once per plant step on a discrete plant
+        (`match_plant_step`, the exact discrete form), else `rate`."""
+        if integrator.scheme == "discrete" and self.match_plant_step:
+            return 1.0 / integrator.time_step
+        return self.rate
+
+
+# --- From snake to wheel (cobra_drake/maneuver.py; README, "From snake to wheel") ---
+
+MANEUVER_MODES = ("open_chain", "curling", "latching", "latched", "initiating",
+                  "tumbling", "unlatching")
+# The modes a command starts, in the only order they can come; the others the
+# supervisor enters by itself (latching, latched, tumbling) or after unlatching.
+MANEUVER_COMMANDS = ("curling", "initiating", "unlatching")
+
+
+@dc.dataclass
+class ManeuverCommand:
+    """Start `mode` at `at` s, or as soon after as the supervisor is in a mode it can
+    come from (initiating and unlatching wait for the latch)."""
+
+    mode: str = "curling"
+    at: float = 0.0  # s
+
+
+@dc.dataclass
+class ManeuverConfig:
+    """The robot starts as an open chain lying on its side on the slope (head uphill),
+    curls into the hexagon, latches, shifts its CoM downhill to start the tumble, and
+    unlatches on command. A mode supervisor (systems/mode_supervisor.py) drives the
+    posture controller's set-points and the latch."""
+
+    enabled: bool = False  # off: the latched loop of `initial`, a constant posture
+    commands: list[ManeuverCommand] = dc.field(default_factory=lambda: [
+        ManeuverCommand("curling", 0.3), ManeuverCommand("initiating", 0.3)])
+    period: float = 0.01  # s between the supervisor's decisions (and latch switching)
+    # Curl: fold the outer yaw joints (J01, J03, J09, J11) first, so that the bottom
+    # joints (J05, J07) then lift a compact half; then lift to the approach posture with
+    # the plug `approach_offset` outside the socket on its axis; then insert.
+    fold_deg: float = 80.0  # bend of the outer yaw joints after the fold
+    fold_duration: float = 1.0  # s
+    lift_duration: float = 2.0  # s
+    approach_offset: float = 0.08  # m, > latch_insertion: the head's tip is outside
+    insert_duration: float = 0.6  # s
+    # Latch: the fins engage only with the plug within these of the socket pose.
+    latch_tolerance: float = 0.01  # m, plug position in the socket frame
+    latch_angle_tolerance_deg: float = 5.0  # deg, plug axis-angle from the socket's
+    engagement_time: float = 0.3  # s the fins take to unfold (and to retract)
+    # Starting the tumble: lean the loop downhill (a centrally symmetric hexagon with
+    # the joints at the downhill contact vertex, J07, and its opposite, J01, bent
+    # `shift_vertex_deg`, and J05, J11 bent `shift_opposite_deg`; J03, J09 close it),
+    # then back to the hexagon once the spin passes `return_spin`.
+    shift_vertex_deg: float = 30.0  # deg (hexagon: 60)
+    shift_opposite_deg: float = 85.0  # deg (hexagon: 60)
+    shift_duration: float = 0.6  # s
+    return_spin: float = 1.0  # rad/s, rolling downhill
+    return_duration: float = 0.3  # s
+    # Unlatch: the fins retract (`engagement_time`), then the loop opens to
+    # `open_yaw_deg` on every yaw joint.
+    open_yaw_deg: float = 40.0  # deg
+    open_duration: float = 1.0  # s
+
+    def validate(self, joint_limit_deg: float, prefix: str = "maneuver.") -> None:
+        """Raises ConfigError for a bad manoeuvre: tolerances, durations, set-points
+        beyond the joint limit, commands out of order."""
+        finite_fields(self, prefix)
+        for name in ("latch_tolerance", "latch_angle_tolerance_deg", "period",
+                     "fold_duration", "lift_duration", "insert_duration", "engagement_time",
+                     "shift_duration", "return_duration", "open_duration", "approach_offset"):
+            value = getattr(self, name)
+            require(value > 0, f"{prefix}{name}: must be > 0, got {value}")
+        require(self.latch_angle_tolerance_deg < 90, f"{prefix}latch_angle_tolerance_deg: "
+                f"must be < 90 deg, got {self.latch_angle_tolerance_deg}")
+        require(self.return_spin > 0,
+                f"{prefix}return_spin: must be > 0 rad/s, got {self.return_spin}")
+        for name in ("fold_deg", "shift_vertex_deg", "shift_opposite_deg", "open_yaw_deg"):
+            value = getattr(self, name)
+            require(abs(value) <= joint_limit_deg, f"{prefix}{name}: set-point {value} deg "
+                    f"is outside the joint limit +-{joint_limit_deg} deg")
+        check_commands(self.commands, f"{prefix}commands")
+
+
+def check_commands(commands: list[ManeuverCommand], prefix: str = "maneuver.commands") -> None:
+    """Raises ConfigError unless the commands go curling -> initiating -> unlatching
+    (each at most once, curling first, later ones optional) at non-decreasing times."""
+    previous, t_previous = None, -math.inf
+    for k, command in enumerate(commands):
+        name = f"{prefix}[{k}]"
+        require(command.mode in MANEUVER_MODES, f"{name}.mode: unknown '{command.mode}' "
+                f"(choose from {', '.join(MANEUVER_COMMANDS)})")
+        require(command.mode in MANEUVER_COMMANDS, f"{name}.mode: '{command.mode}' is "
+                f"entered by the supervisor, not commanded (command "
+                f"{', '.join(MANEUVER_COMMANDS)})")
+        order = MANEUVER_COMMANDS.index(command.mode)
+        expected = MANEUVER_COMMANDS.index(previous) + 1 if previous else 0
+        require(order >= expected and (previous or order == 0),
+                f"{name}.mode: '{command.mode}' is out of order (after "
+                f"{repr(previous) if previous else 'the start'} the commands go "
+                f"{' -> '.join(MANEUVER_COMMANDS)}, each at most once, curling first)")
+        require(command.at >= t_previous, f"{name}.at: {command.at} s is before the "
+                f"previous command's {t_previous} s")
+        previous, t_previous = command.mode, command.at
+
+
+@dc.dataclass
+class ToppleConfig:
+    """The kick and the topple criterion of a threshold search (`cobra-drake topple`,
+    cobra_drake/studies/topple.py). A plain run ignores this group; a search runs to
+    `kick_time + horizon` with this one kick instead of the scenario's `kicks`."""
+
+    kick_time: float = 1.0  # s of tumbling before the kick starts
+    duration: float = 0.05  # s, length of the pulse
+    shape: str = "half_sine"  # "half_sine" or "constant"
+    direction: list[float] = dc.field(default_factory=list)  # [] = loop normal at the kick
+    module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
+    # s after the kick's start within which the tilt must pass tilt_deg (README, "Topple
+    # thresholds": why the horizon is finite).
+    horizon: float = 1.5
+    tilt_deg: float = 60.0  # loop plane's tilt from upright that counts as toppled
+    rel_tol: float = 0.02  # bisection stops when (upper - lower) <= rel_tol * upper
+    initial_force: float = 20.0  # N, peak magnitude of the first probe
+    bracket_factor: float = 2.0  # the bracket grows (or shrinks) by this factor a probe
+    max_force: float = 5000.0  # N; no topple up to here is reported as no threshold
+    min_force: float = 0.05  # N; below this the search tries a zero kick
+    check_period: float = 2.0e-3  # s between tilt checks while simulating
+
+    def validate(self, prefix: str = "topple.") -> None:
+        finite_fields(self, prefix)
+        require(self.kick_time > 0, f"{prefix}kick_time: must be > 0 s, got {self.kick_time}")
+        require(self.duration > 0, f"{prefix}duration: must be > 0 s, got {self.duration}")
+        check_pulse(self.shape, self.direction, self.module, prefix)
+        require(self.horizon >= self.duration, f"{prefix}horizon: must be >= the pulse "
+                f"duration ({self.duration} s), got {self.horizon}")
+        require(0 < self.tilt_deg < 90,
+                f"{prefix}tilt_deg: must be in (0, 90) deg, got {self.tilt_deg}")
+        require(0 < self.rel_tol < 1, f"{prefix}rel_tol: must be in (0, 1), got {self.rel_tol}")
+        require(self.initial_force > 0,
+                f"{prefix}initial_force: must be > 0 N, got {self.initial_force}")
+        require(self.bracket_factor > 1,
+                f"{prefix}bracket_factor: must be > 1, got {self.bracket_factor}")
+        require(self.max_force >= self.initial_force, f"{prefix}max_force: must be >= "
+                f"initial_force ({self.initial_force} N), got {self.max_force}")
+        require(0 < self.min_force < self.initial_force, f"{prefix}min_force: must be in "
+                f"(0, initial_force = {self.initial_force}) N, got {self.min_force}")
+        require(self.check_period > 0,
+                f"{prefix}check_period: must be > 0 s, got {self.check_period}")
+
+
+
+@dc.dataclass
+class ScenarioConfig:
+    """A whole tumbling scenario: robot, ground, control, start, kicks and outputs."""
+
+    name: str = "scenario"
+    duration: float = 10.0  # s of simulated time
+    model: ModelConfig = dc.field(default_factory=ModelConfig)
+    environment: EnvironmentConfig = dc.field(default_factory=EnvironmentConfig)
+    contact: ContactConfig = dc.field(default_factory=ContactConfig)
+    integrator: IntegratorConfig = dc.field(default_factory=IntegratorConfig)
+    posture: PostureConfig = dc.field(default_factory=PostureConfig)
+    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    initial: InitialConfig = dc.field(default_factory=InitialConfig)
+    kicks: list[KickConfig] = dc.field(default_factory=list)
+    limits: LimitsConfig = dc.field(default_factory=LimitsConfig)
+    output: OutputConfig = dc.field(default_factory=OutputConfig)
+    observer: ObserverConfig = dc.field(default_factory=ObserverConfig)
+    maneuver: ManeuverConfig = dc.field(default_factory=ManeuverConfig)
+    topple: ToppleConfig = dc.field(default_factory=ToppleConfig)
+
+    def validate(self) -> None:
+        """Raises ConfigError naming the first field whose value is impossible."""
+        require(math.isfinite(self.duration) and self.duration > 0,
+                f"duration: must be > 0 s, got {self.duration}")
+        self.model.validate()
+        self.environment.validate()
+        self.contact.validate()
+        self.integrator.validate()
+        # Drake 1.58 rejects constraints (the latch's weld) on a continuous plant under
+        # every integrator but CENIC; a discrete plant would apply the law once per step.
+        require(self.contact.model != "paper" or self.integrator.scheme == "cenic",
+                "contact.model: 'paper' runs on a continuous plant with error-controlled "
+                "integration; set integrator.scheme: cenic (the only Drake 1.58 integrator "
+                "that accepts the latch's weld constraint on a continuous plant)")
+        self.posture.validate(self.model.joint_limit_deg)
+        self.controller.validate()
+        self.initial.validate()
+        for j, kick in enumerate(self.kicks):
+            kick.validate(f"kicks[{j}].")
+        self.limits.validate()
+        self.output.validate()
+        self.observer.validate(self.integrator)
+        self.maneuver.validate(self.model.joint_limit_deg)
+        self.topple.validate()
