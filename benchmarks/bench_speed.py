@@ -10,19 +10,14 @@ import statistics
 import time
 
 import numpy as np
-from pydrake.multibody.plant import AddMultibodyPlant
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Saturation
 
 from convergence import paper_config
-from cobra_drake.station.station import (
-    build_tumbling_parts,
-    plant_config,
-    posture_controller,
-    set_initial_state,
-)
-from cobra_drake.robot.plant import add_cobra, add_ground, add_latch, cobra_parts, configure_robot_geometry
-from cobra_drake.run.runner import make_simulator, run_scenario
+from cobra_drake.config.drake import plant_config
+from cobra_drake.robot.plant import add_ground_collision, make_plant
+from cobra_drake.run.runner import Run, make_simulator, run_scenario
+from cobra_drake.station.station import posture_controller
 
 
 def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> float:
@@ -31,24 +26,20 @@ def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> flo
     `latch=False` leaves out the weld, `ground=False` the ground and gravity (the loop
     then spins in free space holding its posture): what the plant's parts cost."""
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(plant_config(config), builder)
-    instance = add_cobra(plant, config.model)
-    if ground:
-        add_ground(plant, config.environment, config.contact)
-    else:
-        plant.mutable_gravity_field().set_gravity_vector([0.0, 0.0, 0.0])
-    if latch:
-        add_latch(plant, instance)
-    configure_robot_geometry(plant, scene_graph, instance, config.contact)
-    plant.Finalize()
-    _, joints = cobra_parts(plant, instance)
-    parts = build_tumbling_parts(config)  # for the posture and the initial state
-    context = parts.plant.CreateDefaultContext()
-    set_initial_state(config, parts, context)
-    x0 = parts.plant.GetPositionsAndVelocities(context)
+    add_geometry = []
+    if ground and config.contact.model != "paper":  # the paper's law has no collision geometry
+        add_geometry.append(lambda r: add_ground_collision(r.plant, r.X_WG, config.contact))
+    robot = make_plant(config.model, builder=builder, config=plant_config(config),
+                       environment=config.environment if ground else None,
+                       contact=config.contact, latched=latch, add_geometry=add_geometry)
+    plant = robot.plant
+    _, joints = robot.parts()
+    ref = Run(config, record=False)  # for the posture and the initial state
+    x0 = ref.station.plant.GetPositionsAndVelocities(ref.station.plant.GetMyContextFromRoot(ref.root))
+    q_posture = ref.station.posture.q
     n = len(joints)
     idx = [j.index() for j in joints]
-    source = builder.AddSystem(ConstantVectorSource(np.concatenate([parts.posture.q, np.zeros(n)])))
+    source = builder.AddSystem(ConstantVectorSource(np.concatenate([q_posture, np.zeros(n)])))
     pid = builder.AddSystem(posture_controller(plant.MakeStateSelectorMatrix(idx),
                                                plant.MakeActuatorSelectorMatrix(idx),
                                                config.controller, n))

@@ -14,24 +14,23 @@ import numpy as np
 
 from convergence import windowed_peak
 from cobra_drake.config import ScenarioConfig
-from cobra_drake.station.station import build_tumbling_parts, set_initial_state
 from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES
 from cobra_drake.robot.model_mjcf import generate_mjcf
-from cobra_drake.robot.plant import cobra_parts
+from cobra_drake.run.runner import Run
 from cobra_drake.kinematics import loop_normal
 
 
 def drake_initial_state(config: ScenarioConfig):
     """(X_WB of L01, V_WB of L01, joint angles by name, posture set-points) from the
     workbench's own initial state."""
-    parts = build_tumbling_parts(config)
-    context = parts.plant.CreateDefaultContext()
-    set_initial_state(config, parts, context)
-    bodies, joints = cobra_parts(parts.plant, parts.instance)
-    X = parts.plant.EvalBodyPoseInWorld(context, bodies[0])
-    V = parts.plant.EvalBodySpatialVelocityInWorld(context, bodies[0])
-    angles = {j.name(): j.get_angle(context) for j in joints}
-    return X, V, angles, np.asarray(parts.posture.q)
+    run = Run(config, record=False)
+    station = run.station
+    context = station.plant.GetMyContextFromRoot(run.root)
+    X = station.plant.EvalBodyPoseInWorld(context, station.bodies[0])
+    V = station.plant.EvalBodySpatialVelocityInWorld(context, station.bodies[0])
+    angles = {j.name(): j.get_angle(context) for j in station.joints}
+    return X, V, angles, np.asarray(station.posture.q)
+
 
 
 def simulate_mujoco(config: ScenarioConfig, timestep: float, sample_period: float = 1e-3) -> dict:
