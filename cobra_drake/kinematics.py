@@ -18,15 +18,21 @@ def cross(a, b) -> np.ndarray:
     """a x b for 3-vectors, or row by row for (n, 3) arrays."""
     a, b = np.asarray(a), np.asarray(b)
     if a.ndim == 1 and b.ndim == 1:
-        return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                         a[0] * b[1] - a[1] * b[0]])
+        return np.array(
+            [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+        )
     a, b = np.broadcast_arrays(np.atleast_2d(a), np.atleast_2d(b))
-    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
-                            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
-                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+    return np.column_stack(
+        [
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ]
+    )
 
 
 # ---------------------------------------------------------------- the loop's plane
+
 
 def loop_normal(positions: np.ndarray) -> np.ndarray:
     """Unit normal of the loop through the points (rows of `positions`, in order round
@@ -34,9 +40,13 @@ def loop_normal(positions: np.ndarray) -> np.ndarray:
     (0, 1, 0) for a degenerate loop."""
     d = positions - positions.mean(axis=0)
     nxt = np.concatenate([d[1:], d[:1]])
-    n = np.array([(d[:, 1] * nxt[:, 2] - d[:, 2] * nxt[:, 1]).sum(),
-                  (d[:, 2] * nxt[:, 0] - d[:, 0] * nxt[:, 2]).sum(),
-                  (d[:, 0] * nxt[:, 1] - d[:, 1] * nxt[:, 0]).sum()])
+    n = np.array(
+        [
+            (d[:, 1] * nxt[:, 2] - d[:, 2] * nxt[:, 1]).sum(),
+            (d[:, 2] * nxt[:, 0] - d[:, 0] * nxt[:, 2]).sum(),
+            (d[:, 0] * nxt[:, 1] - d[:, 1] * nxt[:, 0]).sum(),
+        ]
+    )
     norm = math.sqrt(n @ n)
     return n / norm if norm > 0 else np.array([0.0, 1.0, 0.0])
 
@@ -70,8 +80,9 @@ def spin(normals: np.ndarray, mean_omegas: np.ndarray, axis: np.ndarray) -> np.n
     return sign * np.einsum("...i,...i->...", mean_omegas, normals)
 
 
-def tilt_and_spin(positions: np.ndarray, omegas: np.ndarray, n_ground: np.ndarray,
-                  axis: np.ndarray) -> tuple[float, float]:
+def tilt_and_spin(
+    positions: np.ndarray, omegas: np.ndarray, n_ground: np.ndarray, axis: np.ndarray
+) -> tuple[float, float]:
     """(tilt deg, spin rad/s) of one sample: module centres and angular velocities
     (12, 3)."""
     normal = loop_normal(positions)
@@ -82,8 +93,10 @@ def tilt_and_spin(positions: np.ndarray, omegas: np.ndarray, n_ground: np.ndarra
 
 # ---------------------------------------------------------------- modules and the ground
 
-def lowest_points(axes: np.ndarray, centres: np.ndarray, lengths: np.ndarray,
-                  radii: np.ndarray, n: np.ndarray) -> np.ndarray:
+
+def lowest_points(
+    axes: np.ndarray, centres: np.ndarray, lengths: np.ndarray, radii: np.ndarray, n: np.ndarray
+) -> np.ndarray:
     """Lowest points (m, world) toward the plane with unit normal `n` of cylinders with
     unit axes `axes` and centres `centres` (any leading shape, ... x 3; lengths and
     radii broadcast against axes[..., 0]).
@@ -100,8 +113,14 @@ def lowest_points(axes: np.ndarray, centres: np.ndarray, lengths: np.ndarray,
     return centres - (0.5 * lengths * np.sign(a_n))[..., None] * axes - radii[..., None] * u
 
 
-def depths(axes: np.ndarray, centres: np.ndarray, lengths: np.ndarray, radii: np.ndarray,
-           n: np.ndarray, origin: np.ndarray) -> np.ndarray:
+def depths(
+    axes: np.ndarray,
+    centres: np.ndarray,
+    lengths: np.ndarray,
+    radii: np.ndarray,
+    n: np.ndarray,
+    origin: np.ndarray,
+) -> np.ndarray:
     """Depth (m, >= 0) of each cylinder's lowest point below the plane through `origin`
     with normal `n` (the shapes of `lowest_points`, less the last axis)."""
     return np.maximum(-((lowest_points(axes, centres, lengths, radii, n) - origin) @ n), 0.0)

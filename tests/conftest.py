@@ -1,11 +1,11 @@
 """Shared fixtures. Simulations here are short: slow studies are marked `slow`."""
 
 import os
+from pathlib import Path
 
 import pytest
 
 from cobra_drake.config import ScenarioConfig, load_scenario
-from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

@@ -1,9 +1,9 @@
 """Each benchmark runs on tiny settings so it cannot rot. Times are not asserted."""
 
 import importlib.util
+from pathlib import Path
 
 import pytest
-from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 

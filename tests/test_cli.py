@@ -6,18 +6,16 @@ import sys
 
 import pandas as pd
 import pytest
+from conftest import SCENARIOS
 
 from cobra_drake.config import load_scenario
 from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES, generate_sdf
-
-from conftest import SCENARIOS
 
 CLI = [sys.executable, "-m", "cobra_drake.cli.main"]
 
 
 def cli(*args, check=True):
-    result = subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True,
-                            timeout=600)
+    result = subprocess.run([*CLI, *map(str, args)], capture_output=True, text=True, timeout=600)
     if check:
         assert result.returncode == 0, result.stderr
     return result
@@ -40,15 +38,30 @@ def test_simulate_writes_every_output(tmp_path):
     out = tmp_path / "run"
     cli("simulate", SCENARIOS / "paper_tumble.yaml", "--out", out, "--set", "duration=0.4")
     df = pd.read_csv(out / "timeseries.csv")
-    expected = (["t"] + [f"q_{j}" for j in JOINT_NAMES] + [f"tau_{j}" for j in JOINT_NAMES]
-                + [f"fn_{m}" for m in MODULE_NAMES] + [f"ft_{m}" for m in MODULE_NAMES]
-                + ["com_x", "sigma_x", "tilt_deg", "spin", "downhill", "latch_error"])
+    expected = (
+        ["t"]
+        + [f"q_{j}" for j in JOINT_NAMES]
+        + [f"tau_{j}" for j in JOINT_NAMES]
+        + [f"fn_{m}" for m in MODULE_NAMES]
+        + [f"ft_{m}" for m in MODULE_NAMES]
+        + ["com_x", "sigma_x", "tilt_deg", "spin", "downhill", "latch_error"]
+    )
     assert set(expected) <= set(df.columns)
     assert df["t"].iloc[-1] == pytest.approx(0.4)
     summary = json.loads((out / "summary.json").read_text())
-    for key in ("simulated_time", "wall_time", "realtime_factor", "downhill_distance",
-                "mean_speed", "mean_spin_rate", "max_tilt_deg", "toppled",
-                "max_latch_error", "contact_model", "integrator"):
+    for key in (
+        "simulated_time",
+        "wall_time",
+        "realtime_factor",
+        "downhill_distance",
+        "mean_speed",
+        "mean_spin_rate",
+        "max_tilt_deg",
+        "toppled",
+        "max_latch_error",
+        "contact_model",
+        "integrator",
+    ):
         assert key in summary
     assert summary["downhill_distance"] == pytest.approx(df["downhill"].iloc[-1])
     html = (out / "recording.html").read_text()
@@ -60,16 +73,18 @@ def test_simulate_writes_every_output(tmp_path):
     assert again == load_scenario(SCENARIOS / "paper_tumble.yaml", ["duration=0.4"])
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--set", "contact.mu_dynamc=0.5"], "unknown field 'contact.mu_dynamc'"),
-    (["--set", "model.body_mass=-1"], "model.body_mass: must be > 0"),
-    (["--set", "environment.slope_deg=95"], "environment.slope_deg"),
-    (["--set", "contact.model=jelly"], "contact.model: unknown 'jelly'"),
-    (["--set", "initial.spin_rate=nan"], "initial.spin_rate: must be a finite number"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--set", "contact.mu_dynamc=0.5"], "unknown field 'contact.mu_dynamc'"),
+        (["--set", "model.body_mass=-1"], "model.body_mass: must be > 0"),
+        (["--set", "environment.slope_deg=95"], "environment.slope_deg"),
+        (["--set", "contact.model=jelly"], "contact.model: unknown 'jelly'"),
+        (["--set", "initial.spin_rate=nan"], "initial.spin_rate: must be a finite number"),
+    ],
+)
 def test_bad_input_is_one_line_without_traceback(tmp_path, args, message):
-    result = cli("simulate", SCENARIOS / "paper_tumble.yaml", "--out", tmp_path, *args,
-                 check=False)
+    result = cli("simulate", SCENARIOS / "paper_tumble.yaml", "--out", tmp_path, *args, check=False)
     assert result.returncode == 2
     assert message in result.stderr
     assert "Traceback" not in result.stderr
@@ -77,9 +92,18 @@ def test_bad_input_is_one_line_without_traceback(tmp_path, args, message):
 
 
 def test_diverged_run_keeps_its_logs(tmp_path):
-    result = cli("simulate", SCENARIOS / "paper_tumble.yaml", "--out", tmp_path,
-                 "--set", "duration=2", "--set", "contact.point_stiffness=5",
-                 "--no-recording", check=False)
+    result = cli(
+        "simulate",
+        SCENARIOS / "paper_tumble.yaml",
+        "--out",
+        tmp_path,
+        "--set",
+        "duration=2",
+        "--set",
+        "contact.point_stiffness=5",
+        "--no-recording",
+        check=False,
+    )
     assert result.returncode == 3
     assert "diverged" in result.stderr and "penetration" in result.stderr
     assert "Traceback" not in result.stderr
@@ -92,9 +116,21 @@ def test_interrupted_run_keeps_its_logs(tmp_path):
     import signal
     import time
 
-    proc = subprocess.Popen([*CLI, "simulate", str(SCENARIOS / "paper_tumble.yaml"), "--out",
-                             str(tmp_path), "--no-recording", "--set", "duration=60"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            *CLI,
+            "simulate",
+            str(SCENARIOS / "paper_tumble.yaml"),
+            "--out",
+            str(tmp_path),
+            "--no-recording",
+            "--set",
+            "duration=60",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     assert "simulating" in proc.stdout.readline()
     time.sleep(4.0)  # well into the simulation
     proc.send_signal(signal.SIGINT)

@@ -11,6 +11,7 @@ of the others (README, "The paper's ground model", has the 10 s numbers).
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -19,7 +20,6 @@ import pytest
 from cobra_drake.cli.main import main
 from cobra_drake.config import ModelConfig
 from cobra_drake.robot.model import total_mass
-from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,9 +29,19 @@ SCENARIOS = REPO_ROOT / "scenarios"
 @pytest.fixture(scope="module")
 def comparison_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("compare")
-    code = main(["compare-contact", str(SCENARIOS / "paper_tumble.yaml"), "--out", str(out),
-                 "--set", "duration=1.0", "--set", "output.log_period=0.0005",
-                 "--no-recording"])
+    code = main(
+        [
+            "compare-contact",
+            str(SCENARIOS / "paper_tumble.yaml"),
+            "--out",
+            str(out),
+            "--set",
+            "duration=1.0",
+            "--set",
+            "output.log_period=0.0005",
+            "--no-recording",
+        ]
+    )
     assert code == 0
     return out
 
@@ -39,8 +49,16 @@ def comparison_dir(tmp_path_factory):
 def test_compare_contact_writes_the_table_figures_and_runs(comparison_dir):
     table = pd.read_csv(comparison_dir / "comparison.csv")
     assert list(table["model"]) == ["point", "hydroelastic", "paper"]
-    for column in ("downhill_distance", "mean_speed", "mean_spin_rate", "peak_fn_L10",
-                   "mean_fn_L10", "mean_contact_duration", "max_penetration", "wall_time"):
+    for column in (
+        "downhill_distance",
+        "mean_speed",
+        "mean_spin_rate",
+        "peak_fn_L10",
+        "mean_fn_L10",
+        "mean_contact_duration",
+        "max_penetration",
+        "wall_time",
+    ):
         assert table[column].notna().all(), column
     assert not table["diverged"].any()
     assert (comparison_dir / "figures" / "compare_J10_L10.png").stat().st_size > 10_000
@@ -52,7 +70,9 @@ def test_compare_contact_writes_the_table_figures_and_runs(comparison_dir):
         summary = json.loads((comparison_dir / model / "summary.json").read_text())
         assert summary["contact_model"] == model
         assert (comparison_dir / model / "timeseries.csv").is_file()
-        assert (comparison_dir / model / "figures" / "torque_and_ground_force_J10_L10.png").is_file()
+        assert (
+            comparison_dir / model / "figures" / "torque_and_ground_force_J10_L10.png"
+        ).is_file()
     assert "cenic" in table.loc[table.model == "paper", "integrator"].item()
 
 
@@ -92,12 +112,28 @@ def test_paper_scenario_writes_every_output(tmp_path):
     """The paper's preset and integration settings: it sinks, completes, and writes
     what every simulation writes, recording included."""
     out = tmp_path / "paper"
-    assert main(["simulate", str(SCENARIOS / "paper_ground.yaml"), "--out", str(out),
-                 "--set", "duration=0.3"]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                str(SCENARIOS / "paper_ground.yaml"),
+                "--out",
+                str(out),
+                "--set",
+                "duration=0.3",
+            ]
+        )
+        == 0
+    )
     summary = json.loads((out / "summary.json").read_text())
     assert summary["contact_model"] == "paper" and not summary["diverged"]
-    for name in ("timeseries.csv", "scenario.yaml", "recording.html",
-                 "figures/torque_and_ground_force_J10_L10.png", "figures/rolling.png"):
+    for name in (
+        "timeseries.csv",
+        "scenario.yaml",
+        "recording.html",
+        "figures/torque_and_ground_force_J10_L10.png",
+        "figures/rolling.png",
+    ):
         assert (out / name).is_file(), name
     df = pd.read_csv(out / "timeseries.csv")
     assert df[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy().max() > 1.0
@@ -105,14 +141,30 @@ def test_paper_scenario_writes_every_output(tmp_path):
 
 
 def test_compare_contact_rejects_an_unknown_model(tmp_path, capsys):
-    code = main(["compare-contact", str(SCENARIOS / "paper_tumble.yaml"), "--out",
-                 str(tmp_path), "--models", "point,soft"])
+    code = main(
+        [
+            "compare-contact",
+            str(SCENARIOS / "paper_tumble.yaml"),
+            "--out",
+            str(tmp_path),
+            "--models",
+            "point,soft",
+        ]
+    )
     assert code == 2
     assert "unknown 'soft'" in capsys.readouterr().err
 
 
 def test_paper_law_with_a_discrete_plant_is_a_config_error(tmp_path, capsys):
-    code = main(["simulate", str(SCENARIOS / "paper_tumble.yaml"), "--out", str(tmp_path),
-                 "--set", "contact.model=paper"])
+    code = main(
+        [
+            "simulate",
+            str(SCENARIOS / "paper_tumble.yaml"),
+            "--out",
+            str(tmp_path),
+            "--set",
+            "contact.model=paper",
+        ]
+    )
     assert code == 2
     assert "integrator.scheme: cenic" in capsys.readouterr().err

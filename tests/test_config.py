@@ -3,11 +3,10 @@
 import math
 
 import pytest
+from conftest import SCENARIOS
 
 from cobra_drake.config import ScenarioConfig, dump_scenario, load_scenario
 from cobra_drake.errors import ConfigError
-
-from conftest import SCENARIOS
 
 
 def test_paper_scenario_loads_with_paper_values():
@@ -19,9 +18,16 @@ def test_paper_scenario_loads_with_paper_values():
 
 
 def test_overrides_and_presets():
-    config = load_scenario(SCENARIOS / "paper_tumble.yaml", [
-        "environment.gravity=moon", "contact.model=hydroelastic", "duration=0.5",
-        "integrator.time_step=5e-4", "initial.rolling=false"])
+    config = load_scenario(
+        SCENARIOS / "paper_tumble.yaml",
+        [
+            "environment.gravity=moon",
+            "contact.model=hydroelastic",
+            "duration=0.5",
+            "integrator.time_step=5e-4",
+            "initial.rolling=false",
+        ],
+    )
     assert config.environment.gravity == pytest.approx(1.62)
     assert config.contact.model == "hydroelastic"
     assert config.duration == 0.5 and config.integrator.time_step == 5e-4
@@ -35,23 +41,26 @@ def test_resolved_config_round_trips():
     assert again.kicks == [] and isinstance(again, ScenarioConfig)
 
 
-@pytest.mark.parametrize("overrides, message", [
-    (["contact.mu_dynamc=0.5"], "unknown field 'contact.mu_dynamc'"),
-    (["enviroment.slope_deg=5"], "unknown field 'enviroment'"),
-    (["model.body_mass=-1"], "model.body_mass: must be > 0"),
-    (["model.tail_length=0"], "model.tail_length: must be > 0"),
-    (["environment.slope_deg=90"], "environment.slope_deg: must be in"),
-    (["environment.slope_deg=-5"], "environment.slope_deg: must be in"),
-    (["environment.gravity=mars"], "environment.gravity: unknown preset 'mars'"),
-    (["contact.model=soft"], "contact.model: unknown 'soft'"),
-    (["contact.mu_static=.nan"], "contact.mu_static: must be a finite number"),
-    (["initial.spin_rate=nan"], "initial.spin_rate: must be a finite number"),
-    (["duration=abc"], "duration: expected a number"),
-    (["integrator.scheme=euler"], "integrator.scheme: unknown 'euler'"),
-    (["posture.shape=explicit"], "posture.joint_positions_deg: expected 11 values"),
-    (["kicks=[{magnitude: -3}]"], r"kicks\[0\].magnitude: must be >= 0"),
-    (["output.log_period=0"], "output.log_period: must be > 0"),
-])
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["contact.mu_dynamc=0.5"], "unknown field 'contact.mu_dynamc'"),
+        (["enviroment.slope_deg=5"], "unknown field 'enviroment'"),
+        (["model.body_mass=-1"], "model.body_mass: must be > 0"),
+        (["model.tail_length=0"], "model.tail_length: must be > 0"),
+        (["environment.slope_deg=90"], "environment.slope_deg: must be in"),
+        (["environment.slope_deg=-5"], "environment.slope_deg: must be in"),
+        (["environment.gravity=mars"], "environment.gravity: unknown preset 'mars'"),
+        (["contact.model=soft"], "contact.model: unknown 'soft'"),
+        (["contact.mu_static=.nan"], "contact.mu_static: must be a finite number"),
+        (["initial.spin_rate=nan"], "initial.spin_rate: must be a finite number"),
+        (["duration=abc"], "duration: expected a number"),
+        (["integrator.scheme=euler"], "integrator.scheme: unknown 'euler'"),
+        (["posture.shape=explicit"], "posture.joint_positions_deg: expected 11 values"),
+        (["kicks=[{magnitude: -3}]"], r"kicks\[0\].magnitude: must be >= 0"),
+        (["output.log_period=0"], "output.log_period: must be > 0"),
+    ],
+)
 def test_bad_input_names_the_field(overrides, message):
     with pytest.raises(ConfigError, match=message) as info:
         load_scenario(SCENARIOS / "paper_tumble.yaml", overrides)

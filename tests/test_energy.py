@@ -38,7 +38,7 @@ def test_tape_derivatives_and_generated_code_match_direct_evaluation():
     a = tape.let("a", cos(x) * y)
     b = tape.let("b", a * a + exp(-y) * sin(a))
     f = tape.let("f", b / (1 + a * a))
-    (dfdx, dfdy), = tape.derivatives([f], [x, y])
+    ((dfdx, dfdy),) = tape.derivatives([f], [x, y])
     src = python_source(tape, "g", {"args": [x, y]}, [f, dfdx, dfdy])
     g = compile_source(src, "g")
 
@@ -82,7 +82,8 @@ def test_dK_domega_is_sigma_cm_only_in_com_coordinates(cobra, chain):
     np.testing.assert_allclose(drake["dK_domega"], h_Ho, rtol=1e-10, atol=1e-12)
     np.testing.assert_allclose(com["dK_domega"], ref["sigma_cm"], rtol=1e-10, atol=1e-12)
     assert np.linalg.norm(drake["dK_domega"] - ref["sigma_cm"]) > 0.1 * np.linalg.norm(
-        ref["sigma_cm"])
+        ref["sigma_cm"]
+    )
 
 
 def test_paper_euler_rates_give_E_transpose_sigma(cobra):
@@ -146,14 +147,21 @@ def test_energy_command_writes_expressions_and_checks(tmp_path, capsys):
     tex = (tmp_path / "expressions.tex").read_text()
     assert tex.count("\\begin{dmath*}") > 40 and "\\omega_x" in tex
     # The written generated code is the compiled one: it runs on its own.
-    namespace = {"cos": math.cos, "sin": math.sin, "exp": math.exp, "sqrt": math.sqrt,
-                 "pow": pow, "abs": abs}
+    namespace = {
+        "cos": math.cos,
+        "sin": math.sin,
+        "exp": math.exp,
+        "sqrt": math.sqrt,
+        "pow": pow,
+        "abs": abs,
+    }
     exec((tmp_path / "chain_energy_momentum.py").read_text(), namespace)
     c = energy.cobra()
     context = energy.random_state(c, np.random.default_rng(0))
     q, v = c.plant.GetPositions(context), c.plant.GetVelocities(context)
     assert namespace["energy_momentum"](q, v)[0] == pytest.approx(
-        c.plant.CalcKineticEnergy(context), rel=1e-12)
+        c.plant.CalcKineticEnergy(context), rel=1e-12
+    )
 
 
 def test_energy_command_rejects_bad_samples(tmp_path, capsys):

@@ -103,22 +103,36 @@ def test_steering_tilt_and_contact_lever():
     assert 0.3 < loop.top < 0.5 and 0.3 < loop.bottom < 0.5  # a ~0.8 m tall hexagon
 
 
-@pytest.mark.parametrize("kwargs, flag", [
-    (dict(k=[0.0]), "--k"), (dict(k=[-2.0]), "--k"), (dict(k=[]), "--k"),
-    (dict(spin=0.0), "--spin"), (dict(tilt_deg=90.0), "--tilt-deg"),
-    (dict(tilt_deg=135.0), "--tilt-deg"), (dict(tilt_deg=0.0), "--tilt-deg"),
-    (dict(lever="top"), "--lever"), (dict(tilt_about="sideways"), "--tilt-about"),
-    (dict(duration=-1.0), "--duration"), (dict(spin=float("nan")), "--spin"),
-])
+@pytest.mark.parametrize(
+    "kwargs, flag",
+    [
+        (dict(k=[0.0]), "--k"),
+        (dict(k=[-2.0]), "--k"),
+        (dict(k=[]), "--k"),
+        (dict(spin=0.0), "--spin"),
+        (dict(tilt_deg=90.0), "--tilt-deg"),
+        (dict(tilt_deg=135.0), "--tilt-deg"),
+        (dict(tilt_deg=0.0), "--tilt-deg"),
+        (dict(lever="top"), "--lever"),
+        (dict(tilt_about="sideways"), "--tilt-about"),
+        (dict(duration=-1.0), "--duration"),
+        (dict(spin=float("nan")), "--spin"),
+    ],
+)
 def test_bad_input_is_a_clear_error(kwargs, flag):
     with pytest.raises(ConfigError, match=flag):
         K.kick_analysis(K.KickSettings(**kwargs))
 
 
-@pytest.mark.parametrize("argv, flag", [
-    (["--k", "0,5"], "--k"), (["--spin", "0"], "--spin"), (["--tilt-deg", "90"], "--tilt-deg"),
-    (["--k", "fast"], "--k"),
-])
+@pytest.mark.parametrize(
+    "argv, flag",
+    [
+        (["--k", "0,5"], "--k"),
+        (["--spin", "0"], "--spin"),
+        (["--tilt-deg", "90"], "--tilt-deg"),
+        (["--k", "fast"], "--k"),
+    ],
+)
 def test_cli_bad_input_exits_2(tmp_path, capsys, argv, flag):
     assert main(["kick", "--out", str(tmp_path), *argv]) == 2
     err = capsys.readouterr().err
@@ -126,17 +140,28 @@ def test_cli_bad_input_exits_2(tmp_path, capsys, argv, flag):
 
 
 def test_kick_command_writes_table_summary_and_figure(tmp_path, capsys):
-    assert main(["kick", "--spin", "10", "--tilt-deg", "1", "--k", "5,20",
-                 "--out", str(tmp_path)]) == 0
+    assert (
+        main(["kick", "--spin", "10", "--tilt-deg", "1", "--k", "5,20", "--out", str(tmp_path)])
+        == 0
+    )
     df = pd.read_csv(tmp_path / "kick.csv")
-    assert list(df.columns) == ["t", "k", "theta_deg", "moment_x", "moment_y", "moment_z",
-                                "moment", "force"]
+    assert list(df.columns) == [
+        "t",
+        "k",
+        "theta_deg",
+        "moment_x",
+        "moment_y",
+        "moment_z",
+        "moment",
+        "force",
+    ]
     assert sorted(df.k.unique()) == [5.0, 20.0]
     summary = json.loads((tmp_path / "summary.json").read_text())
     arm = summary["lever_arm"]["length_m"]
     np.testing.assert_allclose(df.force * arm, df.moment, rtol=1e-8)
-    np.testing.assert_allclose(np.hypot(np.hypot(df.moment_x, df.moment_y), df.moment_z),
-                               df.moment, rtol=1e-7)
+    np.testing.assert_allclose(
+        np.hypot(np.hypot(df.moment_x, df.moment_y), df.moment_z), df.moment, rtol=1e-7
+    )
     rows = {r["k"]: r for r in summary["per_k"]}
     for k in (5.0, 20.0):
         d = df[df.k == k]

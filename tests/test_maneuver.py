@@ -4,9 +4,11 @@ flat ground curl, latch and unlatch without the CoM shift."""
 
 import numpy as np
 import pytest
+from conftest import SCENARIOS
 
 from cobra_drake import constants as C
 from cobra_drake.config import ScenarioConfig, load_scenario
+from cobra_drake.config.schema import check_commands
 from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import JOINT_NAMES
 from cobra_drake.robot.plant import cobra_parts
@@ -17,11 +19,13 @@ from cobra_drake.systems.mode_supervisor import (
     LATCHING,
     ModeSupervisor,
 )
-from cobra_drake.config.schema import check_commands
-from conftest import SCENARIOS
 
-FAST = ["output.recording=false", "output.figures=false", "output.log_period=0.005",
-        "observer.enabled=false"]
+FAST = [
+    "output.recording=false",
+    "output.figures=false",
+    "output.log_period=0.005",
+    "observer.enabled=false",
+]
 CLOSURE_TOL = 1e-3  # m
 
 
@@ -34,9 +38,16 @@ def tumble_run():
 @pytest.fixture(scope="module")
 def flat_run():
     """Flat ground, no CoM shift: curl, latch, hold, then unlatch at 4.6 s."""
-    config = load_scenario(SCENARIOS / "latch_and_tumble.yaml", FAST + [
-        "duration=5.6", "environment.slope_deg=0", "maneuver.open_duration=0.6",
-        "maneuver.commands=[{mode: curling, at: 0.3}, {mode: unlatching, at: 4.6}]"])
+    config = load_scenario(
+        SCENARIOS / "latch_and_tumble.yaml",
+        FAST
+        + [
+            "duration=5.6",
+            "environment.slope_deg=0",
+            "maneuver.open_duration=0.6",
+            "maneuver.commands=[{mode: curling, at: 0.3}, {mode: unlatching, at: 4.6}]",
+        ],
+    )
     return run_scenario(config)
 
 
@@ -47,8 +58,14 @@ def _modes(run):
 def test_full_maneuver_reaches_steady_tumble(tumble_run):
     s, df = tumble_run.summary, tumble_run.timeseries
     assert tumble_run.error is None
-    assert _modes(tumble_run) == ["open_chain", "curling", "latching", "latched",
-                                  "initiating", "tumbling"]
+    assert _modes(tumble_run) == [
+        "open_chain",
+        "curling",
+        "latching",
+        "latched",
+        "initiating",
+        "tumbling",
+    ]
     # Rolling steadily: the spin over the last 2 s near the measured steady tumble on
     # 10 deg (about 3.3 rad/s from a rolling start), downhill all the while.
     late = df[df.t > df.t.iloc[-1] - 2.0]
@@ -114,15 +131,17 @@ def test_unlatching_releases_the_loop(flat_run):
 
 # ---------------------------------------------------------------- the supervisor alone
 
+
 def _supervisor_context(config, q):
     """A supervisor on a free plant, its input fixed to joint angles `q`, in curling."""
-    from cobra_drake.station.maneuver import build_plan
     from cobra_drake.robot.plant import make_plant
+    from cobra_drake.station.maneuver import build_plan
 
     robot = make_plant(config.model)
     plant, instance = robot.plant, robot.instance
-    supervisor = ModeSupervisor(plant, instance, build_plan(config),
-                                config.maneuver.commands, [0, 1, 0], 0.01)
+    supervisor = ModeSupervisor(
+        plant, instance, build_plan(config), config.maneuver.commands, [0, 1, 0], 0.01
+    )
     context = supervisor.CreateDefaultContext()
     plant_context = plant.CreateDefaultContext()
     _, joints = cobra_parts(plant, instance)
@@ -136,8 +155,8 @@ def _supervisor_context(config, q):
 
 
 def _offset_posture(config, offset):
-    from cobra_drake.station.maneuver import solve_approach
     from cobra_drake.robot.posture import hexagon_posture
+    from cobra_drake.station.maneuver import solve_approach
 
     hexagon = np.array(hexagon_posture(config.model).q)
     return solve_approach(config.model, hexagon, offset)
@@ -172,23 +191,36 @@ def test_latching_falls_back_when_the_head_drifts_out():
 
 # ---------------------------------------------------------------- bad input
 
-@pytest.mark.parametrize("override, field", [
-    ("maneuver.latch_tolerance=0", "maneuver.latch_tolerance"),
-    ("maneuver.latch_tolerance=-0.001", "maneuver.latch_tolerance"),
-    ("maneuver.latch_angle_tolerance_deg=0", "maneuver.latch_angle_tolerance_deg"),
-    ("maneuver.fold_deg=95", "maneuver.fold_deg"),
-    ("maneuver.shift_opposite_deg=120", "maneuver.shift_opposite_deg"),
-    ("maneuver.open_yaw_deg=-91", "maneuver.open_yaw_deg"),
-    ("maneuver.commands=[{mode: initiating, at: 1}]", "maneuver.commands[0].mode"),
-    ("maneuver.commands=[{mode: curling, at: 1}, {mode: unlatching, at: 2}, "
-     "{mode: initiating, at: 3}]", "maneuver.commands[2].mode"),
-    ("maneuver.commands=[{mode: curling, at: 1}, {mode: curling, at: 2}]",
-     "maneuver.commands[1].mode"),
-    ("maneuver.commands=[{mode: curling, at: 1}, {mode: latched, at: 2}]",
-     "maneuver.commands[1].mode"),
-    ("maneuver.commands=[{mode: curling, at: 3}, {mode: initiating, at: 2}]",
-     "maneuver.commands[1].at"),
-])
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("maneuver.latch_tolerance=0", "maneuver.latch_tolerance"),
+        ("maneuver.latch_tolerance=-0.001", "maneuver.latch_tolerance"),
+        ("maneuver.latch_angle_tolerance_deg=0", "maneuver.latch_angle_tolerance_deg"),
+        ("maneuver.fold_deg=95", "maneuver.fold_deg"),
+        ("maneuver.shift_opposite_deg=120", "maneuver.shift_opposite_deg"),
+        ("maneuver.open_yaw_deg=-91", "maneuver.open_yaw_deg"),
+        ("maneuver.commands=[{mode: initiating, at: 1}]", "maneuver.commands[0].mode"),
+        (
+            "maneuver.commands=[{mode: curling, at: 1}, {mode: unlatching, at: 2}, "
+            "{mode: initiating, at: 3}]",
+            "maneuver.commands[2].mode",
+        ),
+        (
+            "maneuver.commands=[{mode: curling, at: 1}, {mode: curling, at: 2}]",
+            "maneuver.commands[1].mode",
+        ),
+        (
+            "maneuver.commands=[{mode: curling, at: 1}, {mode: latched, at: 2}]",
+            "maneuver.commands[1].mode",
+        ),
+        (
+            "maneuver.commands=[{mode: curling, at: 3}, {mode: initiating, at: 2}]",
+            "maneuver.commands[1].at",
+        ),
+    ],
+)
 def test_bad_input_is_one_line_naming_the_field(override, field):
     with pytest.raises(ConfigError) as e:
         load_scenario(SCENARIOS / "latch_and_tumble.yaml", [override])
@@ -201,8 +233,10 @@ def test_derived_set_points_beyond_the_joint_limit_are_rejected():
     # 180 - 10 - 70 = 100 deg.
     from cobra_drake.station.maneuver import build_plan
 
-    config = load_scenario(SCENARIOS / "latch_and_tumble.yaml",
-                           ["maneuver.shift_vertex_deg=10", "maneuver.shift_opposite_deg=70"])
+    config = load_scenario(
+        SCENARIOS / "latch_and_tumble.yaml",
+        ["maneuver.shift_vertex_deg=10", "maneuver.shift_opposite_deg=70"],
+    )
     with pytest.raises(ConfigError, match="^maneuver.shift_vertex_deg.*joint limit"):
         build_plan(config)
 
@@ -211,6 +245,21 @@ def test_supervisor_rejects_commands_out_of_order():
     from cobra_drake.config import ManeuverCommand
 
     with pytest.raises(ConfigError, match="out of order"):
-        check_commands([ManeuverCommand("curling", 0.0), ManeuverCommand("unlatching", 1.0),
-                        ManeuverCommand("initiating", 2.0)])
+        check_commands(
+            [
+                ManeuverCommand("curling", 0.0),
+                ManeuverCommand("unlatching", 1.0),
+                ManeuverCommand("initiating", 2.0),
+            ]
+        )
     check_commands([ManeuverCommand("curling", 0.0), ManeuverCommand("unlatching", 1.0)])
+
+
+def test_posture_error_is_measured_against_the_manoeuvres_own_set_points(tumble_run):
+    """summary.max_posture_error_deg follows the set-points the controller was given:
+    in a manoeuvre that starts as a straight chain it is the tracking error, not the
+    60 deg between the lying chain and the hexagon."""
+    s = tumble_run.summary
+    per_mode = max(m["max_tracking_error_deg"] for m in s["by_mode"].values())
+    assert s["max_posture_error_deg"] <= per_mode + 1e-9  # the same error, after 0.2 s
+    assert s["max_posture_error_deg"] < 45.0

@@ -26,9 +26,12 @@ def test_checked_in_sdf_is_the_generators_default_output():
     """The packaged SDF (what package://cobra_drake/models/sdf/cobra.sdf resolves to) and
     the user-facing copy in models/sdf are both the generator's output."""
     assert MODEL_PATH.read_text() == generate_sdf(), (
-        "cobra_drake/models/sdf/cobra.sdf is stale: run `make model`")
+        "cobra_drake/models/sdf/cobra.sdf is stale: run `make model`"
+    )
     user_copy = Path(__file__).resolve().parents[1] / "models" / "sdf" / "cobra.sdf"
-    assert user_copy.read_text() == generate_sdf(), "models/sdf/cobra.sdf is stale: run `make model`"
+    assert user_copy.read_text() == generate_sdf(), (
+        "models/sdf/cobra.sdf is stale: run `make model`"
+    )
 
 
 def test_mass_and_inertias_are_the_papers():
@@ -77,8 +80,9 @@ def test_default_posture_is_a_closed_hexagon():
     bodies, joints = cobra_parts(plant, instance)
     for joint, angle in zip(joints, posture.q):
         joint.set_angle(context, angle)
-    joint_points = np.array([j.frame_on_child().CalcPoseInWorld(context).translation()
-                             for j in joints[::2]])  # the yaw joints are the vertices
+    joint_points = np.array(
+        [j.frame_on_child().CalcPoseInWorld(context).translation() for j in joints[::2]]
+    )  # the yaw joints are the vertices
     sides = np.linalg.norm(np.roll(joint_points, -1, axis=0) - joint_points, axis=1)
     np.testing.assert_allclose(sides, 2 * C.BODY_LENGTH, rtol=1e-9)
     assert closure_error(plant, context, instance)[0] < 1e-9
@@ -89,17 +93,22 @@ def test_solver_closes_other_geometry_and_refuses_impossible():
     assert posture.position_error < 1e-9
     assert not np.allclose(np.degrees(posture.q)[YAW_JOINTS], 60.0, atol=0.1)
     with pytest.raises(ConfigError, match="joint limit"):
-        solve_closed_posture(ModelConfig(joint_limit_deg=30.0),
-                             np.array([math.radians(60) if k % 2 == 0 else 0 for k in range(11)]))
+        solve_closed_posture(
+            ModelConfig(joint_limit_deg=30.0),
+            np.array([math.radians(60) if k % 2 == 0 else 0 for k in range(11)]),
+        )
 
 
-@pytest.mark.parametrize("field, value, message", [
-    ("body_mass", -0.5, "model.body_mass: must be > 0"),
-    ("head_length", 0.0, "model.head_length: must be > 0"),
-    ("latch_insertion", 0.5, "model.latch_insertion"),
-    ("head_diameter", 0.2, "model.head_diameter"),
-    ("tail_inertia", [1e-3, 1e-3, 5e-3], "triangle inequality"),
-])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("body_mass", -0.5, "model.body_mass: must be > 0"),
+        ("head_length", 0.0, "model.head_length: must be > 0"),
+        ("latch_insertion", 0.5, "model.latch_insertion"),
+        ("head_diameter", 0.2, "model.head_diameter"),
+        ("tail_inertia", [1e-3, 1e-3, 5e-3], "triangle inequality"),
+    ],
+)
 def test_impossible_model_is_refused(field, value, message):
     with pytest.raises(ConfigError, match=message):
         generate_sdf(ModelConfig(**{field: value}))

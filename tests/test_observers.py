@@ -8,8 +8,8 @@ import pytest
 from pydrake.common.value import Value
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce_, MultibodyPlant
-from pydrake.systems.controllers import PidController
 from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, Saturation
 
@@ -29,25 +29,36 @@ from cobra_drake.systems.generalized_observer import GeneralizedMomentumObserver
 SCENARIO = OM.__file__.rsplit("cobra_drake", 1)[0] + "scenarios/paper_tumble.yaml"
 
 
-def _airborne(overrides=(), duration=0.12, force=None, module="L05", latched=True,
-              joint_offset_deg=0.0):
+def _airborne(
+    overrides=(), duration=0.12, force=None, module="L05", latched=True, joint_offset_deg=0.0
+):
     """The tumbling diagram with the loop spinning 20 m above the ground (no contact);
     unlatched, the joints start `joint_offset_deg` off the posture so the controller
     works hard (latched they cannot: the loop must start closed). An optional constant
     `force` (N, world) acts on `module`'s CoM through the diagram's external_forces
     input, unknown to the observer. Returns (config, parts, observer, state and torque
     logs)."""
-    config = load_scenario(SCENARIO, ["initial.gap=20", "initial.spin_rate=6",
-                                      "initial.rolling=false", "observer.generalized=false",
-                                      "output.recording=false", f"initial.latched={latched}",
-                                      *overrides])
+    config = load_scenario(
+        SCENARIO,
+        [
+            "initial.gap=20",
+            "initial.spin_rate=6",
+            "initial.rolling=false",
+            "observer.generalized=false",
+            "output.recording=false",
+            f"initial.latched={latched}",
+            *overrides,
+        ],
+    )
     run = Run(config)
     parts, root = run.station, run.root
     plant_context = parts.plant.GetMyMutableContextFromRoot(root)
     bodies, joints = cobra_parts(parts.plant, parts.instance)
     for k, joint in enumerate(joints):
-        joint.set_angle(plant_context, joint.get_angle(plant_context)
-                        + math.radians(joint_offset_deg) * (-1) ** k)
+        joint.set_angle(
+            plant_context,
+            joint.get_angle(plant_context) + math.radians(joint_offset_deg) * (-1) ** k,
+        )
     forces = []
     if force is not None:
         applied = ExternallyAppliedSpatialForce_[float]()
@@ -86,19 +97,24 @@ def _moment_about_com(parts, x_log, force, module):
     return np.array(out)
 
 
-@pytest.mark.parametrize("latched,kp,kd,offset", [(True, 60.0, 1.5, 0.0),
-                                                   (False, 20.0, 0.5, 15.0),
-                                                   (False, 300.0, 8.0, 15.0)])
+@pytest.mark.parametrize(
+    "latched,kp,kd,offset",
+    [(True, 60.0, 1.5, 0.0), (False, 20.0, 0.5, 15.0), (False, 300.0, 8.0, 15.0)],
+)
 def test_constant_force_on_free_floating_robot_is_recovered_whatever_the_gains(
-        latched, kp, kd, offset):
+    latched, kp, kd, offset
+):
     """A known constant force on the spinning robot in free fall is recovered, force
     and moment about the CoM: latched (weld forces and the joints' holding torques are
     internal) and unlatched with the posture controller, at low and high gains,
     pulling the joints back from 15 deg off (the torques are internal)."""
     force = np.array([4.0, -3.0, 6.0])
     config, parts, log, state, torque = _airborne(
-        [f"controller.kp={kp}", f"controller.kd={kd}"], force=force, latched=latched,
-        joint_offset_deg=offset)
+        [f"controller.kp={kp}", f"controller.kd={kd}"],
+        force=force,
+        latched=latched,
+        joint_offset_deg=offset,
+    )
     assert np.abs(torque.data()).max() > (0.05 if latched else 2.0)  # internal torques
     settled = log.sample_times() > 30.0 / config.observer.gain  # transient e^-30
     est = log.data()[:, settled]
@@ -114,23 +130,27 @@ def test_constant_force_on_free_floating_robot_is_recovered_whatever_the_gains(
     n = parts.X_WG.rotation().col(2)
     p_app = _points(parts, state.data()[:, settled], "L05")
     expected = p_app - np.outer(p_app @ n / (force @ n), force)
-    com, _, _, centres, _, axes, _ = state_kinematics(parts.plant, parts.instance,
-                                                      state.data()[:, settled])
+    com, _, _, centres, _, axes, _ = state_kinematics(
+        parts.plant, parts.instance, state.data()[:, settled]
+    )
     observer = parts.diagram.GetSubsystemByName("centroidal_observer")
     cop, _ = observer.estimates_from(est.T, com, centres, axes)
     assert np.abs(cop - expected).max() < 0.05 * np.linalg.norm(p_app - expected, axis=1).min()
 
 
 def test_told_kick_is_left_out_and_untold_kick_is_estimated():
-    kick = ["kicks=[{start: 0.02, duration: 0.06, magnitude: 8.0, shape: constant, "
-            "direction: [0, 1, 0], module: L03}]"]
+    kick = [
+        "kicks=[{start: 0.02, duration: 0.06, magnitude: 8.0, shape: constant, "
+        "direction: [0, 1, 0], module: L03}]"
+    ]
     _, _, told, _, _ = _airborne(kick)
     _, _, untold, _, _ = _airborne(kick + ["observer.told_kicks=false"])
     t = told.sample_times()
     during = (t > 0.03) & (t < 0.08)
     assert np.abs(told.data()[OB.FORCE][:, during]).max() < 0.1
-    np.testing.assert_allclose(untold.data()[OB.FORCE][:, during].T, [[0, 8.0, 0]] * during.sum(),
-                               atol=0.1)
+    np.testing.assert_allclose(
+        untold.data()[OB.FORCE][:, during].T, [[0, 8.0, 0]] * during.sum(), atol=0.1
+    )
 
 
 def _open_chain(tau_ext, time_step, rate, duration=0.06):
@@ -146,9 +166,15 @@ def _open_chain(tau_ext, time_step, rate, duration=0.06):
     q0 = np.array(hexagon_posture().q)
     idx = [j.index() for j in joints]
     source = builder.AddSystem(ConstantVectorSource(np.concatenate([q0, np.zeros(11)])))
-    pid = builder.AddSystem(PidController(plant.MakeStateSelectorMatrix(idx),
-                                          plant.MakeActuatorSelectorMatrix(idx),
-                                          np.full(11, 60.0), np.zeros(11), np.full(11, 1.5)))
+    pid = builder.AddSystem(
+        PidController(
+            plant.MakeStateSelectorMatrix(idx),
+            plant.MakeActuatorSelectorMatrix(idx),
+            np.full(11, 60.0),
+            np.zeros(11),
+            np.full(11, 1.5),
+        )
+    )
     builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
     builder.Connect(source.get_output_port(), pid.get_input_port_desired_state())
     # The plant clamps actuation at the effort limit: saturate first, as the diagram does.
@@ -157,8 +183,9 @@ def _open_chain(tau_ext, time_step, rate, duration=0.06):
     builder.Connect(limit.get_output_port(), plant.get_actuation_input_port())
     tau = builder.AddSystem(ConstantVectorSource(tau_ext))
     builder.Connect(tau.get_output_port(), plant.get_applied_generalized_force_input_port())
-    gm = builder.AddSystem(GeneralizedMomentumObserver(plant, gain=3000.0, rate=rate,
-                                                          time_step=time_step))
+    gm = builder.AddSystem(
+        GeneralizedMomentumObserver(plant, gain=3000.0, rate=rate, time_step=time_step)
+    )
     builder.Connect(plant.get_state_output_port(), gm.GetInputPort("state"))
     builder.Connect(limit.get_output_port(), gm.GetInputPort("actuation"))
     est = LogVectorOutput(gm.get_output_port(), builder, 1.0 / rate)
@@ -174,15 +201,19 @@ def _open_chain(tau_ext, time_step, rate, duration=0.06):
         joint.set_angular_rate(context, 2.0 * (-1) ** k)
     base = plant.GetBodyByName("L01", instance)
     from pydrake.multibody.math import SpatialVelocity
-    plant.SetFreeBodySpatialVelocity(context, base, SpatialVelocity([1.0, 5.0, -2.0], [0.5, 0, 1.0]))
+
+    plant.SetFreeBodySpatialVelocity(
+        context, base, SpatialVelocity([1.0, 5.0, -2.0], [0.5, 0, 1.0])
+    )
     simulator.Initialize()
     simulator.AdvanceTo(duration)
     return plant, gm, xlog.FindLog(root), est.FindLog(root)
 
 
 @pytest.mark.parametrize("time_step,rate,tolerance", [(1e-3, 1000.0, 1e-6), (0.0, 10000.0, 0.03)])
-def test_open_chain_residual_observer_recovers_a_known_generalized_force(time_step, rate,
-                                                                          tolerance):
+def test_open_chain_residual_observer_recovers_a_known_generalized_force(
+    time_step, rate, tolerance
+):
     """The joint-space observer recovers a constant generalised force on the swinging,
     spinning open chain: exactly (discrete form) on the 1 ms SAP plant; within 3 % in
     the De Luca form (with C^T v) on a continuous plant, whose error is the zero-order
@@ -259,16 +290,27 @@ def test_paper_scenario_meets_the_targets_and_controller_gains_do_not_matter(pap
         results.append(m)
     assert abs(results[0]["force_rel_rms"] - results[1]["force_rel_rms"]) < 0.05
     df = result.timeseries
-    for col in ("est_grf_z", "est_moment_y", "est_cop_x", "est_contact_module",
-                "true_moment_y", "true_contact_module", "gm_est_J01_w", "gm_true_J01_w"):
+    for col in (
+        "est_grf_z",
+        "est_moment_y",
+        "est_cop_x",
+        "est_contact_module",
+        "true_moment_y",
+        "true_contact_module",
+        "gm_est_J01_w",
+        "gm_true_J01_w",
+    ):
         assert col in df.columns
 
 
 def test_noise_is_seeded_and_costs_accuracy(paper_config):
     paper_config.duration = 0.4
     runs = {}
-    for key, sets in {"clean": {}, "noisy": {"noise_velocity": 2e-3},
-                      "again": {"noise_velocity": 2e-3}}.items():
+    for key, sets in {
+        "clean": {},
+        "noisy": {"noise_velocity": 2e-3},
+        "again": {"noise_velocity": 2e-3},
+    }.items():
         for name, value in sets.items():
             setattr(paper_config.observer, name, value)
         df = run_scenario(paper_config, record=False).timeseries
@@ -283,8 +325,9 @@ def test_noise_is_seeded_and_costs_accuracy(paper_config):
 
 
 @pytest.mark.parametrize("noise_position", [0.0, 1e-3])
-def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(paper_config,
-                                                                        noise_position):
+def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(
+    paper_config, noise_position
+):
     """The table's est_cop and est_contact_module, computed after the run from the
     logged wrench and the state the observer saw, equal what the observer's `estimate`
     port gives online at the same instant (noisy state included)."""
@@ -299,8 +342,7 @@ def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(paper_co
     assert last["t"] == pytest.approx(paper_config.duration)
     assert online[OB.MODULE] > 0 and last["est_contact_module"] == online[OB.MODULE]
     np.testing.assert_allclose([last[f"est_grf_{a}"] for a in "xyz"], online[OB.FORCE])
-    np.testing.assert_allclose([last[f"est_cop_{a}"] for a in "xyz"], online[OB.COP],
-                               atol=1e-12)
+    np.testing.assert_allclose([last[f"est_cop_{a}"] for a in "xyz"], online[OB.COP], atol=1e-12)
 
 
 def test_observer_can_be_switched_off(paper_config):
@@ -311,14 +353,17 @@ def test_observer_can_be_switched_off(paper_config):
     assert not any(c.startswith(("est_", "gm_")) for c in result.timeseries.columns)
 
 
-@pytest.mark.parametrize("field,value,message", [
-    ("gain", 0, "observer.gain: must be > 0"),
-    ("gain", -5, "observer.gain: must be > 0"),
-    ("rate", 0, "observer.rate: must be > 0"),
-    ("rate", 300, "observer.rate: the period"),  # with match_plant_step off, below
-    ("noise_velocity", -1, "observer.noise_velocity: must be >= 0"),
-    ("contact_threshold", 0, "observer.contact_threshold: must be > 0"),
-])
+@pytest.mark.parametrize(
+    "field,value,message",
+    [
+        ("gain", 0, "observer.gain: must be > 0"),
+        ("gain", -5, "observer.gain: must be > 0"),
+        ("rate", 0, "observer.rate: must be > 0"),
+        ("rate", 300, "observer.rate: the period"),  # with match_plant_step off, below
+        ("noise_velocity", -1, "observer.noise_velocity: must be >= 0"),
+        ("contact_threshold", 0, "observer.contact_threshold: must be > 0"),
+    ],
+)
 def test_bad_observer_settings_are_one_line_errors(field, value, message):
     with pytest.raises(ConfigError, match=message.replace(".", r"\.")):
         load_scenario(SCENARIO, [f"observer.{field}={value}", "observer.match_plant_step=false"])

@@ -40,8 +40,7 @@ LENGTH, RADIUS = C.BODY_LENGTH, C.BODY_DIAMETER / 2
 R_GB = RotationMatrix.MakeYRotation(math.pi / 2)  # lying flat, axis downhill (G's x)
 
 
-def module_on_slope(slope_deg, params, free=False, scheme="cenic", accuracy=1e-4,
-                    log_period=0.005):
+def module_on_slope(slope_deg, params, free=False, scheme="cenic", accuracy=1e-4, log_period=0.005):
     """(simulator, plant, body, ground system, state log, force log) for one body
     module on the plane: orientation fixed (three prismatic joints along G's axes) or
     `free`."""
@@ -64,15 +63,22 @@ def module_on_slope(slope_deg, params, free=False, scheme="cenic", accuracy=1e-4
     plant.Finalize()
     ground = builder.AddSystem(PaperGround(plant, [(body, LENGTH, RADIUS)], X_WG, params))
     builder.Connect(plant.get_body_poses_output_port(), ground.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    ground.GetInputPort("body_spatial_velocities"))
-    builder.Connect(ground.GetOutputPort("spatial_forces"),
-                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(
+        plant.get_body_spatial_velocities_output_port(),
+        ground.GetInputPort("body_spatial_velocities"),
+    )
+    builder.Connect(
+        ground.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+    )
     state_log = LogVectorOutput(plant.get_state_output_port(), builder, log_period)
     force_log = LogVectorOutput(ground.GetOutputPort("module_forces"), builder, log_period)
     simulator = Simulator(builder.Build())
-    ApplySimulatorConfig(SimulatorConfig(integration_scheme=scheme, accuracy=accuracy,
-                                         max_step_size=0.01, use_error_control=True), simulator)
+    ApplySimulatorConfig(
+        SimulatorConfig(
+            integration_scheme=scheme, accuracy=accuracy, max_step_size=0.01, use_error_control=True
+        ),
+        simulator,
+    )
     return simulator, plant, body, ground, state_log, force_log
 
 
@@ -103,6 +109,7 @@ def run_block(slope_deg, params, duration, depth0=None, v0=0.0, **kwargs):
 
 # ---------------------------------------------------------------- the law itself
 
+
 def test_lowest_point_of_a_cylinder():
     n = np.array([0.0, 0.0, 1.0])
     lengths, radii = np.array([0.2]), np.array([0.05])
@@ -115,8 +122,11 @@ def test_lowest_point_of_a_cylinder():
     assert p[2] == pytest.approx(expected_z, abs=1e-12)
     # Brute force over the surface agrees.
     theta = np.linspace(0, 2 * math.pi, 3601)
-    rims = [s * 0.1 * a + 0.05 * (np.outer(np.cos(theta), R[0, :, 0])
-                                 + np.outer(np.sin(theta), R[0, :, 1])) for s in (-1, 1)]
+    rims = [
+        s * 0.1 * a
+        + 0.05 * (np.outer(np.cos(theta), R[0, :, 0]) + np.outer(np.sin(theta), R[0, :, 1]))
+        for s in (-1, 1)
+    ]
     assert min(r[:, 2].min() for r in rims) == pytest.approx(expected_z, abs=1e-6)
     # Lying flat: the middle of the bottom line; standing: the end face's centre.
     flat = lowest_points(R_GB.matrix()[None][:, :, 2], np.zeros((1, 3)), lengths, radii, n)[0]
@@ -143,8 +153,9 @@ def test_law_normal_force_never_pulls_and_is_zero_above_the_plane():
 
 def test_law_friction_follows_the_stribeck_curve_and_opposes_sliding():
     for axes in ("per_axis", "isotropic"):
-        params = PaperGroundConfig(mu_s=0.9, mu_c=0.5, v_s=0.01, sign_velocity=1e-5,
-                                   mu_v=0.3, friction_axes=axes)
+        params = PaperGroundConfig(
+            mu_s=0.9, mu_c=0.5, v_s=0.01, sign_velocity=1e-5, mu_v=0.3, friction_axes=axes
+        )
         fz = params.k1 * 1e-3
         for speed in (1e-3, 0.01, 0.05, 1.0):
             f = ground_law(np.array([-1e-3]), np.array([[speed, 0.0, 0.0]]), params)[0]
@@ -160,14 +171,17 @@ def test_law_friction_follows_the_stribeck_curve_and_opposes_sliding():
 
 
 def test_paper_ground_config_presets_and_errors():
-    config = load_scenario(data="contact: {model: paper, paper: {preset: paper}}\n"
-                                "integrator: {scheme: cenic}\n")
+    config = load_scenario(
+        data="contact: {model: paper, paper: {preset: paper}}\nintegrator: {scheme: cenic}\n"
+    )
     assert config.contact.paper.k1 == C.PAPER_GROUND_STIFFNESS
     assert config.contact.paper.k2 == C.PAPER_GROUND_DAMPING
     assert config.contact.paper.transition_width == C.PAPER_TRANSITION_WIDTH
     # Given fields win over the preset.
-    config = load_scenario(data="contact: {model: paper, paper: {preset: paper, k1: 500}}\n"
-                                "integrator: {scheme: cenic}\n")
+    config = load_scenario(
+        data="contact: {model: paper, paper: {preset: paper, k1: 500}}\n"
+        "integrator: {scheme: cenic}\n"
+    )
     assert config.contact.paper.k1 == 500 and config.contact.paper.k2 == C.PAPER_GROUND_DAMPING
     with pytest.raises(ConfigError, match="integrator.scheme: cenic"):
         load_scenario(data="contact: {model: paper}\n")
@@ -193,6 +207,7 @@ def test_spring_energy_is_the_integral_of_the_ramped_spring():
 
 
 # ---------------------------------------------------------------- one module, simulated
+
 
 @pytest.mark.parametrize("scheme", ["cenic", "runge_kutta3"])
 def test_resting_module_settles_at_the_predicted_penetration(scheme):
@@ -251,8 +266,12 @@ def test_viscous_friction_gives_the_terminal_speed():
     params = PaperGroundConfig(mu_v=2.0)
     slope = 45.0
     t, p, v, f = run_block(slope, params, 2.0)
-    expected = MASS * G * (math.sin(math.radians(slope))
-                           - params.mu_c * math.cos(math.radians(slope))) / params.mu_v
+    expected = (
+        MASS
+        * G
+        * (math.sin(math.radians(slope)) - params.mu_c * math.cos(math.radians(slope)))
+        / params.mu_v
+    )
     assert v[-1, 0] == pytest.approx(expected, rel=5e-3)
 
 
@@ -274,8 +293,11 @@ def _block_energy(plant, x, params):
     energy = []
     for k in range(x.shape[1]):
         plant.SetPositionsAndVelocities(probe, x[:, k])
-        energy.append(plant.CalcKineticEnergy(probe) + plant.CalcPotentialEnergy(probe)
-                      + ground_spring_energy([max(0.0, RADIUS - x[2, k])], params))
+        energy.append(
+            plant.CalcKineticEnergy(probe)
+            + plant.CalcPotentialEnergy(probe)
+            + ground_spring_energy([max(0.0, RADIUS - x[2, k])], params)
+        )
     return np.array(energy)
 
 
@@ -287,7 +309,8 @@ def test_energy_is_never_gained_by_a_module_thrown_onto_the_slope(preset):
     here at accuracy 1e-5."""
     params = load_scenario(data=f"contact: {{paper: {{preset: {preset}}}}}\n").contact.paper
     sim, plant, body, ground, state_log, force_log = module_on_slope(
-        10.0, params, accuracy=1e-5, log_period=0.002)
+        10.0, params, accuracy=1e-5, log_period=0.002
+    )
     context = sim.get_mutable_context()
     pc = plant.GetMyMutableContextFromRoot(context)
     plant.SetPositions(pc, [0.0, 0.0, RADIUS + 0.02])
@@ -307,8 +330,8 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     rolling onto the slope: its energy never exceeds the start's, and what rises there
     are (CENIC at the scenario's accuracy 1e-3, a weld it holds compliantly) is a few
     per cent of what is lost."""
-    from cobra_drake.studies.contact_comparison import penetration
     from cobra_drake.run.runner import run_scenario
+    from cobra_drake.studies.contact_comparison import penetration
 
     config = paper_config
     config.contact.model = "paper"
@@ -322,8 +345,11 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     energy = []
     for x, depth in zip(result.states, penetration(result)):
         plant.SetPositionsAndVelocities(probe, x)
-        energy.append(plant.CalcKineticEnergy(probe) + plant.CalcPotentialEnergy(probe)
-                      + ground_spring_energy(depth, config.contact.paper))
+        energy.append(
+            plant.CalcKineticEnergy(probe)
+            + plant.CalcPotentialEnergy(probe)
+            + ground_spring_energy(depth, config.contact.paper)
+        )
     energy = np.array(energy)
     rises = np.diff(energy)
     lost = energy[0] - energy[-1]

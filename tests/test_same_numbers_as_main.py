@@ -15,12 +15,12 @@ import math
 from pathlib import Path
 
 import pytest
+from conftest import SCENARIOS
 
 from cobra_drake.config import load_scenario
 from cobra_drake.run.runner import run_scenario
 from cobra_drake.studies.observation import observe
 from cobra_drake.studies.topple import find_threshold, load_topple
-from conftest import SCENARIOS
 
 BASE = json.loads((Path(__file__).parent / "data" / "main_baseline.json").read_text())
 REL = 1e-9  # the same arithmetic in the same order: equal to round-off
@@ -52,7 +52,10 @@ def test_topple_threshold_and_every_probe_are_mains():
     config, topple = load_topple(SCENARIOS / "topple_paper.yaml", b["overrides"])
     result = find_threshold(config, topple)
     assert (result.threshold, result.below, result.n_simulations) == (
-        b["threshold"], b["below"], b["n_simulations"])
+        b["threshold"],
+        b["below"],
+        b["n_simulations"],
+    )
     assert result.spin_at_kick == pytest.approx(b["spin_at_kick"], rel=REL)
     assert [[p.magnitude, p.toppled] for p in result.probes] == [p[:2] for p in b["probes"]]
     for probe, (_, _, tilt) in zip(result.probes, b["probes"]):

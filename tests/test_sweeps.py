@@ -11,16 +11,21 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from cobra_drake.studies import sweeps
-from cobra_drake.errors import ConfigError
 from conftest import SCENARIOS
+
+from cobra_drake.errors import ConfigError
+from cobra_drake.studies import sweeps
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 # Short plain simulations: 0.3 s each, coarse logs, no observers.
-SHORT = ["duration=0.3", "output.log_period=0.01", "output.recording=false",
-         "output.figures=false", "observer.enabled=false"]
+SHORT = [
+    "duration=0.3",
+    "output.log_period=0.01",
+    "output.recording=false",
+    "output.figures=false",
+    "observer.enabled=false",
+]
 VOLATILE = {"wall_time", "realtime_factor"}  # differ run to run; the physics must not
 
 
@@ -34,13 +39,15 @@ def _physics(record):
 
 # ---------------------------------------------------------------- grids and ids
 
+
 def test_grid_parsing_and_stable_case_ids():
     grid = sweeps.parse_grid(["spin=0,5,10;duration=0.02,0.05", "slope=10"])
     assert grid == {"spin": [0, 5, 10], "duration": [0.02, 0.05], "slope": [10]}
     cases = sweeps.make_cases(_base(), grid, "topple")
     assert len(cases) == 6 and len({c["id"] for c in cases}) == 6
-    again = sweeps.make_cases(_base(), sweeps.parse_grid("spin=0,5,10;duration=0.02,0.05;"
-                                                         "slope=10"), "topple")
+    again = sweeps.make_cases(
+        _base(), sweeps.parse_grid("spin=0,5,10;duration=0.02,0.05;slope=10"), "topple"
+    )
     assert [c["id"] for c in again] == [c["id"] for c in cases]
     # The id depends on the base scenario and the kind, not just the parameters.
     other = sweeps.make_cases(_base(), grid, "topple", ["environment.gravity=moon"])
@@ -53,21 +60,25 @@ def test_grid_parsing_and_stable_case_ids():
     assert sweeps.case_tree(plain[0])["duration"] == 2.0
 
 
-@pytest.mark.parametrize("text, message", [
-    ("spin", "expected field=v1,v2"),
-    ("spin=", "comma-separated"),
-    ("spin=1,,2", "comma-separated"),
-    ("spin=1;spin=2", "given twice"),
-    ("spn=1,2", "unknown field 'spn'"),
-    ("initial=1", "a group of fields"),
-    ("topple.horizon=1", "only by --kind topple"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("spin", "expected field=v1,v2"),
+        ("spin=", "comma-separated"),
+        ("spin=1,,2", "comma-separated"),
+        ("spin=1;spin=2", "given twice"),
+        ("spn=1,2", "unknown field 'spn'"),
+        ("initial=1", "a group of fields"),
+        ("topple.horizon=1", "only by --kind topple"),
+    ],
+)
 def test_bad_grids_are_one_line_errors(text, message):
     with pytest.raises(ConfigError, match=message):
         sweeps.make_cases(_base(), sweeps.parse_grid(text), "simulate")
 
 
 # ---------------------------------------------------------------- local and Dask
+
 
 @pytest.fixture(scope="module")
 def cases():
@@ -84,8 +95,9 @@ def local_records(cases, tmp_path_factory):
 @pytest.fixture(scope="module")
 def dask_client():
     distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
-                                  host="127.0.0.1", dashboard_address=None) as cluster:
+    with distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+    ) as cluster:
         # Loopback only: the scheduler, its HTTP (health) server and every worker.
         assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
         assert cluster.scheduler.http_server.address == "127.0.0.1"
@@ -111,7 +123,8 @@ def test_local_sweep_records_results_and_a_bad_case_with_its_message(cases, loca
 
 
 def test_dask_local_cluster_gives_the_same_rows_as_the_local_runner(
-        cases, local_records, dask_client, tmp_path):
+    cases, local_records, dask_client, tmp_path
+):
     records, _ = local_records
     # By address, as `--scheduler tcp://127.0.0.1:PORT` does.
     address = dask_client.scheduler.address
@@ -126,6 +139,7 @@ def test_dask_local_cluster_gives_the_same_rows_as_the_local_runner(
 
 # ---------------------------------------------------------------- dying workers
 
+
 def flaky(case):
     """A cheap case function whose process dies the first time it runs case x = 2."""
     marker = Path(case["scenario"]["marker_dir"]) / f"died-{case['id']}"
@@ -134,13 +148,20 @@ def flaky(case):
         marker.write_text(str(os.getpid()))
         os._exit(1)
     time.sleep(0.2)
-    return {"id": case["id"], "kind": case["kind"], "params": case["params"],
-            "status": "ok", "result": {"x_squared": x * x}, "pid": os.getpid()}
+    return {
+        "id": case["id"],
+        "kind": case["kind"],
+        "params": case["params"],
+        "status": "ok",
+        "result": {"x_squared": x * x},
+        "pid": os.getpid(),
+    }
 
 
 def _flaky_cases(tmp_path):
-    return sweeps.make_cases({"marker_dir": str(tmp_path)}, {"x": [1, 2, 3, 4]}, "simulate",
-                              check_names=False)
+    return sweeps.make_cases(
+        {"marker_dir": str(tmp_path)}, {"x": [1, 2, 3, 4]}, "simulate", check_names=False
+    )
 
 
 def _check_rerun(records, tmp_path):
@@ -169,8 +190,9 @@ def always_dies(case):
 
 
 def test_local_runner_gives_up_on_a_case_that_always_kills_its_worker(tmp_path):
-    records = sweeps.run_sweep(_flaky_cases(tmp_path), tmp_path / "results.jsonl",
-                               workers=1, fn=always_dies)
+    records = sweeps.run_sweep(
+        _flaky_cases(tmp_path), tmp_path / "results.jsonl", workers=1, fn=always_dies
+    )
     assert [r["status"] for r in records] == ["ok", "failed", "failed", "ok"]
     assert "worker died 3 time(s)" in records[1]["error"]
     assert records[2]["error"] == "ValueError: x = 3 is not allowed"
@@ -178,24 +200,41 @@ def test_local_runner_gives_up_on_a_case_that_always_kills_its_worker(tmp_path):
 
 
 def test_dask_reruns_the_case_of_a_worker_that_died(tmp_path, dask_client):
-    records = sweeps.run_sweep(_flaky_cases(tmp_path), tmp_path / "results.jsonl",
-                               scheduler=dask_client, fn=flaky)
+    records = sweeps.run_sweep(
+        _flaky_cases(tmp_path), tmp_path / "results.jsonl", scheduler=dask_client, fn=flaky
+    )
     _check_rerun(records, tmp_path)
 
 
 # ---------------------------------------------------------------- kill and resume
 
+
 def test_killed_sweep_resumes_with_every_case_exactly_once(tmp_path):
     out = tmp_path / "sweep"
-    command = [sys.executable, "-m", "cobra_drake.cli.main", "sweep",
-               str(SCENARIOS / "paper_tumble.yaml"), "--out", str(out),
-               "--grid", "slope=4,6,8,10,12", "--workers", "1"]
+    command = [
+        sys.executable,
+        "-m",
+        "cobra_drake.cli.main",
+        "sweep",
+        str(SCENARIOS / "paper_tumble.yaml"),
+        "--out",
+        str(out),
+        "--grid",
+        "slope=4,6,8,10,12",
+        "--workers",
+        "1",
+    ]
     for item in SHORT:
         command += ["--set", item]
     results = out / "results.jsonl"
     # Its own session, so the kill takes the worker process with it.
-    first = subprocess.Popen(command, cwd=REPO_ROOT, start_new_session=True,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    first = subprocess.Popen(
+        command,
+        cwd=REPO_ROOT,
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+    )
     deadline = time.monotonic() + 120
     while time.monotonic() < deadline and first.poll() is None:
         if results.exists() and results.read_text().count("\n") >= 1:
@@ -207,8 +246,7 @@ def test_killed_sweep_resumes_with_every_case_exactly_once(tmp_path):
     before = results.read_text().splitlines()
     assert 1 <= len(before) < 5
 
-    second = subprocess.run(command, cwd=REPO_ROOT, capture_output=True, text=True,
-                            timeout=300)
+    second = subprocess.run(command, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
     assert second.returncode == 0, second.stderr
     assert f"{len(before)} case(s) already in the results file: skipped" in second.stderr
     assert "done, 0 failed" in second.stderr  # the progress line

@@ -3,7 +3,9 @@
 import math
 
 import pytest
+from conftest import SCENARIOS
 
+from cobra_drake.errors import ConfigError
 from cobra_drake.studies.topple import (
     Probe,
     ToppleConfig,
@@ -12,18 +14,21 @@ from cobra_drake.studies.topple import (
     load_topple,
     recheck,
 )
-from cobra_drake.errors import ConfigError
-from conftest import SCENARIOS
 
 # Short settings: 0.5 s of tumbling, a 0.2 s pulse, a 1 s horizon. A 0.2 s pulse lasts
 # over a quarter turn at 9 rad/s, so the fast loop does topple below max_force.
-SHORT = ["topple.kick_time=0.5", "topple.horizon=1.0", "topple.duration=0.2",
-         "output.log_period=0.005"]
+SHORT = [
+    "topple.kick_time=0.5",
+    "topple.horizon=1.0",
+    "topple.duration=0.2",
+    "output.log_period=0.005",
+]
 
 
 def _search(spin):
-    config, topple = load_topple(SCENARIOS / "topple_paper.yaml",
-                                 SHORT + [f"initial.spin_rate={spin}"])
+    config, topple = load_topple(
+        SCENARIOS / "topple_paper.yaml", SHORT + [f"initial.spin_rate={spin}"]
+    )
     return config, topple, find_threshold(config, topple)
 
 
@@ -97,30 +102,37 @@ def test_bisection_honours_tolerance_on_a_known_step(rel_tol, true):
 def test_no_threshold_up_to_max_force_is_reported_not_invented():
     topple = ToppleConfig(max_force=500.0)
     lower, upper, status, note = bracket_and_bisect(
-        lambda f: Probe(f, False, 1.0, math.nan, 0.0), topple)
+        lambda f: Probe(f, False, 1.0, math.nan, 0.0), topple
+    )
     assert status == "no_topple_up_to_max_force" and upper is None
     assert lower.magnitude == 500.0 and "500" in note
 
 
-@pytest.mark.parametrize("override, field", [
-    ("topple.horizon=0.01", "topple.horizon"),
-    ("topple.tilt_deg=95", "topple.tilt_deg"),
-    ("topple.rel_tol=0", "topple.rel_tol"),
-    ("topple.shape=square", "topple.shape"),
-    ("topple.module=L13", "topple.module"),
-    ("topple.horizn=1", "topple.horizn"),
-    ("topple.direction=[0,0,0]", "topple.direction"),
-])
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("topple.horizon=0.01", "topple.horizon"),
+        ("topple.tilt_deg=95", "topple.tilt_deg"),
+        ("topple.rel_tol=0", "topple.rel_tol"),
+        ("topple.shape=square", "topple.shape"),
+        ("topple.module=L13", "topple.module"),
+        ("topple.horizn=1", "topple.horizn"),
+        ("topple.direction=[0,0,0]", "topple.direction"),
+    ],
+)
 def test_bad_topple_settings_name_the_field(override, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         load_topple(SCENARIOS / "topple_paper.yaml", [override])
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--grid", "spn=0,1"], "unknown field 'spn'"),
-    (["--workers", "0"], "--workers: must be >= 1"),
-    (["--set", "topple.horizon=-1"], "topple.horizon"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--grid", "spn=0,1"], "unknown field 'spn'"),
+        (["--workers", "0"], "--workers: must be >= 1"),
+        (["--set", "topple.horizon=-1"], "topple.horizon"),
+    ],
+)
 def test_topple_command_reports_bad_arguments_in_one_line(args, message, tmp_path, capsys):
     from cobra_drake.cli.main import main
 

@@ -31,11 +31,14 @@ def _config(base, **groups):
 
 @pytest.fixture(scope="module")
 def paper_run():
-    from cobra_drake.config import load_scenario
     from conftest import SCENARIOS
 
-    config = load_scenario(SCENARIOS / "paper_tumble.yaml",
-                           ["duration=3", "output.recording=false", "output.figures=false"])
+    from cobra_drake.config import load_scenario
+
+    config = load_scenario(
+        SCENARIOS / "paper_tumble.yaml",
+        ["duration=3", "output.recording=false", "output.figures=false"],
+    )
     return run_scenario(config)
 
 
@@ -104,8 +107,9 @@ def _free_flight(config, scheme, **integrator):
     energy = []
     for x, q in zip(result.states, result.timeseries[Q].to_numpy()):
         plant.SetPositionsAndVelocities(context, x)
-        energy.append(plant.CalcKineticEnergy(context)
-                      + 0.5 * config.controller.kp * np.sum((q - q_d) ** 2))
+        energy.append(
+            plant.CalcKineticEnergy(context) + 0.5 * config.controller.kp * np.sum((q - q_d) ** 2)
+        )
     return result, np.array(energy)
 
 
@@ -113,12 +117,16 @@ def _free_flight(config, scheme, **integrator):
 # first-order discrete step (and CENIC's) does not conserve momentum exactly for a fast
 # spinning articulated body; a continuous RK3 plant without the latch holds the CoM to
 # 1e-9 m/s (README, "Physics checks").
-@pytest.mark.parametrize("scheme, settings, energy_tol, com_tol", [
-    ("discrete", {"time_step": 1e-3}, 1e-2, 1e-2),
-    ("cenic", {"accuracy": 1e-6}, 2e-3, 2e-3),
-])
+@pytest.mark.parametrize(
+    "scheme, settings, energy_tol, com_tol",
+    [
+        ("discrete", {"time_step": 1e-3}, 1e-2, 1e-2),
+        ("cenic", {"accuracy": 1e-6}, 2e-3, 2e-3),
+    ],
+)
 def test_gravity_free_frictionless_run_conserves_energy_and_momentum(
-        paper_config, scheme, settings, energy_tol, com_tol):
+    paper_config, scheme, settings, energy_tol, com_tol
+):
     result, energy = _free_flight(paper_config, scheme, **settings)
     assert result.error is None
     assert np.abs(energy / energy[0] - 1).max() < energy_tol
@@ -132,8 +140,13 @@ def test_gravity_free_frictionless_run_conserves_energy_and_momentum(
 
 @pytest.mark.parametrize("model", ["point", "hydroelastic"])
 def test_contact_forces_balance_weight_at_rest_on_flat_ground(paper_config, model):
-    config = _config(paper_config, duration=1.0, environment__slope_deg=0.0,
-                     initial__spin_rate=0.0, contact__model=model)
+    config = _config(
+        paper_config,
+        duration=1.0,
+        environment__slope_deg=0.0,
+        initial__spin_rate=0.0,
+        contact__model=model,
+    )
     result = run_scenario(config)
     late = result.timeseries[result.timeseries.t > 0.5]
     weight = 12 * C.MODULE_MASS * config.environment.gravity
@@ -153,7 +166,9 @@ def test_hydroelastic_contact_rolls_downhill(paper_config):
     # Rigid shells in a compliant ground: per-face forces follow the shell's facets, so
     # at separation the total can dip a fraction of a percent of the weight below zero.
     weight = 12 * C.MODULE_MASS * config.environment.gravity
-    assert result.timeseries[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy().min() > -0.01 * weight
+    assert (
+        result.timeseries[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy().min() > -0.01 * weight
+    )
 
 
 def test_lateral_kick_is_applied_as_configured(paper_config):
@@ -173,7 +188,9 @@ def test_lateral_kick_is_applied_as_configured(paper_config):
     d = df[window]
     impulse = np.trapezoid(d["kick_y"] + d["grf_y"], d["t"])
     assert mass * (d["vcom_y"].iloc[-1] - d["vcom_y"].iloc[0]) == pytest.approx(impulse, rel=0.03)
-    assert abs(np.trapezoid(d["kick_y"], d["t"])) == pytest.approx(40 * 0.05 * 2 / math.pi, rel=0.03)
+    assert abs(np.trapezoid(d["kick_y"], d["t"])) == pytest.approx(
+        40 * 0.05 * 2 / math.pi, rel=0.03
+    )
     assert result.summary["max_tilt_deg"] > 2.0
 
 
@@ -237,8 +254,13 @@ def test_posture_controller_is_the_pid_law_and_stateless_without_integral(ki):
     P = np.eye(n)[[2, 0, 1]]  # joints to actuators
     gains = ControllerConfig(kp=60.0, ki=ki, kd=1.5)
     ours = posture_controller(S, P, gains, n)
-    drake = PidController(state_projection=S, output_projection=P, kp=np.full(n, 60.0),
-                          ki=np.full(n, ki), kd=np.full(n, 1.5))
+    drake = PidController(
+        state_projection=S,
+        output_projection=P,
+        kp=np.full(n, 60.0),
+        ki=np.full(n, ki),
+        kd=np.full(n, 1.5),
+    )
     assert ours.num_continuous_states() == (0 if ki == 0 else n)
     x, x_d = rng.normal(size=nx), rng.normal(size=2 * n)
     outputs = []
@@ -251,9 +273,10 @@ def test_posture_controller_is_the_pid_law_and_stateless_without_integral(ki):
 
 
 def test_paper_diagram_has_no_continuous_state():
+    from conftest import SCENARIOS
+
     from cobra_drake.config import load_scenario
     from cobra_drake.station import addons_for, build_station
-    from conftest import SCENARIOS
 
     config = load_scenario(SCENARIOS / "paper_tumble.yaml", ["output.recording=false"])
     assert build_station(config, addons_for(config)).diagram.num_continuous_states() == 0
@@ -308,9 +331,22 @@ def test_a_cloned_context_repeats_the_run_exactly(paper_config):
 
 def test_the_topple_scenario_can_be_watched(tmp_path):
     """A scenario with a `topple:` group (in the schema) runs as a plain simulation."""
-    from cobra_drake.cli.main import main
     from conftest import SCENARIOS
 
-    assert main(["simulate", str(SCENARIOS / "topple_paper.yaml"), "--out", str(tmp_path),
-                 "--set", "duration=0.2", "--no-recording"]) == 0
+    from cobra_drake.cli.main import main
+
+    assert (
+        main(
+            [
+                "simulate",
+                str(SCENARIOS / "topple_paper.yaml"),
+                "--out",
+                str(tmp_path),
+                "--set",
+                "duration=0.2",
+                "--no-recording",
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "summary.json").exists()

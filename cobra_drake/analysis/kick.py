@@ -71,34 +71,50 @@ class KickSettings:
 
 def validate(s: KickSettings) -> None:
     """Raises ConfigError naming the argument (CLI flag) that is impossible."""
+
     def require(ok, message):
         if not ok:
             raise ConfigError(message)
 
-    numbers = {"spin (--spin)": s.spin, "tilt_deg (--tilt-deg)": s.tilt_deg,
-               "t0 (--t0)": s.t0, "duration (--duration)": s.duration, "dt (--dt)": s.dt}
+    numbers = {
+        "spin (--spin)": s.spin,
+        "tilt_deg (--tilt-deg)": s.tilt_deg,
+        "t0 (--t0)": s.t0,
+        "duration (--duration)": s.duration,
+        "dt (--dt)": s.dt,
+    }
     for name, value in numbers.items():
-        require(isinstance(value, (int, float)) and math.isfinite(value),
-                f"{name}: must be a finite number, got {value!r}")
-    require(s.spin != 0, "spin (--spin): the spin rate must be nonzero (rad/s; the sign "
-                         "gives the direction), got 0; without spin there is no kick to "
-                         "compute from the angular momentum")
-    require(0 < s.tilt_deg < 90, f"tilt_deg (--tilt-deg): must be in (0, 90) deg, got "
-                                 f"{s.tilt_deg}")
+        require(
+            isinstance(value, (int, float)) and math.isfinite(value),
+            f"{name}: must be a finite number, got {value!r}",
+        )
+    require(
+        s.spin != 0,
+        "spin (--spin): the spin rate must be nonzero (rad/s; the sign "
+        "gives the direction), got 0; without spin there is no kick to "
+        "compute from the angular momentum",
+    )
+    require(0 < s.tilt_deg < 90, f"tilt_deg (--tilt-deg): must be in (0, 90) deg, got {s.tilt_deg}")
     require(len(s.k) > 0, "k (--k): give at least one growth rate (1/s)")
     for value in s.k:
-        require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-                f"k (--k): growth rates must be finite and > 0 (1/s), got {value!r}")
+        require(
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+            f"k (--k): growth rates must be finite and > 0 (1/s), got {value!r}",
+        )
     require(s.t0 >= 0, f"t0 (--t0): must be >= 0 s, got {s.t0}")
     require(s.duration > 0, f"duration (--duration): must be > 0 s, got {s.duration}")
-    require(0 < s.dt <= s.duration / 10, f"dt (--dt): must be in (0, duration/10] s, got "
-                                         f"{s.dt}")
-    require(s.tilt_about in TILT_AXES, f"tilt_about (--tilt-about): unknown "
-                                       f"'{s.tilt_about}' (choose from {', '.join(TILT_AXES)})")
-    require(s.lever in LEVERS, f"lever (--lever): unknown '{s.lever}' (choose from "
-                               f"{', '.join(LEVERS)})")
-    require(isinstance(s.resting_side, int) and 1 <= s.resting_side <= 6,
-            f"resting_side (--resting-side): must be 1..6, got {s.resting_side}")
+    require(0 < s.dt <= s.duration / 10, f"dt (--dt): must be in (0, duration/10] s, got {s.dt}")
+    require(
+        s.tilt_about in TILT_AXES,
+        f"tilt_about (--tilt-about): unknown '{s.tilt_about}' (choose from {', '.join(TILT_AXES)})",
+    )
+    require(
+        s.lever in LEVERS, f"lever (--lever): unknown '{s.lever}' (choose from {', '.join(LEVERS)})"
+    )
+    require(
+        isinstance(s.resting_side, int) and 1 <= s.resting_side <= 6,
+        f"resting_side (--resting-side): must be 1..6, got {s.resting_side}",
+    )
 
 
 def parse_rates(text: str) -> list[float]:
@@ -106,12 +122,14 @@ def parse_rates(text: str) -> list[float]:
     try:
         rates = [float(x) for x in text.split(",") if x.strip()]
     except ValueError:
-        raise ConfigError(f"k (--k): expected comma-separated numbers (1/s), got "
-                          f"'{text}'") from None
+        raise ConfigError(
+            f"k (--k): expected comma-separated numbers (1/s), got '{text}'"
+        ) from None
     return rates
 
 
 # ------------------------------------------------------------------ the loop
+
 
 @dataclass
 class Loop:
@@ -142,8 +160,8 @@ def make_loop(model: ModelConfig | None = None, resting_side: int = 3) -> Loop:
     """The loop from the fixed-posture symbolic expressions (inertia, CoM) and the
     plant's module poses (shell extents for the lever arm)."""
     from cobra_drake.analysis.energy import cobra, fixed_posture_expressions
-    from cobra_drake.robot.model import modules
     from cobra_drake.kinematics import loop_normal
+    from cobra_drake.robot.model import modules
 
     c = cobra(model)
     fixed = fixed_posture_expressions(c.data, c.posture)
@@ -160,11 +178,21 @@ def make_loop(model: ModelConfig | None = None, resting_side: int = 3) -> Loop:
     for body, mod, ell in zip(c.bodies, modules(c.model), ups):
         axis = c.plant.EvalBodyPoseInWorld(context, body).rotation().matrix()[:, 2]
         along = abs(axis @ up)
-        reach = mod.length / 2 * along + mod.diameter / 2 * math.sqrt(max(0.0, 1 - along ** 2))
+        reach = mod.length / 2 * along + mod.diameter / 2 * math.sqrt(max(0.0, 1 - along**2))
         heights_top.append(ell @ up + reach)
         heights_bottom.append(-(ell @ up) + reach)
-    return Loop(R_WH0, fixed.com_H, fixed.locked_inertia_H, n, float(max(heights_top)),
-                float(max(heights_bottom)), fixed.mass, list(fixed.sigma_cm_H), fixed.w, fixed.qd)
+    return Loop(
+        R_WH0,
+        fixed.com_H,
+        fixed.locked_inertia_H,
+        n,
+        float(max(heights_top)),
+        float(max(heights_bottom)),
+        fixed.mass,
+        list(fixed.sigma_cm_H),
+        fixed.w,
+        fixed.qd,
+    )
 
 
 def lever_arm(loop: Loop, lever: str) -> float:
@@ -192,16 +220,18 @@ class KickFunction:
     def moment_at(self, t: float, k, spin, tilt, t0) -> np.ndarray:
         """M(t) (3, N m) for one time, without numpy overhead (for simulations)."""
         start = self.layout["moment"][0]
-        return np.array(self.scalar((t, k, spin, tilt, t0))[start:start + 3], dtype=float)
+        return np.array(self.scalar((t, k, spin, tilt, t0))[start : start + 3], dtype=float)
 
     def __call__(self, t, k, spin, tilt, t0) -> dict:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        flat = [np.broadcast_to(np.asarray(x, float), t.shape)
-                for x in self.function((t, k, spin, tilt, t0))]
+        flat = [
+            np.broadcast_to(np.asarray(x, float), t.shape)
+            for x in self.function((t, k, spin, tilt, t0))
+        ]
         out = {}
         for key, (start, shape) in self.layout.items():
             size = int(np.prod(shape)) if shape else 1
-            block = np.array(flat[start:start + size])
+            block = np.array(flat[start : start + size])
             out[key] = block.reshape(shape + t.shape) if shape else block[0]
         return out
 
@@ -215,12 +245,12 @@ def kick_function(loop: Loop, tilt_about: str) -> KickFunction:
     tape = Tape()
     # s = 1 / (1 + exp(-k (t - t0))) written with tanh, and its derivative in s itself:
     # bounded for any k and t (differentiating exp overflows for k (t0 - t) > ~170).
-    sig = tape.let_with_partials("s", 0.5 + 0.5 * tanh(0.5 * k * (t - t0)),
-                                 lambda s_: {t: k * s_ * (1 - s_)})
+    sig = tape.let_with_partials(
+        "s", 0.5 + 0.5 * tanh(0.5 * k * (t - t0)), lambda s_: {t: k * s_ * (1 - s_)}
+    )
     theta = tape.let("th", tilt * sig)
     theta_dot = tape.derivatives([theta], [t], name="thd")[0, 0]
-    Re = tape.vec("Re", axis_rotation(e, tape.let("ct", cos(theta)),
-                                       tape.let("st", sin(theta))))
+    Re = tape.vec("Re", axis_rotation(e, tape.let("ct", cos(theta)), tape.let("st", sin(theta))))
     phi = spin * t
     Rn = axis_rotation(_N0, tape.let("cp", cos(phi)), tape.let("sp", sin(phi)))
     R = tape.vec("R", Re @ Rn @ loop.R_WH0)
@@ -234,17 +264,35 @@ def kick_function(loop: Loop, tilt_about: str) -> KickFunction:
     # One forward-mode pass in t for everything still needed.
     d = tape.derivatives([theta_dot, *sigma, *w], [t], name="dt")[:, 0]
     theta_ddot, moment, w_dot = d[0], d[1:4], d[4:7]
-    outputs = {"theta": theta, "theta_dot": theta_dot, "theta_ddot": theta_ddot, "w": w,
-               "w_dot": w_dot, "sigma": sigma, "moment": moment, "R": R}
+    outputs = {
+        "theta": theta,
+        "theta_dot": theta_dot,
+        "theta_ddot": theta_ddot,
+        "w": w,
+        "w_dot": w_dot,
+        "sigma": sigma,
+        "moment": moment,
+        "R": R,
+    }
     flat, layout = [], {}
     for key in _OUTPUTS:
         arr = np.asarray(outputs[key], dtype=object)
         layout[key] = (len(flat), arr.shape)
         flat.extend(np.ravel(arr))
-    source = python_source(tape, "kick", {"args": [t, k, spin, tilt, t0]}, flat,
-                           "The kick's prescribed motion, momentum and moment.")
-    return KickFunction(source, compile_source(source, "kick", vectorized=True), layout,
-                        tilt_about, compile_source(source, "kick"))
+    source = python_source(
+        tape,
+        "kick",
+        {"args": [t, k, spin, tilt, t0]},
+        flat,
+        "The kick's prescribed motion, momentum and moment.",
+    )
+    return KickFunction(
+        source,
+        compile_source(source, "kick", vectorized=True),
+        layout,
+        tilt_about,
+        compile_source(source, "kick"),
+    )
 
 
 @lru_cache(maxsize=8)
@@ -294,8 +342,9 @@ class KickResult:
     function: KickFunction = field(repr=False)
 
 
-def kick_analysis(settings: KickSettings | None = None,
-                  model: ModelConfig | None = None) -> KickResult:
+def kick_analysis(
+    settings: KickSettings | None = None, model: ModelConfig | None = None
+) -> KickResult:
     """The moment and kick force over time for each growth rate k."""
     import pandas as pd
 
@@ -311,35 +360,68 @@ def kick_analysis(settings: KickSettings | None = None,
         M = out["moment"]
         magnitude = np.linalg.norm(M, axis=0)
         t_peak, M_peak = _peak(fn, k, settings, t, magnitude)
-        rows.append(pd.DataFrame({
-            "t": t, "k": k, "theta_deg": np.degrees(out["theta"]),
-            "moment_x": M[0], "moment_y": M[1], "moment_z": M[2], "moment": magnitude,
-            "force": magnitude / arm}))
-        per_k.append({"k": k, "peak_moment": M_peak, "peak_force": M_peak / arm,
-                      "t_peak": t_peak,
-                      "gyroscopic_estimate_force": gyroscopic_peak(loop, settings, k) / arm})
+        rows.append(
+            pd.DataFrame(
+                {
+                    "t": t,
+                    "k": k,
+                    "theta_deg": np.degrees(out["theta"]),
+                    "moment_x": M[0],
+                    "moment_y": M[1],
+                    "moment_z": M[2],
+                    "moment": magnitude,
+                    "force": magnitude / arm,
+                }
+            )
+        )
+        per_k.append(
+            {
+                "k": k,
+                "peak_moment": M_peak,
+                "peak_force": M_peak / arm,
+                "t_peak": t_peak,
+                "gyroscopic_estimate_force": gyroscopic_peak(loop, settings, k) / arm,
+            }
+        )
     I_n = float(loop.normal_H @ loop.inertia_H @ loop.normal_H)
     e_H = loop.R_WH0.T @ _E[settings.tilt_about]
     summary = {
         "settings": asdict(settings),
-        "lever_arm": {"choice": settings.lever, "length_m": arm,
-                      "application_point": "top of the loop (highest point of the module "
-                                           "shells, loop standing on side "
-                                           f"{settings.resting_side})",
-                      "about": "the CoM" if settings.lever == "com"
-                               else "the ground contact point (lowest shell point)",
-                      "top_above_com_m": loop.top, "contact_below_com_m": loop.bottom},
-        "tilt_axis": {"choice": settings.tilt_about, "world": _E[settings.tilt_about].tolist(),
-                      "meaning": "x: rolling direction (the loop leans)" if
-                      settings.tilt_about == "travel" else "z: vertical (the loop steers)"},
-        "inertia": {"locked_inertia_about_com_H_kg_m2": loop.inertia_H.tolist(),
-                    "principal_moments_kg_m2": np.linalg.eigvalsh(loop.inertia_H).tolist(),
-                    "about_spin_axis_kg_m2": I_n,
-                    "about_tilt_axis_at_t0_kg_m2": float(e_H @ loop.inertia_H @ e_H),
-                    "mass_kg": loop.mass},
+        "lever_arm": {
+            "choice": settings.lever,
+            "length_m": arm,
+            "application_point": "top of the loop (highest point of the module "
+            "shells, loop standing on side "
+            f"{settings.resting_side})",
+            "about": "the CoM"
+            if settings.lever == "com"
+            else "the ground contact point (lowest shell point)",
+            "top_above_com_m": loop.top,
+            "contact_below_com_m": loop.bottom,
+        },
+        "tilt_axis": {
+            "choice": settings.tilt_about,
+            "world": _E[settings.tilt_about].tolist(),
+            "meaning": "x: rolling direction (the loop leans)"
+            if settings.tilt_about == "travel"
+            else "z: vertical (the loop steers)",
+        },
+        "inertia": {
+            "locked_inertia_about_com_H_kg_m2": loop.inertia_H.tolist(),
+            "principal_moments_kg_m2": np.linalg.eigvalsh(loop.inertia_H).tolist(),
+            "about_spin_axis_kg_m2": I_n,
+            "about_tilt_axis_at_t0_kg_m2": float(e_H @ loop.inertia_H @ e_H),
+            "mass_kg": loop.mass,
+        },
         "per_k": per_k,
-        "units": {"t": "s", "k": "1/s", "theta_deg": "deg", "moment_*": "N m (about the CoM, "
-                  "world frame of the kick)", "moment": "N m", "force": "N"},
+        "units": {
+            "t": "s",
+            "k": "1/s",
+            "theta_deg": "deg",
+            "moment_*": "N m (about the CoM, world frame of the kick)",
+            "moment": "N m",
+            "force": "N",
+        },
     }
     return KickResult(settings, pd.concat(rows, ignore_index=True), summary, loop, fn)
 
@@ -375,12 +457,14 @@ def first_order_peak(loop: Loop, settings: KickSettings, k: float, samples: int 
 
 # ------------------------------------------------------------------ independent checks
 
+
 def _args(settings: KickSettings, k: float):
     return (k, settings.spin, math.radians(settings.tilt_deg), settings.t0)
 
 
-def inverse_dynamics_check(result: KickResult, k: float, samples: int = 100,
-                           model: ModelConfig | None = None) -> dict:
+def inverse_dynamics_check(
+    result: KickResult, k: float, samples: int = 100, model: ModelConfig | None = None
+) -> dict:
     """Imposes the prescribed motion on the articulated free plant (joints held at the
     posture: zero joint rates and accelerations; the CoM fixed) and compares the wrench
     that Drake's inverse dynamics needs on the floating base, taken about the CoM, with
@@ -418,8 +502,12 @@ def inverse_dynamics_check(result: KickResult, k: float, samples: int = 100,
         worst = max(worst, float(np.linalg.norm(M_id - M)))
         peak = max(peak, float(np.linalg.norm(M)))
         joint_torque = max(joint_torque, float(np.abs(tau[6:]).max()))
-    return {"k": k, "samples": samples, "max_error_rel_peak": worst / peak,
-            "max_joint_torque_to_hold_posture_Nm": joint_torque}
+    return {
+        "k": k,
+        "samples": samples,
+        "max_error_rel_peak": worst / peak,
+        "max_joint_torque_to_hold_posture_Nm": joint_torque,
+    }
 
 
 def _moment_source(fn, args, body_index, com_H, scale):
@@ -436,8 +524,7 @@ def _moment_source(fn, args, body_index, com_H, scale):
 
         def __init__(self):
             super().__init__()
-            self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](),
-                                           self._calc)
+            self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](), self._calc)
 
         def _calc(self, context, output):
             M = scale * fn.moment_at(context.get_time(), *args)
@@ -450,9 +537,15 @@ def _moment_source(fn, args, body_index, com_H, scale):
     return MomentSource()
 
 
-def simulate_kick(result: KickResult, k: float, scale: float = 1.0, samples: int = 41,
-                  model: ModelConfig | None = None, accuracy: float = 1e-6,
-                  widths: float = 6.0) -> dict:
+def simulate_kick(
+    result: KickResult,
+    k: float,
+    scale: float = 1.0,
+    samples: int = 41,
+    model: ModelConfig | None = None,
+    accuracy: float = 1e-6,
+    widths: float = 6.0,
+) -> dict:
     """Forward simulation of the rigid loop (welded plant, no ground or gravity) with
     scale x the computed moment applied, from the prescribed state at the start of the
     window t0 +- widths / k (the tilt then changes by tilt * (1 - 2 / (1 + e^widths)),
@@ -495,19 +588,28 @@ def simulate_kick(result: KickResult, k: float, scale: float = 1.0, samples: int
         simulator.AdvanceTo(t)
         n = plant.EvalBodyPoseInWorld(context, head).rotation().matrix() @ loop.normal_H
         measured.append(math.atan2(n @ u, n @ _N0))
-        com_drift = max(com_drift, float(np.linalg.norm(
-            plant.CalcCenterOfMassPositionInWorld(context))))
+        com_drift = max(
+            com_drift, float(np.linalg.norm(plant.CalcCenterOfMassPositionInWorld(context)))
+        )
     measured = np.array(measured)
     prescribed = fn(times, *args)["theta"]
     tracking = float(np.max(np.abs(measured - prescribed)) / tilt)
     change = float(measured[-1] - measured[0])
-    return {"k": k, "scale": scale, "t_start": t_start, "t_end": t_end,
-            "tilt_deg": s.tilt_deg, "measured_tilt_change_deg": math.degrees(change),
-            "prescribed_tilt_change_deg": math.degrees(prescribed[-1] - prescribed[0]),
-            "tilt_change_error_fraction": abs(change - tilt) / tilt,
-            "max_tracking_error_fraction_of_tilt": tracking, "com_drift_m": com_drift,
-            "passed": bool(tracking <= 0.03 and abs(change - tilt) <= 0.03 * tilt),
-            "times": times.tolist(), "measured_tilt_deg": np.degrees(measured).tolist()}
+    return {
+        "k": k,
+        "scale": scale,
+        "t_start": t_start,
+        "t_end": t_end,
+        "tilt_deg": s.tilt_deg,
+        "measured_tilt_change_deg": math.degrees(change),
+        "prescribed_tilt_change_deg": math.degrees(prescribed[-1] - prescribed[0]),
+        "tilt_change_error_fraction": abs(change - tilt) / tilt,
+        "max_tracking_error_fraction_of_tilt": tracking,
+        "com_drift_m": com_drift,
+        "passed": bool(tracking <= 0.03 and abs(change - tilt) <= 0.03 * tilt),
+        "times": times.tolist(),
+        "measured_tilt_deg": np.degrees(measured).tolist(),
+    }
 
 
 def euler_equations_check(result: KickResult, k: float, samples: int = 400) -> float:
@@ -522,12 +624,14 @@ def euler_equations_check(result: KickResult, k: float, samples: int = 400) -> f
         R = out["R"][:, :, j]
         I_W = R @ I_H @ R.T
         w, w_dot = out["w"][:, j], out["w_dot"][:, j]
-        worst = max(worst, float(np.linalg.norm(out["moment"][:, j] - I_W @ w_dot
-                                                - np.cross(w, I_W @ w))))
+        worst = max(
+            worst, float(np.linalg.norm(out["moment"][:, j] - I_W @ w_dot - np.cross(w, I_W @ w)))
+        )
     return worst / float(np.linalg.norm(out["moment"], axis=0).max())
 
 
 # ------------------------------------------------------------------ outputs
+
 
 def kick_figure(result: KickResult, path) -> Path:
     """The paper's figure "force": kick force over time, one curve per k (with the
@@ -538,18 +642,23 @@ def kick_figure(result: KickResult, path) -> Path:
 
     s = result.settings
     df = result.table
-    fig, (ax_tilt, ax_force) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True,
-                                            gridspec_kw={"height_ratios": [1, 2]})
+    fig, (ax_tilt, ax_force) = plt.subplots(
+        2, 1, figsize=(8, 6.5), sharex=True, gridspec_kw={"height_ratios": [1, 2]}
+    )
     for i, k in enumerate(s.k):
         d = df[df.k == k]
         ax_tilt.plot(d.t, d.theta_deg, color=f"C{i}", label=f"k = {k:g} 1/s")
         ax_force.plot(d.t, d.force, color=f"C{i}", label=f"k = {k:g} 1/s")
     ax_tilt.set_ylabel("axis tilt (deg)")
-    ax_tilt.set_title(f"Kick to tilt the loop spinning at {s.spin:g} rad/s by {s.tilt_deg:g} deg "
-                      f"({'lean' if s.tilt_about == 'travel' else 'steer'})")
+    ax_tilt.set_title(
+        f"Kick to tilt the loop spinning at {s.spin:g} rad/s by {s.tilt_deg:g} deg "
+        f"({'lean' if s.tilt_about == 'travel' else 'steer'})"
+    )
     arm = result.summary["lever_arm"]
-    ax_force.set_ylabel(f"kick force (N), lever {arm['length_m']:.3f} m about "
-                        f"{'CoM' if s.lever == 'com' else 'contact'}")
+    ax_force.set_ylabel(
+        f"kick force (N), lever {arm['length_m']:.3f} m about "
+        f"{'CoM' if s.lever == 'com' else 'contact'}"
+    )
     ax_force.set_xlabel("time (s)")
     ax_force.legend(loc="upper right")
     for ax in (ax_tilt, ax_force):
@@ -558,8 +667,12 @@ def kick_figure(result: KickResult, path) -> Path:
     return save_figure(fig, path)
 
 
-def write_kick(out_dir, settings: KickSettings | None = None,
-               model: ModelConfig | None = None, simulate: bool = True) -> KickResult:
+def write_kick(
+    out_dir,
+    settings: KickSettings | None = None,
+    model: ModelConfig | None = None,
+    simulate: bool = True,
+) -> KickResult:
     """`cobra-drake kick`: kick.csv, summary.json (with the independent checks) and
     figures/kick_force.png."""
     from cobra_drake.run.outputs import write_json
@@ -570,8 +683,9 @@ def write_kick(out_dir, settings: KickSettings | None = None,
     out.mkdir(parents=True, exist_ok=True)
     result.table.to_csv(out / "kick.csv", index=False, float_format="%.9g")
     checks = {
-        "euler_equations_max_error_rel_peak": {str(k): euler_equations_check(result, k)
-                                               for k in s.k},
+        "euler_equations_max_error_rel_peak": {
+            str(k): euler_equations_check(result, k) for k in s.k
+        },
         "inverse_dynamics": [inverse_dynamics_check(result, k, model=model) for k in s.k],
     }
     if simulate:

@@ -26,8 +26,7 @@ def com_coordinates(plant, context) -> np.ndarray:
     CoM coordinates nu = (w_WH, v_cm, qdot). Uses Drake's CoM Jacobian only:
     v_cm = Jc v, and Jc's head-origin block is the identity."""
     W = plant.world_frame()
-    Jc = plant.CalcJacobianCenterOfMassTranslationalVelocity(context, JacobianWrtVariable.kV,
-                                                             W, W)
+    Jc = plant.CalcJacobianCenterOfMassTranslationalVelocity(context, JacobianWrtVariable.kV, W, W)
     n = plant.num_velocities()
     T = np.eye(n)
     T[3:6, :] = -Jc

@@ -23,6 +23,7 @@ SIDE_OF_MODULE = {m: s for s, side in enumerate(HEXAGON_SIDES) for m in side}
 
 # ---------------------------------------------------------------- metrics
 
+
 def _rel_rms(est: np.ndarray, true: np.ndarray) -> float:
     """sqrt(sum |est - true|^2 / sum |true|^2) over rows."""
     den = float(np.sum(true**2))
@@ -36,8 +37,7 @@ def _window_means(values: np.ndarray, t: np.ndarray, window: float) -> np.ndarra
     return sums / np.bincount(bins)[:, None]
 
 
-def contact_metrics(df: pd.DataFrame, n_ground, threshold: float = 2.0,
-                    skip: float = 0.0) -> dict:
+def contact_metrics(df: pd.DataFrame, n_ground, threshold: float = 2.0, skip: float = 0.0) -> dict:
     """Accuracy of the centroidal observer on a run's timeseries (SI units):
 
     - force_rel_rms: relative RMS error of the contact force over contact samples;
@@ -79,14 +79,22 @@ def contact_metrics(df: pd.DataFrame, n_ground, threshold: float = 2.0,
         "force_rel_rms": _rel_rms(F_est[c], F[c]),
         "moment_rel_rms": _rel_rms(M_est[c], M[c]),
         "force_rel_rms_10ms": _rel_rms(_window_means(F_est, t, 0.01), _window_means(F, t, 0.01))
-        if len(t) else float("nan"),
-        "cop_error_median": float(np.percentile(err, 50, method="higher")) if err.size else float("nan"),
-        "cop_error_p95": float(np.percentile(err, 95, method="higher")) if err.size else float("nan"),
+        if len(t)
+        else float("nan"),
+        "cop_error_median": float(np.percentile(err, 50, method="higher"))
+        if err.size
+        else float("nan"),
+        "cop_error_p95": float(np.percentile(err, 95, method="higher"))
+        if err.size
+        else float("nan"),
         "cop_missing": float(np.mean(~np.isfinite(err))) if err.size else float("nan"),
         "module_correct": float(named[c].mean()) if c.any() else float("nan"),
         "module_correct_single_side": float(named[single].mean()) if single.any() else float("nan"),
-        "module_is_largest": float((est_module[c] == df["true_contact_module"].to_numpy()[c]).mean())
-        if c.any() else float("nan"),
+        "module_is_largest": float(
+            (est_module[c] == df["true_contact_module"].to_numpy()[c]).mean()
+        )
+        if c.any()
+        else float("nan"),
         "false_contact": float((est_module[~c] > 0).mean()) if (~c).any() else float("nan"),
     }
     return out
@@ -103,9 +111,11 @@ def generalized_metrics(df: pd.DataFrame, threshold: float = 1e-9) -> dict:
     est, true = df[est_cols].to_numpy(), df[true_cols].to_numpy()
     joints = [i for i, c in enumerate(est_cols) if c.startswith("gm_est_J")]
     on = np.linalg.norm(true, axis=1) > threshold
-    return {"samples": int(on.sum()),
-            "generalized_rel_rms": _rel_rms(est[on], true[on]),
-            "joint_rel_rms": _rel_rms(est[on][:, joints], true[on][:, joints])}
+    return {
+        "samples": int(on.sum()),
+        "generalized_rel_rms": _rel_rms(est[on], true[on]),
+        "joint_rel_rms": _rel_rms(est[on][:, joints], true[on][:, joints]),
+    }
 
 
 def kick_metrics(df: pd.DataFrame, kicks, skip: float = 0.0) -> list[dict]:
@@ -132,14 +142,19 @@ def kick_metrics(df: pd.DataFrame, kicks, skip: float = 0.0) -> list[dict]:
         seen = (F_est[w] - F[w]) @ d
         total_seen = F_est[w] @ d
         impulse = float(applied @ dt[w])
-        out.append({
-            "start": kick.start, "duration": kick.duration, "magnitude": kick.magnitude,
-            "applied_impulse": impulse, "applied_peak": float(applied.max()),
-            "estimated_impulse": float(seen @ dt[w]),
-            "estimated_peak": float(seen.max()),
-            "impulse_rel_error": float(abs(seen @ dt[w] - impulse) / impulse),
-            "peak_rel_error": float(abs(seen.max() - applied.max()) / applied.max()),
-            "total_force_impulse": float(total_seen @ dt[w]),
-            "ground_impulse_along_kick": float((F[w] @ d) @ dt[w]),
-        })
+        out.append(
+            {
+                "start": kick.start,
+                "duration": kick.duration,
+                "magnitude": kick.magnitude,
+                "applied_impulse": impulse,
+                "applied_peak": float(applied.max()),
+                "estimated_impulse": float(seen @ dt[w]),
+                "estimated_peak": float(seen.max()),
+                "impulse_rel_error": float(abs(seen @ dt[w] - impulse) / impulse),
+                "peak_rel_error": float(abs(seen.max() - applied.max()) / applied.max()),
+                "total_force_impulse": float(total_seen @ dt[w]),
+                "ground_impulse_along_kick": float((F[w] @ d) @ dt[w]),
+            }
+        )
     return out

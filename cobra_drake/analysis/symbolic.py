@@ -20,12 +20,11 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 from pydrake.symbolic import Expression, ExpressionKind, Variable, cos, sin
-
 
 # Object-array arithmetic on Expressions raises numpy's floating-point "invalid" flag
 # (Drake's internals touch NaN); nothing numeric is wrong, so builders run quietly.
@@ -33,6 +32,7 @@ quiet = np.errstate(invalid="ignore")
 
 
 # ------------------------------------------------------------------ the tape
+
 
 def as_expression(x) -> Expression:
     """An Expression from an Expression, a Variable or a number."""
@@ -87,10 +87,12 @@ class Tape:
 
     def vec(self, name: str, exprs) -> np.ndarray:
         return np.array([self.let(name, e) for e in np.ravel(exprs)], dtype=object).reshape(
-            np.shape(exprs))
+            np.shape(exprs)
+        )
 
-    def derivatives(self, ys: Sequence[Expression], wrt: Sequence[Variable],
-                    name: str = "d") -> np.ndarray:
+    def derivatives(
+        self, ys: Sequence[Expression], wrt: Sequence[Variable], name: str = "d"
+    ) -> np.ndarray:
         """d ys / d wrt (len(ys) x len(wrt)) through the tape, by forward mode: each
         assignment's derivative is recorded as new assignments, so cost grows with the
         tape's length, not with the size of the expanded expression."""
@@ -145,8 +147,14 @@ class Tape:
 
 # ------------------------------------------------------------------ code generation
 
-def python_source(tape: Tape, name: str, inputs: dict[str, Sequence[Variable]],
-                  outputs: Sequence[Expression], doc: str = "") -> str:
+
+def python_source(
+    tape: Tape,
+    name: str,
+    inputs: dict[str, Sequence[Variable]],
+    outputs: Sequence[Expression],
+    doc: str = "",
+) -> str:
     """Python source of `def name(*inputs)` returning the tuple of `outputs`. Each input
     argument is a sequence unpacked into the named variables."""
     lines = [f"def {name}({', '.join(inputs)}):"]
@@ -166,10 +174,28 @@ def _square(text: str) -> str:
     return re.sub(r"pow\((\w+), 2\)", r"(\1 * \1)", text)
 
 
-_MATH = {"cos": math.cos, "sin": math.sin, "exp": math.exp, "sqrt": math.sqrt,
-         "tan": math.tan, "tanh": math.tanh, "atan2": math.atan2, "abs": abs, "pow": pow}
-_NUMPY = {"cos": np.cos, "sin": np.sin, "exp": np.exp, "sqrt": np.sqrt, "tan": np.tan,
-          "tanh": np.tanh, "atan2": np.arctan2, "abs": np.abs, "pow": np.power}
+_MATH = {
+    "cos": math.cos,
+    "sin": math.sin,
+    "exp": math.exp,
+    "sqrt": math.sqrt,
+    "tan": math.tan,
+    "tanh": math.tanh,
+    "atan2": math.atan2,
+    "abs": abs,
+    "pow": pow,
+}
+_NUMPY = {
+    "cos": np.cos,
+    "sin": np.sin,
+    "exp": np.exp,
+    "sqrt": np.sqrt,
+    "tan": np.tan,
+    "tanh": np.tanh,
+    "atan2": np.arctan2,
+    "abs": np.abs,
+    "pow": np.power,
+}
 
 
 def compile_source(source: str, name: str, vectorized: bool = False):
@@ -181,6 +207,7 @@ def compile_source(source: str, name: str, vectorized: bool = False):
 
 
 # ------------------------------------------------------------------ the chain
+
 
 @dataclass(frozen=True)
 class ChainData:
@@ -218,10 +245,14 @@ def chain_data(plant, bodies, joints) -> ChainData:
         inertias.append(M.Shift(com).CalcRotationalInertia().CopyToFullMatrix3())
     R_PF, p_PF, R_CM, p_CM, axes = [], [], [], [], []
     for k, joint in enumerate(joints):
-        if (joint.parent_body().index() != bodies[k].index()
-                or joint.child_body().index() != bodies[k + 1].index()):
-            raise ValueError(f"{joint.name()} does not join {bodies[k].name()} and "
-                             f"{bodies[k + 1].name()}: not a serial chain in this order")
+        if (
+            joint.parent_body().index() != bodies[k].index()
+            or joint.child_body().index() != bodies[k + 1].index()
+        ):
+            raise ValueError(
+                f"{joint.name()} does not join {bodies[k].name()} and "
+                f"{bodies[k + 1].name()}: not a serial chain in this order"
+            )
         X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
         X_CM = joint.frame_on_child().GetFixedPoseInBodyFrame()
         R_PF.append(X_PF.rotation().matrix())
@@ -229,14 +260,24 @@ def chain_data(plant, bodies, joints) -> ChainData:
         R_CM.append(X_CM.rotation().matrix())
         p_CM.append(X_CM.translation())
         axes.append(np.asarray(joint.revolute_axis()) / np.linalg.norm(joint.revolute_axis()))
-    return ChainData(tuple(b.name() for b in bodies), np.array(masses), np.array(coms),
-                     np.array(inertias), np.array(R_PF), np.array(p_PF), np.array(R_CM),
-                     np.array(p_CM), np.array(axes))
+    return ChainData(
+        tuple(b.name() for b in bodies),
+        np.array(masses),
+        np.array(coms),
+        np.array(inertias),
+        np.array(R_PF),
+        np.array(p_PF),
+        np.array(R_CM),
+        np.array(p_CM),
+        np.array(axes),
+    )
 
 
 def _cross(a, b):
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]], dtype=object)
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]],
+        dtype=object,
+    )
 
 
 def _dot(a, b):
@@ -253,18 +294,24 @@ def axis_rotation(axis, c, s):
 
 
 def _obj(a):
-    return np.array(a, dtype=float).astype(object) if not isinstance(a, np.ndarray) or \
-        a.dtype != object else a
+    return (
+        np.array(a, dtype=float).astype(object)
+        if not isinstance(a, np.ndarray) or a.dtype != object
+        else a
+    )
 
 
 @quiet
 def quaternion_rotation(qw, qx, qy, qz):
     """R_WH of the unit quaternion (w, x, y, z), Drake's convention."""
-    return np.array([
-        [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
-        [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
-        [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
-    ], dtype=object)
+    return np.array(
+        [
+            [1 - 2 * (qy * qy + qz * qz), 2 * (qx * qy - qw * qz), 2 * (qx * qz + qw * qy)],
+            [2 * (qx * qy + qw * qz), 1 - 2 * (qx * qx + qz * qz), 2 * (qy * qz - qw * qx)],
+            [2 * (qx * qz - qw * qy), 2 * (qy * qz + qw * qx), 1 - 2 * (qx * qx + qy * qy)],
+        ],
+        dtype=object,
+    )
 
 
 @dataclass
@@ -294,8 +341,9 @@ class ChainExpressions:
 
 
 @quiet
-def build_chain(data: ChainData, R_WH, p_WH, q, w_W, lin_W, qd, linear: str = "head",
-                tape: Tape | None = None) -> ChainExpressions:
+def build_chain(
+    data: ChainData, R_WH, p_WH, q, w_W, lin_W, qd, linear: str = "head", tape: Tape | None = None
+) -> ChainExpressions:
     """Kinematics, energy and momentum of the chain by its structure.
 
     Inputs (numbers or Expressions): head pose R_WH (3x3), p_WH (3, m); joint angles q
@@ -357,19 +405,28 @@ def build_chain(data: ChainData, R_WH, p_WH, q, w_W, lin_W, qd, linear: str = "h
     rot = [t.let("kr", 0.5 * _dot(w_body[i], Jw[i])) for i in range(n)]
     K = t.let("K", sum(0.5 * m[i] * _dot(v[i], v[i]) + rot[i] for i in range(n)))
     K_cm = t.let("Kcm", 0.5 * mass * _dot(v_cm, v_cm))
-    K_rel = t.let("Krel", sum(0.5 * m[i] * _dot(ups_dot[i], ups_dot[i]) + rot[i]
-                              for i in range(n)))
+    K_rel = t.let("Krel", sum(0.5 * m[i] * _dot(ups_dot[i], ups_dot[i]) + rot[i] for i in range(n)))
     K_cross = t.let("Kx", sum(m[i] * _dot(v_cm, ups_dot[i]) for i in range(n)))
     # sigma_cm = sum m_i Upsilon_i x dUpsilon_i/dt + J_i w_i (the paper's
     # "total angular momentum around its CoM", rewritten with Upsilon).
-    sigma_H = t.vec("sig", sum(m[i] * _cross(ell[i], ups_dot[i]) + A[i] @ Jw[i]
-                               for i in range(n)))
+    sigma_H = t.vec("sig", sum(m[i] * _cross(ell[i], ups_dot[i]) + A[i] @ Jw[i] for i in range(n)))
     ups_W = np.array([t.vec("U", R_WH @ ell[i]) for i in range(n)])
     ups_dot_W = np.array([R_WH @ ups_dot[i] for i in range(n)])
     return ChainExpressions(
-        tape=t, linear=linear, K=K, K_cm=K_cm, K_rel=K_rel, K_cross=K_cross,
-        com_H=c_H, com_W=t.vec("pcm", p_WH + R_WH @ c_H), v_cm_W=R_WH @ v_cm,
-        upsilon_W=ups_W, upsilon_dot_W=ups_dot_W,
+        tape=t,
+        linear=linear,
+        K=K,
+        K_cm=K_cm,
+        K_rel=K_rel,
+        K_cross=K_cross,
+        com_H=c_H,
+        com_W=t.vec("pcm", p_WH + R_WH @ c_H),
+        v_cm_W=R_WH @ v_cm,
+        upsilon_W=ups_W,
+        upsilon_dot_W=ups_dot_W,
         sum_m_upsilon_W=R_WH @ sum(m[i] * ell[i] for i in range(n)),
         sum_m_upsilon_dot_W=R_WH @ sum(m[i] * ups_dot[i] for i in range(n)),
-        sigma_cm_W=t.vec("sigW", R_WH @ sigma_H), sigma_cm_H=sigma_H, R_WH=R_WH)
+        sigma_cm_W=t.vec("sigW", R_WH @ sigma_H),
+        sigma_cm_H=sigma_H,
+        R_WH=R_WH,
+    )

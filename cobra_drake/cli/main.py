@@ -27,7 +27,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="cobra-drake",
         description="COBRA tumbling workbench on Drake: models, headless simulations, "
-                    "analyses. Run `cobra-drake COMMAND --help` for each command.")
+        "analyses. Run `cobra-drake COMMAND --help` for each command.",
+    )
     subparsers = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for module in SUBCOMMANDS:
         importlib.import_module(module).register(subparsers)

@@ -8,9 +8,11 @@ from cobra_drake.errors import SimulationDiverged
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "simulate", help="run a tumbling scenario headless and write its outputs",
+        "simulate",
+        help="run a tumbling scenario headless and write its outputs",
         description="Simulates a scenario and writes timeseries.csv, summary.json, "
-                    "scenario.yaml (the resolved config), figures/ and recording.html.")
+        "scenario.yaml (the resolved config), figures/ and recording.html.",
+    )
     add_scenario_arguments(p)
     p.add_argument("--no-recording", action="store_true", help="skip recording.html")
     p.set_defaults(run=run_simulate)
@@ -24,22 +26,32 @@ def run_simulate(args) -> int:
     config = load_scenario(args.scenario, args.overrides)
     if args.no_recording:
         config.output.recording = False
-    print(f"simulating '{config.name}' for {config.duration} s "
-          f"({config.contact.model} contact, {config.integrator.scheme})...", flush=True)
+    print(
+        f"simulating '{config.name}' for {config.duration} s "
+        f"({config.contact.model} contact, {config.integrator.scheme})...",
+        flush=True,
+    )
     result = run_scenario(config)
     paths = write_run(result, args.out)
     s = result.summary
-    print(f"  {s['simulated_time']:.2f} s simulated in {s['wall_time']:.1f} s "
-          f"({s['realtime_factor']:.1f}x realtime); rolled {s['downhill_distance']:.2f} m "
-          f"downhill at {s['mean_spin_rate']:.2f} rad/s; max tilt {s['max_tilt_deg']:.1f} deg"
-          f"{' (toppled)' if s['toppled'] else ''}; latch error {s['max_latch_error']:.1e} m")
+    print(
+        f"  {s['simulated_time']:.2f} s simulated in {s['wall_time']:.1f} s "
+        f"({s['realtime_factor']:.1f}x realtime); rolled {s['downhill_distance']:.2f} m "
+        f"downhill at {s['mean_spin_rate']:.2f} rad/s; max tilt {s['max_tilt_deg']:.1f} deg"
+        f"{' (toppled)' if s['toppled'] else ''}; latch error {s['max_latch_error']:.1e} m"
+    )
     print(f"  outputs in {args.out}/: " + ", ".join(p.name for p in paths.values()))
     if s.get("interrupted"):
-        print(f"cobra-drake: {result.error}; timeseries.csv kept up to t = "
-              f"{s['simulated_time']:.4f} s", file=sys.stderr)
+        print(
+            f"cobra-drake: {result.error}; timeseries.csv kept up to t = "
+            f"{s['simulated_time']:.4f} s",
+            file=sys.stderr,
+        )
         return 130
     if result.error:
-        raise SimulationDiverged(f"simulation diverged: {result.error}; timeseries.csv "
-                                 f"kept up to t = {s['simulated_time']:.4f} s",
-                                 s["simulated_time"])
+        raise SimulationDiverged(
+            f"simulation diverged: {result.error}; timeseries.csv "
+            f"kept up to t = {s['simulated_time']:.4f} s",
+            s["simulated_time"],
+        )
     return 0

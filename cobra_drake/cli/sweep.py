@@ -6,14 +6,20 @@ from cobra_drake.cli.sweeping import add_sweep_arguments, sweep, write_threshold
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "sweep", help="run a grid of scenarios (simulate or topple) locally or on Dask",
+        "sweep",
+        help="run a grid of scenarios (simulate or topple) locally or on Dask",
         description="Runs every combination of --grid values: plain simulations "
-                    "(summaries.csv) or topple-threshold searches (thresholds.csv). Each "
-                    "finished case is appended to results.jsonl at once; run the same "
-                    "command again to resume a killed sweep. Progress goes to stderr.")
+        "(summaries.csv) or topple-threshold searches (thresholds.csv). Each "
+        "finished case is appended to results.jsonl at once; run the same "
+        "command again to resume a killed sweep. Progress goes to stderr.",
+    )
     add_sweep_arguments(p, grid_required=True)
-    p.add_argument("--kind", choices=["simulate", "topple"], default="simulate",
-                   help="what each case computes (default simulate)")
+    p.add_argument(
+        "--kind",
+        choices=["simulate", "topple"],
+        default="simulate",
+        help="what each case computes (default simulate)",
+    )
     p.set_defaults(run=run_sweep_command)
 
 

@@ -11,24 +11,46 @@ from cobra_drake.errors import ConfigError
 def add_sweep_arguments(p: argparse.ArgumentParser, grid_required: bool) -> None:
     """The arguments of every sweep-running subcommand."""
     p.add_argument("scenario", type=Path, help="scenario YAML file (see scenarios/)")
-    p.add_argument("--out", type=Path, required=True,
-                   help="output folder; results.jsonl there is resumed if it exists")
-    p.add_argument("--grid", action="append", default=[], required=grid_required,
-                   metavar="FIELD=V1,V2[;FIELD=...]",
-                   help="values of scenario fields to combine, e.g. "
-                        "'spin=0,5,10;slope=5,10' or repeated --grid; short names: spin "
-                        "(initial.spin_rate), slope (environment.slope_deg), gravity, lean "
-                        "(initial.lateral_tilt_deg); for topple also duration (the pulse's), "
-                        "horizon, kick_time, shape, module; or any dotted field")
-    p.add_argument("--set", dest="overrides", action="append", default=[],
-                   metavar="FIELD=VALUE", help="override a field of the base scenario "
-                                               "(repeatable)")
-    p.add_argument("--workers", type=int, default=None,
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT",
-                   help="run on this existing dask.distributed scheduler instead")
-    p.add_argument("--retry-failed", action="store_true",
-                   help="on resume, run again the cases recorded as failed")
+    p.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="output folder; results.jsonl there is resumed if it exists",
+    )
+    p.add_argument(
+        "--grid",
+        action="append",
+        default=[],
+        required=grid_required,
+        metavar="FIELD=V1,V2[;FIELD=...]",
+        help="values of scenario fields to combine, e.g. "
+        "'spin=0,5,10;slope=5,10' or repeated --grid; short names: spin "
+        "(initial.spin_rate), slope (environment.slope_deg), gravity, lean "
+        "(initial.lateral_tilt_deg); for topple also duration (the pulse's), "
+        "horizon, kick_time, shape, module; or any dotted field",
+    )
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="override a field of the base scenario (repeatable)",
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="local worker processes (default: one per core)"
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="tcp://HOST:PORT",
+        help="run on this existing dask.distributed scheduler instead",
+    )
+    p.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help="on resume, run again the cases recorded as failed",
+    )
 
 
 def sweep(args, kind: str):
@@ -44,15 +66,32 @@ def sweep(args, kind: str):
     # Check the base scenario once here: a typo in it would fail every case.
     _check_base(cases[0])
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "sweep.json").write_text(json.dumps({
-        "kind": kind, "scenario": str(args.scenario), "overrides": args.overrides,
-        "grid": grid, "cases": [{"id": c["id"], "params": c["params"]} for c in cases]},
-        indent=2, default=str) + "\n")
+    (args.out / "sweep.json").write_text(
+        json.dumps(
+            {
+                "kind": kind,
+                "scenario": str(args.scenario),
+                "overrides": args.overrides,
+                "grid": grid,
+                "cases": [{"id": c["id"], "params": c["params"]} for c in cases],
+            },
+            indent=2,
+            default=str,
+        )
+        + "\n"
+    )
     where = args.scheduler or f"{args.workers or 'one per core'} local worker(s)"
-    print(f"{kind} sweep of {len(cases)} case(s) on {where}; results in "
-          f"{args.out / 'results.jsonl'}", flush=True)
-    records = sweeps.run_sweep(cases, args.out / "results.jsonl", scheduler=args.scheduler,
-                               workers=args.workers, retry_failed=args.retry_failed)
+    print(
+        f"{kind} sweep of {len(cases)} case(s) on {where}; results in {args.out / 'results.jsonl'}",
+        flush=True,
+    )
+    records = sweeps.run_sweep(
+        cases,
+        args.out / "results.jsonl",
+        scheduler=args.scheduler,
+        workers=args.workers,
+        retry_failed=args.retry_failed,
+    )
     table = sweeps.records_table(records)
     failed = sum(r.get("status") == "failed" for r in records)
     print(f"  {len(records) - failed} ok, {failed} failed of {len(cases)}", flush=True)

@@ -6,21 +6,33 @@ from cobra_drake.cli.sweeping import add_sweep_arguments, sweep, write_threshold
 
 def register(subparsers) -> None:
     p = subparsers.add_parser(
-        "topple", help="topple thresholds: the smallest kick that topples the loop",
+        "topple",
+        help="topple thresholds: the smallest kick that topples the loop",
         description="For each case (the base scenario, or every combination of --grid "
-                    "values) simulates up to topple.kick_time, then bisects the peak force "
-                    "of the kick (topple: group of the scenario) to topple.rel_tol. "
-                    "Writes thresholds.csv, figures/threshold_vs_spin.png and "
-                    "results.jsonl (resumed if present).")
+        "values) simulates up to topple.kick_time, then bisects the peak force "
+        "of the kick (topple: group of the scenario) to topple.rel_tol. "
+        "Writes thresholds.csv, figures/threshold_vs_spin.png and "
+        "results.jsonl (resumed if present).",
+    )
     add_sweep_arguments(p, grid_required=False)
     p.set_defaults(run=run_topple)
 
 
 def run_topple(args) -> int:
     records, table = sweep(args, "topple")
-    cols = [c for c in ("spin_at_kick", "pulse_duration", "threshold_force",
-                        "threshold_impulse", "tilt_below_deg", "n_simulations",
-                        "search_status") if c in table]
+    cols = [
+        c
+        for c in (
+            "spin_at_kick",
+            "pulse_duration",
+            "threshold_force",
+            "threshold_impulse",
+            "tilt_below_deg",
+            "n_simulations",
+            "search_status",
+        )
+        if c in table
+    ]
     if cols:
         print(table[["case_id"] + cols].to_string(index=False, float_format="%.4g"))
     write_thresholds(table, args.out)

@@ -14,9 +14,11 @@ def plant_config(config: ScenarioConfig) -> MultibodyPlantConfig:
     return MultibodyPlantConfig(
         time_step=config.integrator.time_step if discrete else 0.0,
         discrete_contact_approximation=(
-            config.integrator.discrete_contact_approximation if discrete else ""),
-        contact_model=("hydroelastic_with_fallback" if config.contact.model == "hydroelastic"
-                       else "point"),
+            config.integrator.discrete_contact_approximation if discrete else ""
+        ),
+        contact_model=(
+            "hydroelastic_with_fallback" if config.contact.model == "hydroelastic" else "point"
+        ),
     )
 
 
@@ -25,7 +27,10 @@ def simulator_config(config: ScenarioConfig) -> SimulatorConfig | None:
     plant; None (the Simulator as Drake makes it) on a discrete one, whose integrator
     only sees continuous state where `controller.ki` adds an integral."""
     if config.integrator.scheme == "cenic":
-        return SimulatorConfig(integration_scheme="cenic", accuracy=config.integrator.accuracy,
-                               max_step_size=config.integrator.max_step,
-                               use_error_control=True)
+        return SimulatorConfig(
+            integration_scheme="cenic",
+            accuracy=config.integrator.accuracy,
+            max_step_size=config.integrator.max_step,
+            use_error_control=True,
+        )
     return None

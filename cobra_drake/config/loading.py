@@ -24,15 +24,17 @@ from cobra_drake.config.schema import (
 from cobra_drake.errors import ConfigError
 
 
-def load_scenario(path: str | Path | None = None, overrides: typing.Sequence[str] = (),
-                  data: str | None = None) -> ScenarioConfig:
+def load_scenario(
+    path: str | Path | None = None, overrides: typing.Sequence[str] = (), data: str | None = None
+) -> ScenarioConfig:
     """Loads a scenario from a YAML file (or `data` string), applies `--set`-style
     overrides ("a.b=value"), checks every field, and returns the typed config."""
     return config_from_tree(read_tree(path, overrides, data))
 
 
-def read_tree(path: str | Path | None = None, overrides: typing.Sequence[str] = (),
-              data: str | None = None) -> dict:
+def read_tree(
+    path: str | Path | None = None, overrides: typing.Sequence[str] = (), data: str | None = None
+) -> dict:
     """The plain YAML mapping of a scenario file (or `data` string) with `--set`-style
     overrides applied, before any checks; ConfigError if it is not a YAML mapping."""
     if path is not None:
@@ -130,8 +132,9 @@ def _check_value(value, hint, name):
     if hint is PaperGroundConfig and isinstance(value, dict) and "preset" in value:
         preset = value["preset"]
         if preset not in PAPER_GROUND_PRESETS:
-            raise ConfigError(f"{name}.preset: unknown '{preset}' "
-                              f"(presets: {', '.join(PAPER_GROUND_PRESETS)})")
+            raise ConfigError(
+                f"{name}.preset: unknown '{preset}' (presets: {', '.join(PAPER_GROUND_PRESETS)})"
+            )
         value = {**PAPER_GROUND_PRESETS[preset], **value}  # given fields win
     if dc.is_dataclass(hint):
         return check_tree(value, hint, f"{name}.")
@@ -143,8 +146,10 @@ def _check_value(value, hint, name):
     if hint is float:
         if name.endswith("gravity") and isinstance(value, str):
             if value.lower() not in GRAVITY_PRESETS:
-                raise ConfigError(f"{name}: unknown preset '{value}' "
-                                  f"(presets: {', '.join(GRAVITY_PRESETS)}, or m/s^2)")
+                raise ConfigError(
+                    f"{name}: unknown preset '{value}' "
+                    f"(presets: {', '.join(GRAVITY_PRESETS)}, or m/s^2)"
+                )
             return GRAVITY_PRESETS[value.lower()]
         if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             raise ConfigError(f"{name}: expected a number, got {value!r}")

@@ -46,20 +46,28 @@ def check_gain_rate(gain: float, rate: float, prefix: str = "observer.") -> None
     """Raises ConfigError unless an observer's gain (1/s) and rate (Hz) are finite and
     > 0 (the observers' configs and the observer systems themselves)."""
     for name, value, unit in (("gain", gain, "1/s"), ("rate", rate, "Hz")):
-        require(isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
-                f"{prefix}{name}: must be > 0 {unit} and finite, got {value!r}")
+        require(
+            isinstance(value, (int, float)) and math.isfinite(value) and value > 0,
+            f"{prefix}{name}: must be > 0 {unit} and finite, got {value!r}",
+        )
 
 
 def check_pulse(shape: str, direction: list[float], module: str, prefix: str) -> None:
     """The checks a kick and the topple search's kick share: shape, direction, module."""
-    require(shape in PULSE_SHAPES,
-            f"{prefix}shape: unknown '{shape}' (choose from {', '.join(PULSE_SHAPES)})")
-    require(len(direction) in (0, 3), f"{prefix}direction: expected [] (the loop normal) "
-            f"or 3 world components, got {direction}")
+    require(
+        shape in PULSE_SHAPES,
+        f"{prefix}shape: unknown '{shape}' (choose from {', '.join(PULSE_SHAPES)})",
+    )
+    require(
+        len(direction) in (0, 3),
+        f"{prefix}direction: expected [] (the loop normal) or 3 world components, got {direction}",
+    )
     if direction:
         require(any(v != 0 for v in direction), f"{prefix}direction: must not be zero")
-    require(module == "top" or module in MODULES,
-            f"{prefix}module: unknown '{module}' (choose top or L01..L12)")
+    require(
+        module == "top" or module in MODULES,
+        f"{prefix}module: unknown '{module}' (choose top or L01..L12)",
+    )
 
 
 @dc.dataclass
@@ -94,26 +102,37 @@ class ModelConfig:
                 require(value > 0, f"{prefix}{part}_{quantity}: must be > 0, got {value}")
             inertia = getattr(self, f"{part}_inertia")
             name = f"{prefix}{part}_inertia"
-            require(len(inertia) == 3,
-                    f"{name}: expected 3 values (Ixx, Iyy, Izz), got {len(inertia)}")
+            require(
+                len(inertia) == 3, f"{name}: expected 3 values (Ixx, Iyy, Izz), got {len(inertia)}"
+            )
             require(all(v > 0 for v in inertia), f"{name}: moments must be > 0, got {inertia}")
             a, b, c = inertia
-            require(a + b >= c and b + c >= a and a + c >= b,
-                    f"{name}: violates the triangle inequality, no rigid body has {inertia}")
+            require(
+                a + b >= c and b + c >= a and a + c >= b,
+                f"{name}: violates the triangle inequality, no rigid body has {inertia}",
+            )
         shortest = min(self.head_length, self.tail_length)
-        require(0 < self.latch_insertion < shortest,
-                f"{prefix}latch_insertion: must be in (0, {shortest}) m, "
-                f"got {self.latch_insertion}")
-        require(self.head_diameter < self.tail_diameter,
-                f"{prefix}head_diameter: the head ({self.head_diameter} m) must fit inside "
-                f"the tail ({self.tail_diameter} m)")
-        require(0 < self.joint_limit_deg <= 180, f"{prefix}joint_limit_deg: must be in "
-                f"(0, 180], got {self.joint_limit_deg}")
+        require(
+            0 < self.latch_insertion < shortest,
+            f"{prefix}latch_insertion: must be in (0, {shortest}) m, got {self.latch_insertion}",
+        )
+        require(
+            self.head_diameter < self.tail_diameter,
+            f"{prefix}head_diameter: the head ({self.head_diameter} m) must fit inside "
+            f"the tail ({self.tail_diameter} m)",
+        )
+        require(
+            0 < self.joint_limit_deg <= 180,
+            f"{prefix}joint_limit_deg: must be in (0, 180], got {self.joint_limit_deg}",
+        )
         for name in ("effort_limit", "velocity_limit"):
-            require(getattr(self, name) > 0,
-                    f"{prefix}{name}: must be > 0, got {getattr(self, name)}")
-        require(self.joint_damping >= 0,
-                f"{prefix}joint_damping: must be >= 0, got {self.joint_damping}")
+            require(
+                getattr(self, name) > 0, f"{prefix}{name}: must be > 0, got {getattr(self, name)}"
+            )
+        require(
+            self.joint_damping >= 0,
+            f"{prefix}joint_damping: must be >= 0, got {self.joint_damping}",
+        )
 
 
 @dc.dataclass
@@ -126,8 +145,10 @@ class EnvironmentConfig:
 
     def validate(self, prefix: str = "environment.") -> None:
         finite_fields(self, prefix)
-        require(0 <= self.slope_deg < 90, f"{prefix}slope_deg: must be in [0, 90) deg "
-                f"(downhill is +x), got {self.slope_deg}")
+        require(
+            0 <= self.slope_deg < 90,
+            f"{prefix}slope_deg: must be in [0, 90) deg (downhill is +x), got {self.slope_deg}",
+        )
         require(self.gravity >= 0, f"{prefix}gravity: must be >= 0 m/s^2, got {self.gravity}")
 
 
@@ -166,24 +187,38 @@ class PaperGroundConfig:
     def validate(self, prefix: str = "contact.paper.") -> None:
         """Raises ConfigError for impossible parameters of the paper's ground law."""
         finite_fields(self, prefix)
-        require(self.preset in PAPER_GROUND_PRESETS, f"{prefix}preset: unknown "
-                f"'{self.preset}' (presets: {', '.join(PAPER_GROUND_PRESETS)})")
+        require(
+            self.preset in PAPER_GROUND_PRESETS,
+            f"{prefix}preset: unknown '{self.preset}' (presets: {', '.join(PAPER_GROUND_PRESETS)})",
+        )
         require(self.k1 > 0, f"{prefix}k1: must be > 0 N/m, got {self.k1}")
         for name in ("k2", "mu_v", "transition_width", "mu_c", "mu_s"):
-            require(getattr(self, name) >= 0,
-                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
-        require(self.v_s > 0, f"{prefix}v_s: must be > 0 m/s (the Stribeck velocity), "
-                f"got {self.v_s}")
-        require(self.sign_velocity > 0, f"{prefix}sign_velocity: must be > 0 m/s (an exact "
-                f"sgn has no continuous-time solution at rest), got {self.sign_velocity}")
-        require(self.friction_axes in ("per_axis", "isotropic"), f"{prefix}friction_axes: "
-                f"unknown '{self.friction_axes}' (choose from per_axis, isotropic)")
+            require(
+                getattr(self, name) >= 0, f"{prefix}{name}: must be >= 0, got {getattr(self, name)}"
+            )
+        require(
+            self.v_s > 0, f"{prefix}v_s: must be > 0 m/s (the Stribeck velocity), got {self.v_s}"
+        )
+        require(
+            self.sign_velocity > 0,
+            f"{prefix}sign_velocity: must be > 0 m/s (an exact "
+            f"sgn has no continuous-time solution at rest), got {self.sign_velocity}",
+        )
+        require(
+            self.friction_axes in ("per_axis", "isotropic"),
+            f"{prefix}friction_axes: "
+            f"unknown '{self.friction_axes}' (choose from per_axis, isotropic)",
+        )
 
 
 PAPER_GROUND_PRESETS = {
     "measured": {},  # the dataclass defaults
-    "paper": {"k1": C.PAPER_GROUND_STIFFNESS, "k2": C.PAPER_GROUND_DAMPING,
-              "transition_width": C.PAPER_TRANSITION_WIDTH, "friction_axes": "per_axis"},
+    "paper": {
+        "k1": C.PAPER_GROUND_STIFFNESS,
+        "k2": C.PAPER_GROUND_DAMPING,
+        "transition_width": C.PAPER_TRANSITION_WIDTH,
+        "friction_axes": "per_axis",
+    },
 }
 
 
@@ -209,19 +244,28 @@ class ContactConfig:
 
     def validate(self, prefix: str = "contact.") -> None:
         finite_fields(self, prefix)
-        require(self.model in CONTACT_MODELS, f"{prefix}model: unknown '{self.model}' "
-                f"(choose from {', '.join(CONTACT_MODELS)})")
-        require(self.mu_dynamic >= 0,
-                f"{prefix}mu_dynamic: must be >= 0, got {self.mu_dynamic}")
-        require(self.mu_static >= self.mu_dynamic, f"{prefix}mu_static: must be >= "
-                f"mu_dynamic ({self.mu_dynamic}), got {self.mu_static}")
-        for name in ("point_stiffness", "hydroelastic_modulus", "ground_slab_thickness",
-                     "mesh_resolution_hint"):
-            require(getattr(self, name) > 0,
-                    f"{prefix}{name}: must be > 0, got {getattr(self, name)}")
+        require(
+            self.model in CONTACT_MODELS,
+            f"{prefix}model: unknown '{self.model}' (choose from {', '.join(CONTACT_MODELS)})",
+        )
+        require(self.mu_dynamic >= 0, f"{prefix}mu_dynamic: must be >= 0, got {self.mu_dynamic}")
+        require(
+            self.mu_static >= self.mu_dynamic,
+            f"{prefix}mu_static: must be >= mu_dynamic ({self.mu_dynamic}), got {self.mu_static}",
+        )
+        for name in (
+            "point_stiffness",
+            "hydroelastic_modulus",
+            "ground_slab_thickness",
+            "mesh_resolution_hint",
+        ):
+            require(
+                getattr(self, name) > 0, f"{prefix}{name}: must be > 0, got {getattr(self, name)}"
+            )
         for name in ("hunt_crossley_dissipation", "relaxation_time"):
-            require(getattr(self, name) >= 0,
-                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+            require(
+                getattr(self, name) >= 0, f"{prefix}{name}: must be >= 0, got {getattr(self, name)}"
+            )
         self.paper.validate(f"{prefix}paper.")
 
 
@@ -237,14 +281,17 @@ class IntegratorConfig:
 
     def validate(self, prefix: str = "integrator.") -> None:
         finite_fields(self, prefix)
-        require(self.scheme in SCHEMES, f"{prefix}scheme: unknown '{self.scheme}' "
-                f"(choose from {', '.join(SCHEMES)})")
+        require(
+            self.scheme in SCHEMES,
+            f"{prefix}scheme: unknown '{self.scheme}' (choose from {', '.join(SCHEMES)})",
+        )
         require(self.time_step > 0, f"{prefix}time_step: must be > 0 s, got {self.time_step}")
-        require(self.discrete_contact_approximation in ("sap", "similar", "lagged"),
-                f"{prefix}discrete_contact_approximation: unknown "
-                f"'{self.discrete_contact_approximation}' (choose from sap, similar, lagged)")
-        require(0 < self.accuracy < 1,
-                f"{prefix}accuracy: must be in (0, 1), got {self.accuracy}")
+        require(
+            self.discrete_contact_approximation in ("sap", "similar", "lagged"),
+            f"{prefix}discrete_contact_approximation: unknown "
+            f"'{self.discrete_contact_approximation}' (choose from sap, similar, lagged)",
+        )
+        require(0 < self.accuracy < 1, f"{prefix}accuracy: must be in (0, 1), got {self.accuracy}")
         require(self.max_step > 0, f"{prefix}max_step: must be > 0 s, got {self.max_step}")
 
 
@@ -258,17 +305,26 @@ class PostureConfig:
 
     def validate(self, joint_limit_deg: float, prefix: str = "posture.") -> None:
         finite_fields(self, prefix)
-        require(self.shape in ("hexagon", "explicit"), f"{prefix}shape: unknown "
-                f"'{self.shape}' (choose from hexagon, explicit)")
+        require(
+            self.shape in ("hexagon", "explicit"),
+            f"{prefix}shape: unknown '{self.shape}' (choose from hexagon, explicit)",
+        )
         if self.shape == "explicit":
-            require(len(self.joint_positions_deg) == C.N_JOINTS,
-                    f"{prefix}joint_positions_deg: expected {C.N_JOINTS} values, "
-                    f"got {len(self.joint_positions_deg)}")
+            require(
+                len(self.joint_positions_deg) == C.N_JOINTS,
+                f"{prefix}joint_positions_deg: expected {C.N_JOINTS} values, "
+                f"got {len(self.joint_positions_deg)}",
+            )
         for k, q in enumerate(self.joint_positions_deg):
-            require(abs(q) <= joint_limit_deg, f"{prefix}joint_positions_deg[{k}]: {q} deg "
-                    f"is outside the joint limit +-{joint_limit_deg} deg")
-        require(0 < self.yaw_deg <= joint_limit_deg, f"{prefix}yaw_deg: must be in "
-                f"(0, {joint_limit_deg}] deg, got {self.yaw_deg}")
+            require(
+                abs(q) <= joint_limit_deg,
+                f"{prefix}joint_positions_deg[{k}]: {q} deg "
+                f"is outside the joint limit +-{joint_limit_deg} deg",
+            )
+        require(
+            0 < self.yaw_deg <= joint_limit_deg,
+            f"{prefix}yaw_deg: must be in (0, {joint_limit_deg}] deg, got {self.yaw_deg}",
+        )
 
 
 @dc.dataclass
@@ -282,8 +338,9 @@ class ControllerConfig:
     def validate(self, prefix: str = "controller.") -> None:
         finite_fields(self, prefix)
         for name in ("kp", "ki", "kd"):
-            require(getattr(self, name) >= 0,
-                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+            require(
+                getattr(self, name) >= 0, f"{prefix}{name}: must be >= 0, got {getattr(self, name)}"
+            )
 
 
 @dc.dataclass
@@ -302,10 +359,14 @@ class InitialConfig:
 
     def validate(self, prefix: str = "initial.") -> None:
         finite_fields(self, prefix)
-        require(1 <= self.resting_side <= 6,
-                f"{prefix}resting_side: must be 1..6, got {self.resting_side}")
-        require(abs(self.lateral_tilt_deg) < 90, f"{prefix}lateral_tilt_deg: must be in "
-                f"(-90, 90) deg, got {self.lateral_tilt_deg}")
+        require(
+            1 <= self.resting_side <= 6,
+            f"{prefix}resting_side: must be 1..6, got {self.resting_side}",
+        )
+        require(
+            abs(self.lateral_tilt_deg) < 90,
+            f"{prefix}lateral_tilt_deg: must be in (-90, 90) deg, got {self.lateral_tilt_deg}",
+        )
         require(self.gap >= 0, f"{prefix}gap: must be >= 0 m, got {self.gap}")
 
 
@@ -325,8 +386,11 @@ class KickConfig:
         finite_fields(self, prefix)
         require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
         require(self.duration > 0, f"{prefix}duration: must be > 0 s, got {self.duration}")
-        require(self.magnitude >= 0, f"{prefix}magnitude: must be >= 0 N (set the sign "
-                f"with direction), got {self.magnitude}")
+        require(
+            self.magnitude >= 0,
+            f"{prefix}magnitude: must be >= 0 N (set the sign "
+            f"with direction), got {self.magnitude}",
+        )
         check_pulse(self.shape, self.direction, self.module, prefix)
 
 
@@ -340,8 +404,10 @@ class LimitsConfig:
     def validate(self, prefix: str = "limits.") -> None:
         finite_fields(self, prefix)
         for name, unit in (("max_penetration", "m"), ("max_speed", "m/s or rad/s")):
-            require(getattr(self, name) > 0,
-                    f"{prefix}{name}: must be > 0 {unit}, got {getattr(self, name)}")
+            require(
+                getattr(self, name) > 0,
+                f"{prefix}{name}: must be > 0 {unit}, got {getattr(self, name)}",
+            )
 
 
 @dc.dataclass
@@ -356,11 +422,14 @@ class OutputConfig:
 
     def validate(self, prefix: str = "output.") -> None:
         finite_fields(self, prefix)
-        require(0 < self.topple_tilt_deg < 90, f"{prefix}topple_tilt_deg: must be in "
-                f"(0, 90) deg, got {self.topple_tilt_deg}")
+        require(
+            0 < self.topple_tilt_deg < 90,
+            f"{prefix}topple_tilt_deg: must be in (0, 90) deg, got {self.topple_tilt_deg}",
+        )
         require(self.log_period > 0, f"{prefix}log_period: must be > 0 s, got {self.log_period}")
-        require(self.recording_fps > 0,
-                f"{prefix}recording_fps: must be > 0, got {self.recording_fps}")
+        require(
+            self.recording_fps > 0, f"{prefix}recording_fps: must be > 0, got {self.recording_fps}"
+        )
 
 
 @dc.dataclass
@@ -387,18 +456,23 @@ class ObserverConfig:
         finite_fields(self, prefix)
         check_gain_rate(self.gain, self.rate, prefix)
         for name in ("noise_position", "noise_velocity"):
-            require(getattr(self, name) >= 0,
-                    f"{prefix}{name}: must be >= 0, got {getattr(self, name)}")
+            require(
+                getattr(self, name) >= 0, f"{prefix}{name}: must be >= 0, got {getattr(self, name)}"
+            )
         require(self.seed >= 0, f"{prefix}seed: must be >= 0, got {self.seed}")
-        require(self.contact_threshold > 0, f"{prefix}contact_threshold: must be > 0 N, "
-                f"got {self.contact_threshold}")
+        require(
+            self.contact_threshold > 0,
+            f"{prefix}contact_threshold: must be > 0 N, got {self.contact_threshold}",
+        )
         if integrator.scheme == "discrete" and not self.match_plant_step:
             # The discrete plant's state changes only at its steps: a period that is not
             # a whole number of steps would see momentum jumps at irregular intervals.
             steps = 1.0 / (self.rate * integrator.time_step)
-            require(round(steps) >= 1 and abs(steps - round(steps)) < 1e-6,
-                    f"{prefix}rate: the period 1/rate = {1.0 / self.rate:.6g} s must be a "
-                    f"whole number of integrator.time_step = {integrator.time_step} s")
+            require(
+                round(steps) >= 1 and abs(steps - round(steps)) < 1e-6,
+                f"{prefix}rate: the period 1/rate = {1.0 / self.rate:.6g} s must be a "
+                f"whole number of integrator.time_step = {integrator.time_step} s",
+            )
 
     def update_rate(self, integrator: IntegratorConfig) -> float:
         """Hz at which the observers update: once per plant step on a discrete plant
@@ -410,8 +484,15 @@ class ObserverConfig:
 
 # --- From snake to wheel (cobra_drake/maneuver.py; README, "From snake to wheel") ---
 
-MANEUVER_MODES = ("open_chain", "curling", "latching", "latched", "initiating",
-                  "tumbling", "unlatching")
+MANEUVER_MODES = (
+    "open_chain",
+    "curling",
+    "latching",
+    "latched",
+    "initiating",
+    "tumbling",
+    "unlatching",
+)
 # The modes a command starts, in the only order they can come; the others the
 # supervisor enters by itself (latching, latched, tumbling) or after unlatching.
 MANEUVER_COMMANDS = ("curling", "initiating", "unlatching")
@@ -434,8 +515,12 @@ class ManeuverConfig:
     posture controller's set-points and the latch."""
 
     enabled: bool = False  # off: the latched loop of `initial`, a constant posture
-    commands: list[ManeuverCommand] = dc.field(default_factory=lambda: [
-        ManeuverCommand("curling", 0.3), ManeuverCommand("initiating", 0.3)])
+    commands: list[ManeuverCommand] = dc.field(
+        default_factory=lambda: [
+            ManeuverCommand("curling", 0.3),
+            ManeuverCommand("initiating", 0.3),
+        ]
+    )
     period: float = 0.01  # s between the supervisor's decisions (and latch switching)
     # Curl: fold the outer yaw joints (J01, J03, J09, J11) first, so that the bottom
     # joints (J05, J07) then lift a compact half; then lift to the approach posture with
@@ -467,19 +552,36 @@ class ManeuverConfig:
         """Raises ConfigError for a bad manoeuvre: tolerances, durations, set-points
         beyond the joint limit, commands out of order."""
         finite_fields(self, prefix)
-        for name in ("latch_tolerance", "latch_angle_tolerance_deg", "period",
-                     "fold_duration", "lift_duration", "insert_duration", "engagement_time",
-                     "shift_duration", "return_duration", "open_duration", "approach_offset"):
+        for name in (
+            "latch_tolerance",
+            "latch_angle_tolerance_deg",
+            "period",
+            "fold_duration",
+            "lift_duration",
+            "insert_duration",
+            "engagement_time",
+            "shift_duration",
+            "return_duration",
+            "open_duration",
+            "approach_offset",
+        ):
             value = getattr(self, name)
             require(value > 0, f"{prefix}{name}: must be > 0, got {value}")
-        require(self.latch_angle_tolerance_deg < 90, f"{prefix}latch_angle_tolerance_deg: "
-                f"must be < 90 deg, got {self.latch_angle_tolerance_deg}")
-        require(self.return_spin > 0,
-                f"{prefix}return_spin: must be > 0 rad/s, got {self.return_spin}")
+        require(
+            self.latch_angle_tolerance_deg < 90,
+            f"{prefix}latch_angle_tolerance_deg: "
+            f"must be < 90 deg, got {self.latch_angle_tolerance_deg}",
+        )
+        require(
+            self.return_spin > 0, f"{prefix}return_spin: must be > 0 rad/s, got {self.return_spin}"
+        )
         for name in ("fold_deg", "shift_vertex_deg", "shift_opposite_deg", "open_yaw_deg"):
             value = getattr(self, name)
-            require(abs(value) <= joint_limit_deg, f"{prefix}{name}: set-point {value} deg "
-                    f"is outside the joint limit +-{joint_limit_deg} deg")
+            require(
+                abs(value) <= joint_limit_deg,
+                f"{prefix}{name}: set-point {value} deg "
+                f"is outside the joint limit +-{joint_limit_deg} deg",
+            )
         check_commands(self.commands, f"{prefix}commands")
 
 
@@ -489,19 +591,28 @@ def check_commands(commands: list[ManeuverCommand], prefix: str = "maneuver.comm
     previous, t_previous = None, -math.inf
     for k, command in enumerate(commands):
         name = f"{prefix}[{k}]"
-        require(command.mode in MANEUVER_MODES, f"{name}.mode: unknown '{command.mode}' "
-                f"(choose from {', '.join(MANEUVER_COMMANDS)})")
-        require(command.mode in MANEUVER_COMMANDS, f"{name}.mode: '{command.mode}' is "
-                f"entered by the supervisor, not commanded (command "
-                f"{', '.join(MANEUVER_COMMANDS)})")
+        require(
+            command.mode in MANEUVER_MODES,
+            f"{name}.mode: unknown '{command.mode}' (choose from {', '.join(MANEUVER_COMMANDS)})",
+        )
+        require(
+            command.mode in MANEUVER_COMMANDS,
+            f"{name}.mode: '{command.mode}' is "
+            f"entered by the supervisor, not commanded (command "
+            f"{', '.join(MANEUVER_COMMANDS)})",
+        )
         order = MANEUVER_COMMANDS.index(command.mode)
         expected = MANEUVER_COMMANDS.index(previous) + 1 if previous else 0
-        require(order >= expected and (previous or order == 0),
-                f"{name}.mode: '{command.mode}' is out of order (after "
-                f"{repr(previous) if previous else 'the start'} the commands go "
-                f"{' -> '.join(MANEUVER_COMMANDS)}, each at most once, curling first)")
-        require(command.at >= t_previous, f"{name}.at: {command.at} s is before the "
-                f"previous command's {t_previous} s")
+        require(
+            order >= expected and (previous or order == 0),
+            f"{name}.mode: '{command.mode}' is out of order (after "
+            f"{repr(previous) if previous else 'the start'} the commands go "
+            f"{' -> '.join(MANEUVER_COMMANDS)}, each at most once, curling first)",
+        )
+        require(
+            command.at >= t_previous,
+            f"{name}.at: {command.at} s is before the previous command's {t_previous} s",
+        )
         previous, t_previous = command.mode, command.at
 
 
@@ -532,22 +643,36 @@ class ToppleConfig:
         require(self.kick_time > 0, f"{prefix}kick_time: must be > 0 s, got {self.kick_time}")
         require(self.duration > 0, f"{prefix}duration: must be > 0 s, got {self.duration}")
         check_pulse(self.shape, self.direction, self.module, prefix)
-        require(self.horizon >= self.duration, f"{prefix}horizon: must be >= the pulse "
-                f"duration ({self.duration} s), got {self.horizon}")
-        require(0 < self.tilt_deg < 90,
-                f"{prefix}tilt_deg: must be in (0, 90) deg, got {self.tilt_deg}")
+        require(
+            self.horizon >= self.duration,
+            f"{prefix}horizon: must be >= the pulse "
+            f"duration ({self.duration} s), got {self.horizon}",
+        )
+        require(
+            0 < self.tilt_deg < 90, f"{prefix}tilt_deg: must be in (0, 90) deg, got {self.tilt_deg}"
+        )
         require(0 < self.rel_tol < 1, f"{prefix}rel_tol: must be in (0, 1), got {self.rel_tol}")
-        require(self.initial_force > 0,
-                f"{prefix}initial_force: must be > 0 N, got {self.initial_force}")
-        require(self.bracket_factor > 1,
-                f"{prefix}bracket_factor: must be > 1, got {self.bracket_factor}")
-        require(self.max_force >= self.initial_force, f"{prefix}max_force: must be >= "
-                f"initial_force ({self.initial_force} N), got {self.max_force}")
-        require(0 < self.min_force < self.initial_force, f"{prefix}min_force: must be in "
-                f"(0, initial_force = {self.initial_force}) N, got {self.min_force}")
-        require(self.check_period > 0,
-                f"{prefix}check_period: must be > 0 s, got {self.check_period}")
-
+        require(
+            self.initial_force > 0,
+            f"{prefix}initial_force: must be > 0 N, got {self.initial_force}",
+        )
+        require(
+            self.bracket_factor > 1,
+            f"{prefix}bracket_factor: must be > 1, got {self.bracket_factor}",
+        )
+        require(
+            self.max_force >= self.initial_force,
+            f"{prefix}max_force: must be >= "
+            f"initial_force ({self.initial_force} N), got {self.max_force}",
+        )
+        require(
+            0 < self.min_force < self.initial_force,
+            f"{prefix}min_force: must be in "
+            f"(0, initial_force = {self.initial_force}) N, got {self.min_force}",
+        )
+        require(
+            self.check_period > 0, f"{prefix}check_period: must be > 0 s, got {self.check_period}"
+        )
 
 
 @dc.dataclass
@@ -572,18 +697,22 @@ class ScenarioConfig:
 
     def validate(self) -> None:
         """Raises ConfigError naming the first field whose value is impossible."""
-        require(math.isfinite(self.duration) and self.duration > 0,
-                f"duration: must be > 0 s, got {self.duration}")
+        require(
+            math.isfinite(self.duration) and self.duration > 0,
+            f"duration: must be > 0 s, got {self.duration}",
+        )
         self.model.validate()
         self.environment.validate()
         self.contact.validate()
         self.integrator.validate()
         # Drake 1.58 rejects constraints (the latch's weld) on a continuous plant under
         # every integrator but CENIC; a discrete plant would apply the law once per step.
-        require(self.contact.model != "paper" or self.integrator.scheme == "cenic",
-                "contact.model: 'paper' runs on a continuous plant with error-controlled "
-                "integration; set integrator.scheme: cenic (the only Drake 1.58 integrator "
-                "that accepts the latch's weld constraint on a continuous plant)")
+        require(
+            self.contact.model != "paper" or self.integrator.scheme == "cenic",
+            "contact.model: 'paper' runs on a continuous plant with error-controlled "
+            "integration; set integrator.scheme: cenic (the only Drake 1.58 integrator "
+            "that accepts the latch's weld constraint on a continuous plant)",
+        )
         self.posture.validate(self.model.joint_limit_deg)
         self.controller.validate()
         self.initial.validate()

@@ -18,8 +18,9 @@ from cobra_drake.robot.plant import cobra_parts
 _SIDE_MEMBERS = {side: [2 * side - 1, 2 * side] for side in range(1, 6)} | {6: [0, 11]}
 
 
-def set_upright_loop(plant, instance, plant_context, q_joints, X_WG, model: ModelConfig,
-                     initial: InitialConfig) -> None:
+def set_upright_loop(
+    plant, instance, plant_context, q_joints, X_WG, model: ModelConfig, initial: InitialConfig
+) -> None:
     """Puts the closed loop (joint angles `q_joints`, rad) upright on the slope, side
     `initial.resting_side` down and `initial.gap` above the ground, turned by
     `initial.heading_deg` and leaning by `initial.lateral_tilt_deg`, spinning at
@@ -40,12 +41,15 @@ def set_upright_loop(plant, instance, plant_context, q_joints, X_WG, model: Mode
     u /= np.linalg.norm(u)
     # R_GB0 maps the loop normal to G's y and the resting side's outward direction to -z.
     R_B_G0 = np.column_stack([np.cross(n_B, -u), n_B, -u])  # G0 axes expressed in B
-    R_GG0 = (RotationMatrix.MakeZRotation(math.radians(initial.heading_deg))
-             @ RotationMatrix.MakeXRotation(math.radians(initial.lateral_tilt_deg)))
+    R_GG0 = RotationMatrix.MakeZRotation(
+        math.radians(initial.heading_deg)
+    ) @ RotationMatrix.MakeXRotation(math.radians(initial.lateral_tilt_deg))
     R_GB = R_GG0 @ RotationMatrix(R_B_G0.T)
     X_GB = RigidTransform(R_GB, np.zeros(3))
-    lowest = min(lowest_point_height(X_GB @ X, m.length, m.diameter / 2)
-                 for X, m in zip(X_BL, modules(model)))
+    lowest = min(
+        lowest_point_height(X_GB @ X, m.length, m.diameter / 2)
+        for X, m in zip(X_BL, modules(model))
+    )
     X_GB.set_translation([0.0, 0.0, initial.gap - lowest])
     X_WB = X_WG @ X_GB
     plant.SetFreeBodyPose(plant_context, base, X_WB)
@@ -63,8 +67,7 @@ def set_upright_loop(plant, instance, plant_context, q_joints, X_WG, model: Mode
     plant.SetFreeBodySpatialVelocity(plant_context, base, SpatialVelocity(w_W, v_W))
 
 
-def set_lying_chain(plant, instance, plant_context, X_WG, model: ModelConfig,
-                    gap: float) -> None:
+def set_lying_chain(plant, instance, plant_context, X_WG, model: ModelConfig, gap: float) -> None:
     """The open chain at rest, straight, lying on its side along the fall line with the
     head uphill (module x, dorsal, across the slope; module -y up), tilted in its plane
     so that head and tail (of different radii) both touch, `gap` m above the ground."""
@@ -83,10 +86,9 @@ def set_lying_chain(plant, instance, plant_context, X_WG, model: ModelConfig,
     X_BL = [plant.EvalBodyPoseInWorld(plant_context, b) for b in bodies]
     X_GB = RigidTransform(R_GB, np.zeros(3))
     middle = 0.5 * ((X_GB @ X_BL[5]).translation() + (X_GB @ X_BL[6]).translation())
-    lowest = min(lowest_point_height(X_GB @ X, mod.length, mod.diameter / 2)
-                 for X, mod in zip(X_BL, mods))
+    lowest = min(
+        lowest_point_height(X_GB @ X, mod.length, mod.diameter / 2) for X, mod in zip(X_BL, mods)
+    )
     X_GB.set_translation([-middle[0], -middle[1], gap - lowest])
     plant.SetFreeBodyPose(plant_context, base, X_WG @ X_GB)
     plant.SetFreeBodySpatialVelocity(plant_context, base, SpatialVelocity.Zero())
-
-

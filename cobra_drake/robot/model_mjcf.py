@@ -19,8 +19,9 @@ def _f(x: float) -> str:
     return f"{x:.9g}"
 
 
-def generate_mjcf(config: ScenarioConfig, timestep: float = 1e-3,
-                  contact_timeconst: float = 0.005) -> str:
+def generate_mjcf(
+    config: ScenarioConfig, timestep: float = 1e-3, contact_timeconst: float = 0.005
+) -> str:
     """MJCF of the paper's scenario: robot, latch, slope, gravity, friction, PD gains.
 
     `contact_timeconst` (s) sets MuJoCo's contact softness (solref); MuJoCo needs it
@@ -36,11 +37,11 @@ def generate_mjcf(config: ScenarioConfig, timestep: float = 1e-3,
         '  <compiler angle="radian"/>',
         f'  <option timestep="{_f(timestep)}" gravity="0 0 {_f(-config.environment.gravity)}" '
         f'integrator="implicitfast" cone="elliptic"/>',
-        '  <default>',
+        "  <default>",
         f'    <geom condim="3" friction="{_f(config.contact.mu_dynamic)} 0 0" '
         f'solref="{_f(tc)} 1" contype="1" conaffinity="0"/>',
-        '  </default>',
-        '  <worldbody>',
+        "  </default>",
+        "  <worldbody>",
         f'    <geom name="ground" type="plane" size="0 0 1" contype="0" conaffinity="1" '
         f'euler="0 {_f(math.radians(config.environment.slope_deg))} 0"/>',
     ]
@@ -59,12 +60,17 @@ def generate_mjcf(config: ScenarioConfig, timestep: float = 1e-3,
             lines.append(
                 f'{inner}<joint name="{JOINT_NAMES[k - 1]}" type="hinge" axis="{axis}" '
                 f'pos="0 0 {_f(-mod.length / 2)}" range="{_f(-limit)} {_f(limit)}" '
-                f'damping="{_f(m.joint_damping)}"/>')
+                f'damping="{_f(m.joint_damping)}"/>'
+            )
         ixx, iyy, izz = mod.inertia
-        lines.append(f'{inner}<inertial pos="0 0 0" mass="{_f(mod.mass)}" '
-                     f'diaginertia="{_f(ixx)} {_f(iyy)} {_f(izz)}"/>')
-        lines.append(f'{inner}<geom name="{mod.name}_shell" type="cylinder" '
-                     f'size="{_f(mod.diameter / 2)} {_f(mod.length / 2)}" mass="0"/>')
+        lines.append(
+            f'{inner}<inertial pos="0 0 0" mass="{_f(mod.mass)}" '
+            f'diaginertia="{_f(ixx)} {_f(iyy)} {_f(izz)}"/>'
+        )
+        lines.append(
+            f'{inner}<geom name="{mod.name}_shell" type="cylinder" '
+            f'size="{_f(mod.diameter / 2)} {_f(mod.length / 2)}" mass="0"/>'
+        )
         indent = inner
     for k in range(len(mods) - 1, -1, -1):
         indent = "    " + "  " * k
@@ -74,17 +80,19 @@ def generate_mjcf(config: ScenarioConfig, timestep: float = 1e-3,
     offset = tail.length / 2 + head.length / 2 - m.latch_insertion
     k = config.controller
     lines += [
-        '  </worldbody>',
-        '  <equality>',
+        "  </worldbody>",
+        "  <equality>",
         f'    <weld name="latch" body1="{tail.name}" body2="{head.name}" '
         f'relpose="0 0 {_f(offset)} 1 0 0 0" solref="{_f(weld_tc)} 1"/>',
-        '  </equality>',
-        '  <actuator>',
+        "  </equality>",
+        "  <actuator>",
     ]
     for name in JOINT_NAMES:
-        lines.append(f'    <position name="{name}" joint="{name}" kp="{_f(k.kp)}" kv="{_f(k.kd)}" '
-                     f'forcelimited="true" forcerange="{_f(-m.effort_limit)} {_f(m.effort_limit)}"/>')
-    lines += ['  </actuator>', '</mujoco>', '']
+        lines.append(
+            f'    <position name="{name}" joint="{name}" kp="{_f(k.kp)}" kv="{_f(k.kd)}" '
+            f'forcelimited="true" forcerange="{_f(-m.effort_limit)} {_f(m.effort_limit)}"/>'
+        )
+    lines += ["  </actuator>", "</mujoco>", ""]
     return "\n".join(lines)
 
 

@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import (
     AddCompliantHydroelasticPropertiesForHalfSpace,
     AddContactMaterial,
@@ -24,7 +25,6 @@ from pydrake.geometry import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
-from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
     BaseBodyJointType,
@@ -73,8 +73,10 @@ def add_cobra(plant: MultibodyPlant, model: ModelConfig | None = None) -> ModelI
 
 def latch_frames(plant: MultibodyPlant, instance: ModelInstanceIndex):
     """(socket frame on the tail, plug frame on the head)."""
-    return (plant.GetFrameByName("latch_socket", instance),
-            plant.GetFrameByName("latch_plug", instance))
+    return (
+        plant.GetFrameByName("latch_socket", instance),
+        plant.GetFrameByName("latch_plug", instance),
+    )
 
 
 def add_latch(plant: MultibodyPlant, instance: ModelInstanceIndex):
@@ -82,8 +84,8 @@ def add_latch(plant: MultibodyPlant, instance: ModelInstanceIndex):
     constraint id; `plant.SetConstraintActiveStatus(context, id, False)` unlatches."""
     socket, plug = latch_frames(plant, instance)
     return plant.AddWeldConstraint(
-        socket.body(), socket.GetFixedPoseInBodyFrame(),
-        plug.body(), plug.GetFixedPoseInBodyFrame())
+        socket.body(), socket.GetFixedPoseInBodyFrame(), plug.body(), plug.GetFixedPoseInBodyFrame()
+    )
 
 
 def add_ground(plant: MultibodyPlant, env: EnvironmentConfig) -> RigidTransform:
@@ -92,18 +94,25 @@ def add_ground(plant: MultibodyPlant, env: EnvironmentConfig) -> RigidTransform:
     (`add_ground_collision` for Drake's contact). Returns X_WG."""
     X_WG = ground_frame(env.slope_deg)
     X_GV = RigidTransform([5.0, 0, -0.005])
-    plant.RegisterVisualGeometry(plant.world_body(), X_WG @ X_GV, Box(40.0, 8.0, 0.01),
-                                 "ground_visual", np.array([0.55, 0.5, 0.42, 1.0]))
+    plant.RegisterVisualGeometry(
+        plant.world_body(),
+        X_WG @ X_GV,
+        Box(40.0, 8.0, 0.01),
+        "ground_visual",
+        np.array([0.55, 0.5, 0.42, 1.0]),
+    )
     plant.mutable_gravity_field().set_gravity_vector([0, 0, -env.gravity])
     return X_WG
 
 
-def add_ground_collision(plant: MultibodyPlant, X_WG: RigidTransform,
-                         contact: ContactConfig) -> None:
+def add_ground_collision(
+    plant: MultibodyPlant, X_WG: RigidTransform, contact: ContactConfig
+) -> None:
     """The ground as a half-space with the scenario's materials, for Drake's point or
     hydroelastic contact. Call before Finalize."""
-    plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(), "ground",
-                                    ground_properties(contact))
+    plant.RegisterCollisionGeometry(
+        plant.world_body(), X_WG, HalfSpace(), "ground", ground_properties(contact)
+    )
 
 
 # Drake combines the two sides of a contact: point stiffnesses in series, SAP's
@@ -123,7 +132,8 @@ def ground_properties(contact: ContactConfig) -> ProximityProperties:
     AddContactMaterial(properties=props, **_material(contact))
     props.AddProperty("material", "relaxation_time", contact.relaxation_time / 2.0)
     AddCompliantHydroelasticPropertiesForHalfSpace(
-        contact.ground_slab_thickness, contact.hydroelastic_modulus, props)
+        contact.ground_slab_thickness, contact.hydroelastic_modulus, props
+    )
     return props
 
 
@@ -150,7 +160,8 @@ def configure_robot_geometry(plant: MultibodyPlant, scene_graph, instance, conta
             ids.append(gid)
     assert all(inspector.GetProximityProperties(g) is not None for g in ids)
     scene_graph.collision_filter_manager().Apply(
-        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(ids)))
+        CollisionFilterDeclaration().ExcludeWithin(GeometrySet(ids))
+    )
     return ids
 
 
@@ -173,8 +184,9 @@ def weld_joints(plant: MultibodyPlant, instance, q_joints) -> None:
         X_FM = RigidTransform(AngleAxis(q, np.asarray(joint.revolute_axis())), np.zeros(3))
         parent, child, name = joint.parent_body(), joint.child_body(), joint.name()
         plant.RemoveJoint(joint)
-        plant.AddJoint(WeldJoint(name, parent.body_frame(), child.body_frame(),
-                                 X_PF @ X_FM @ X_CM.inverse()))
+        plant.AddJoint(
+            WeldJoint(name, parent.body_frame(), child.body_frame(), X_PF @ X_FM @ X_CM.inverse())
+        )
 
 
 @dataclass
@@ -192,16 +204,24 @@ class RobotPlant:
         return cobra_parts(self.plant, self.instance)
 
 
-BASE_JOINTS = {"quaternion": BaseBodyJointType.kQuaternionFloatingJoint,
-               "rpy": BaseBodyJointType.kRpyFloatingJoint}
+BASE_JOINTS = {
+    "quaternion": BaseBodyJointType.kQuaternionFloatingJoint,
+    "rpy": BaseBodyJointType.kRpyFloatingJoint,
+}
 
 
-def make_plant(model: ModelConfig | None = None, *, builder=None,
-               config: MultibodyPlantConfig | None = None,
-               environment: EnvironmentConfig | None = None,
-               contact: ContactConfig | None = None, latched: bool = False,
-               base_joint: str = "quaternion", welded_posture=None,
-               add_geometry=()) -> RobotPlant:
+def make_plant(
+    model: ModelConfig | None = None,
+    *,
+    builder=None,
+    config: MultibodyPlantConfig | None = None,
+    environment: EnvironmentConfig | None = None,
+    contact: ContactConfig | None = None,
+    latched: bool = False,
+    base_joint: str = "quaternion",
+    welded_posture=None,
+    add_geometry=(),
+) -> RobotPlant:
     """The one factory of COBRA plants, finalized.
 
     - `builder`: the plant and a SceneGraph are added to it (`config`, a
@@ -220,8 +240,9 @@ def make_plant(model: ModelConfig | None = None, *, builder=None,
       geometry there: the ground's collision shape, terrain).
     """
     if builder is not None:
-        plant, scene_graph = AddMultibodyPlant(config or MultibodyPlantConfig(time_step=0.0),
-                                               builder)
+        plant, scene_graph = AddMultibodyPlant(
+            config or MultibodyPlantConfig(time_step=0.0), builder
+        )
         plant.set_name("plant")
         scene_graph.set_name("scene_graph")
     else:
@@ -253,5 +274,7 @@ def cylinder_dimensions(plant, scene_graph, bodies) -> tuple[np.ndarray, np.ndar
     geometry), for `kinematics.lowest_points`."""
     inspector = scene_graph.model_inspector()
     shapes = [inspector.GetShape(plant.GetCollisionGeometriesForBody(b)[0]) for b in bodies]
-    return (np.array([shape.length() for shape in shapes]),
-            np.array([shape.radius() for shape in shapes]))
+    return (
+        np.array([shape.length() for shape in shapes]),
+        np.array([shape.radius() for shape in shapes]),
+    )

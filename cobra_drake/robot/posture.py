@@ -45,8 +45,13 @@ def closure_error(plant, context, instance) -> tuple[float, float]:
     return float(np.linalg.norm(r[:3])), float(np.linalg.norm(r[3:]))
 
 
-def solve_latch_pose(model: ModelConfig, q_seed: np.ndarray, target=None,
-                     free: list[int] | None = None, tol: float = 1e-12):
+def solve_latch_pose(
+    model: ModelConfig,
+    q_seed: np.ndarray,
+    target=None,
+    free: list[int] | None = None,
+    tol: float = 1e-12,
+):
     """Joint angles nearest `q_seed` (rad) at which the latch residual equals `target`
     (6-vector, default 0: closed), moving only the joints in `free` (default: the yaw
     joints). Gauss-Newton on the residual, with the null-space step pulling towards the
@@ -82,19 +87,24 @@ def solve_latch_pose(model: ModelConfig, q_seed: np.ndarray, target=None,
     return q, r
 
 
-def solve_closed_posture(model: ModelConfig, q_target: np.ndarray,
-                         free: list[int] | None = None, tol: float = 1e-12) -> ClosedPosture:
+def solve_closed_posture(
+    model: ModelConfig, q_target: np.ndarray, free: list[int] | None = None, tol: float = 1e-12
+) -> ClosedPosture:
     """Joint angles nearest `q_target` (rad) that close the loop, moving only the joints
     in `free` (default: the yaw joints). Raises ConfigError if it cannot close."""
     q, r = solve_latch_pose(model, q_target, free=free, tol=tol)
     pos, ang = float(np.linalg.norm(r[:3])), float(np.linalg.norm(r[3:]))
     limit = math.radians(model.joint_limit_deg)
     if pos > 1e-6 or ang > 1e-6:
-        raise ConfigError(f"posture: the loop does not close with these module lengths "
-                          f"(closure error {pos:.3g} m, {math.degrees(ang):.3g} deg)")
+        raise ConfigError(
+            f"posture: the loop does not close with these module lengths "
+            f"(closure error {pos:.3g} m, {math.degrees(ang):.3g} deg)"
+        )
     if np.any(np.abs(q) > limit):
-        raise ConfigError(f"posture: the closed loop needs joint angles beyond the joint "
-                          f"limit +-{model.joint_limit_deg} deg: {np.degrees(q).round(1)}")
+        raise ConfigError(
+            f"posture: the closed loop needs joint angles beyond the joint "
+            f"limit +-{model.joint_limit_deg} deg: {np.degrees(q).round(1)}"
+        )
     return ClosedPosture(tuple(q), pos, ang)
 
 

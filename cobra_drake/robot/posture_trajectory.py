@@ -34,7 +34,8 @@ class PosturePath:
             s = np.array([0.0, 1.0])
         if smooth and len(knots) > 2:
             self._pp = PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-                s, knots.T, periodic_end_condition=False)
+                s, knots.T, periodic_end_condition=False
+            )
         else:
             self._pp = PiecewisePolynomial.FirstOrderHold(s, knots.T)
         self._dpp = self._pp.derivative(1)

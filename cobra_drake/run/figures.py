@@ -22,14 +22,19 @@ def contact_period(df: pd.DataFrame, module: str = "L10", threshold: float = 1.0
         return None
     edges = np.flatnonzero(np.diff(np.concatenate([[0], touching.astype(int), [0]])))
     segments = list(zip(edges[::2], edges[1::2]))
-    i0, i1 = max(segments, key=lambda s: fn[s[0]:s[1]].max())
+    i0, i1 = max(segments, key=lambda s: fn[s[0] : s[1]].max())
     t0, t1 = t[i0], t[min(i1, len(t) - 1)]
     pad = max(0.5 * (t1 - t0), 0.02)
     return t0 - pad, t1 + pad
 
 
-def torque_and_ground_force(df: pd.DataFrame, path: str | Path, joint: str = "J10",
-                            module: str = "L10", extra_joint: str | None = "J09") -> Path:
+def torque_and_ground_force(
+    df: pd.DataFrame,
+    path: str | Path,
+    joint: str = "J10",
+    module: str = "L10",
+    extra_joint: str | None = "J09",
+) -> Path:
     """The paper's figure: torque of `joint` and normal and friction force on `module`,
     over one contact period (left) and the whole run (right). With J1 yaw, J10 is a
     pitch joint, which a planar roll barely loads, so the yaw joint J09 at L10's other
@@ -41,8 +46,9 @@ def torque_and_ground_force(df: pd.DataFrame, path: str | Path, joint: str = "J1
         d = df if span is None else df[(df.t >= span[0]) & (df.t <= span[1])]
         axes[0, col].plot(d.t, d[f"tau_{joint}"], color="C0", label=joint)
         if extra_joint:
-            axes[0, col].plot(d.t, d[f"tau_{extra_joint}"], color="C3", alpha=0.7,
-                              label=extra_joint)
+            axes[0, col].plot(
+                d.t, d[f"tau_{extra_joint}"], color="C3", alpha=0.7, label=extra_joint
+            )
         axes[0, col].set_ylabel("joint torque (N m)")
         axes[0, col].legend(loc="upper right")
         axes[1, col].plot(d.t, d[f"fn_{module}"], color="C1", label="normal")

@@ -7,8 +7,8 @@ import json
 import math
 from pathlib import Path
 
-from cobra_drake.run import figures
 from cobra_drake.config import dump_scenario
+from cobra_drake.run import figures
 from cobra_drake.run.runner import RunResult
 
 
@@ -47,7 +47,9 @@ def write_run(result: RunResult, out_dir: str | Path) -> dict[str, Path]:
         paths["recording"].write_text(result.recording_html)
     if result.config.output.figures and len(result.timeseries) > 1:
         paths["figure_torque_force"] = figures.torque_and_ground_force(
-            result.timeseries, out / "figures" / "torque_and_ground_force_J10_L10.png")
-        paths["figure_rolling"] = figures.rolling(result.timeseries,
-                                                  out / "figures" / "rolling.png")
+            result.timeseries, out / "figures" / "torque_and_ground_force_J10_L10.png"
+        )
+        paths["figure_rolling"] = figures.rolling(
+            result.timeseries, out / "figures" / "rolling.png"
+        )
     return paths

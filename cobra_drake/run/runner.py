@@ -74,9 +74,16 @@ class Run:
     asks for, `addons_for`, then `extra`), a Simulator, the initial state set. With
     `record` (default `config.output.recording`) a Meshcat recording is made."""
 
-    def __init__(self, config: ScenarioConfig, addons: list[AddOn] | None = None,
-                 extra: list[AddOn] = (), record: bool | None = None, meshcat=None,
-                 _station: Station | None = None, _context=None):
+    def __init__(
+        self,
+        config: ScenarioConfig,
+        addons: list[AddOn] | None = None,
+        extra: list[AddOn] = (),
+        record: bool | None = None,
+        meshcat=None,
+        _station: Station | None = None,
+        _context=None,
+    ):
         self.config = config
         self.record = config.output.recording if record is None else record
         if _station is None:
@@ -93,8 +100,9 @@ class Run:
         watchers = [a for a in self.station.addons if overrides(a, "monitor")]
         if watchers:
             self.simulator.set_monitor(lambda root: self._monitor(watchers, root))
-        self._stepped = [a for a in self.station.addons
-                         if a.step_period and overrides(a, "between_steps")]
+        self._stepped = [
+            a for a in self.station.addons if a.step_period and overrides(a, "between_steps")
+        ]
         self.error: str | None = None
         self.interrupted = False
         self.wall_time = 0.0
@@ -128,7 +136,8 @@ class Run:
             status = self._advance(t_final)
         except RuntimeError as e:
             self.error = failure_cause(e) or (
-                f"solver failure at t = {self.time:.4f} s: {first_line(e)}")
+                f"solver failure at t = {self.time:.4f} s: {first_line(e)}"
+            )
             return DIVERGED
         except KeyboardInterrupt:  # keep what was computed, as for a divergence
             self.error = f"interrupted by the user at t = {self.time:.4f} s"
@@ -199,8 +208,9 @@ class Run:
         return RunResult(self.config, df, summary, html, self.error, self.station, states)
 
 
-def run_scenario(config: ScenarioConfig, record: bool | None = None, meshcat=None,
-                 extra: list[AddOn] = ()) -> RunResult:
+def run_scenario(
+    config: ScenarioConfig, record: bool | None = None, meshcat=None, extra: list[AddOn] = ()
+) -> RunResult:
     """Simulates `config` for `config.duration` s and returns its RunResult. `record`
     (default `config.output.recording`) makes a Meshcat recording, returned as a
     self-contained HTML page; `extra` add-ons join those the config asks for. A run
@@ -233,5 +243,15 @@ def aim_camera(meshcat, station: Station, config: ScenarioConfig) -> None:
     meshcat.SetProperty("/Axes", "visible", False)
 
 
-__all__ = ["DIVERGED", "FINISHED", "INTERRUPTED", "TERMINATED", "Run", "RunResult",
-           "logged_samples", "make_simulator", "run_or_raise", "run_scenario"]
+__all__ = [
+    "DIVERGED",
+    "FINISHED",
+    "INTERRUPTED",
+    "TERMINATED",
+    "Run",
+    "RunResult",
+    "logged_samples",
+    "make_simulator",
+    "run_or_raise",
+    "run_scenario",
+]

@@ -23,7 +23,7 @@ def summarize(station, root, df: pd.DataFrame, wall_time: float, error: str | No
     config = station.config
     sim_time = float(df["t"].iloc[-1]) if len(df) else 0.0
     q = df[[f"q_{j}" for j in JOINT_NAMES]].to_numpy()
-    q_desired = station.log_data("setpoint_log", root, len(df))[:len(JOINT_NAMES)].T
+    q_desired = station.log_data("setpoint_log", root, len(df))[: len(JOINT_NAMES)].T
     posture_error = np.abs(q - q_desired)
     settled = df["t"].to_numpy() >= min(0.2, sim_time)
     max_tilt = float(np.abs(df["tilt_deg"]).max())
@@ -40,7 +40,8 @@ def summarize(station, root, df: pd.DataFrame, wall_time: float, error: str | No
         "max_latch_error": float(df["latch_error"].max()),
         "max_penetration": float(df["penetration"].max()),  # m, the deepest lowest point
         "max_posture_error_deg": float(np.degrees(posture_error[settled].max()))
-        if settled.any() else 0.0,
+        if settled.any()
+        else 0.0,
         "max_abs_torque": float(np.abs(df[[f"tau_{j}" for j in JOINT_NAMES]].to_numpy()).max()),
         "posture_closure_error": station.posture.position_error,
         "contact_model": config.contact.model,

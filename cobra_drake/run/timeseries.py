@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import numpy as np
 import pandas as pd
 from pydrake.systems.primitives import VectorLogSink
 
@@ -19,8 +18,11 @@ def logged_samples(station, root) -> int:
     """How many samples every logger holds. A run stopped mid-publish (diverged,
     interrupted) can leave one logger a sample ahead of another: every column takes the
     first n samples, n from all loggers."""
-    return min(sink.FindLog(root).sample_times().size for sink in station.diagram.GetSystems()
-               if isinstance(sink, VectorLogSink))
+    return min(
+        sink.FindLog(root).sample_times().size
+        for sink in station.diagram.GetSystems()
+        if isinstance(sink, VectorLogSink)
+    )
 
 
 def timeseries(station, root) -> pd.DataFrame:
@@ -34,16 +36,18 @@ def timeseries(station, root) -> pd.DataFrame:
     (kick_x/y/z, mode, the observers' estimates, ...)."""
     n = logged_samples(station, root)
     t = station.log("state_log", root).sample_times()[:n]
-    x, tau, contact = (station.log_data(name, root, n)
-                       for name in ("state_log", "torque_log", "contact_log"))
+    x, tau, contact = (
+        station.log_data(name, root, n) for name in ("state_log", "torque_log", "contact_log")
+    )
     plant = station.plant
     R_WG = station.X_WG.rotation()
     n_G, downhill_W = R_WG.col(2), R_WG.col(0)
     kin = state_kinematics(plant, station.instance, x)
     normal = loop_normals(kin.positions)
     lengths, radii = cylinder_dimensions(plant, station.scene_graph, station.bodies)
-    depth = depths(kin.long_axes, kin.positions, lengths, radii, n_G,
-                   station.X_WG.translation()).max(axis=1)
+    depth = depths(
+        kin.long_axes, kin.positions, lengths, radii, n_G, station.X_WG.translation()
+    ).max(axis=1)
 
     columns = {"t": t}
     for j, joint in enumerate(station.joints):
@@ -54,8 +58,13 @@ def timeseries(station, root) -> pd.DataFrame:
         columns[f"fn_{name}"] = contact[CF.FN][m]
     for m, name in enumerate(MODULE_NAMES):
         columns[f"ft_{name}"] = contact[CF.FT][m]
-    for prefix, values in (("com", kin.com), ("vcom", kin.vcom), ("sigma", kin.sigma),
-                           ("grf", contact[CF.FORCE].T), ("cop", contact[CF.COP].T)):
+    for prefix, values in (
+        ("com", kin.com),
+        ("vcom", kin.vcom),
+        ("sigma", kin.sigma),
+        ("grf", contact[CF.FORCE].T),
+        ("cop", contact[CF.COP].T),
+    ):
         for i, a in enumerate(XYZ):
             columns[f"{prefix}_{a}"] = values[:, i]
     columns["downhill"] = (kin.com - kin.com[0]) @ downhill_W

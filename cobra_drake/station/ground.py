@@ -25,8 +25,10 @@ class DrakeContact(AddOn):
         add_ground_collision(robot.plant, robot.X_WG, self.contact)
 
     def add_to(self, builder, station) -> None:
-        contact = builder.AddNamedSystem("contact_forces", ModuleContactForces(
-            station.plant, station.instance, station.X_WG.rotation().col(2)))
+        contact = builder.AddNamedSystem(
+            "contact_forces",
+            ModuleContactForces(station.plant, station.instance, station.X_WG.rotation().col(2)),
+        )
         builder.Connect(station.ports["contact_results"], contact.get_input_port())
         station.module_forces = contact.get_output_port()
 
@@ -40,12 +42,16 @@ class PaperGroundLaw(AddOn):
 
     def add_to(self, builder, station) -> None:
         config = station.config
-        cylinders = [(b, m.length, m.diameter / 2)
-                     for b, m in zip(station.bodies, modules(config.model))]
-        ground = builder.AddNamedSystem("paper_ground", PaperGround(
-            station.plant, cylinders, station.X_WG, config.contact.paper))
+        cylinders = [
+            (b, m.length, m.diameter / 2) for b, m in zip(station.bodies, modules(config.model))
+        ]
+        ground = builder.AddNamedSystem(
+            "paper_ground",
+            PaperGround(station.plant, cylinders, station.X_WG, config.contact.paper),
+        )
         builder.Connect(station.ports["body_poses"], ground.GetInputPort("body_poses"))
-        builder.Connect(station.ports["body_spatial_velocities"],
-                        ground.GetInputPort("body_spatial_velocities"))
+        builder.Connect(
+            station.ports["body_spatial_velocities"], ground.GetInputPort("body_spatial_velocities")
+        )
         station.applied_forces.append(ground.GetOutputPort("spatial_forces"))
         station.module_forces = ground.GetOutputPort("module_forces")

@@ -22,13 +22,15 @@ class Kicks(AddOn):
         config = station.config
         n_W = station.X_WG.rotation().col(2)
         period = config.integrator.time_step if config.integrator.scheme == "discrete" else 1e-3
-        kick = builder.AddNamedSystem("kick_source", KickSource(
-            station.plant, station.instance, config.kicks, n_W, period))
+        kick = builder.AddNamedSystem(
+            "kick_source", KickSource(station.plant, station.instance, config.kicks, n_W, period)
+        )
         builder.Connect(station.ports["body_poses"], kick.GetInputPort("body_poses"))
         station.applied_forces.append(kick.GetOutputPort("spatial_forces"))
         station.ports["kick_force"] = kick.GetOutputPort("kick_force")
-        LogVectorOutput(kick.GetOutputPort("kick_force"), builder,
-                        config.output.log_period).set_name("kick_log")
+        LogVectorOutput(
+            kick.GetOutputPort("kick_force"), builder, config.output.log_period
+        ).set_name("kick_log")
 
     def columns(self, station, root_context, n, columns, kinematics) -> dict:
         kick = station.log_data("kick_log", root_context, n)

@@ -41,11 +41,14 @@ OUTER_YAW = [0, 2, 8, 10]  # J01, J03, J09, J11: folded first
 BOTTOM_YAW = [4, 6]  # J05, J07: the ends of the side on the ground
 # ---------------------------------------------------------------- set-point paths
 
+
 def _check_limits(q: np.ndarray, limit_deg: float, what: str) -> np.ndarray:
     worst = float(np.degrees(np.max(np.abs(q))))
     if worst > limit_deg + 1e-9:
-        raise ConfigError(f"maneuver: the {what} needs a set-point of {worst:.1f} deg, outside "
-                          f"the joint limit +-{limit_deg} deg")
+        raise ConfigError(
+            f"maneuver: the {what} needs a set-point of {worst:.1f} deg, outside "
+            f"the joint limit +-{limit_deg} deg"
+        )
     return q
 
 
@@ -55,8 +58,10 @@ def solve_approach(model: ModelConfig, q_seed: np.ndarray, offset: float) -> np.
     residual minus its target, with the null-space step pulling towards the seed."""
     q, r = solve_latch_pose(model, q_seed, target=[0.0, 0.0, offset, 0.0, 0.0, 0.0], tol=1e-10)
     if np.linalg.norm(r) > 1e-6:
-        raise ConfigError(f"maneuver.approach_offset: no posture puts the plug {offset} m "
-                          f"outside the socket (residual {np.linalg.norm(r):.3g})")
+        raise ConfigError(
+            f"maneuver.approach_offset: no posture puts the plug {offset} m "
+            f"outside the socket (residual {np.linalg.norm(r):.3g})"
+        )
     return q
 
 
@@ -82,16 +87,21 @@ def build_plan(config: ScenarioConfig, knots: int = 7) -> ManeuverPlan:
     folded = lying.copy()
     folded[OUTER_YAW] = math.radians(m.fold_deg)
     if m.approach_offset <= model.latch_insertion:
-        raise ConfigError(f"maneuver.approach_offset: must exceed model.latch_insertion "
-                          f"({model.latch_insertion} m) so that the head starts outside the "
-                          f"tail, got {m.approach_offset}")
+        raise ConfigError(
+            f"maneuver.approach_offset: must exceed model.latch_insertion "
+            f"({model.latch_insertion} m) so that the head starts outside the "
+            f"tail, got {m.approach_offset}"
+        )
     approach = solve_approach(model, hexagon, m.approach_offset)
     for q, what in ((folded, "fold"), (approach, "approach posture")):
         _check_limits(q, limit, what)
-    curl = MoveSequence([
-        Move(PosturePath([lying, folded]), m.fold_duration),
-        Move(PosturePath([folded, approach]), m.lift_duration),
-        Move(PosturePath([approach, hexagon]), m.insert_duration)])
+    curl = MoveSequence(
+        [
+            Move(PosturePath([lying, folded]), m.fold_duration),
+            Move(PosturePath([folded, approach]), m.lift_duration),
+            Move(PosturePath([approach, hexagon]), m.insert_duration),
+        ]
+    )
     # The lean: closed postures at evenly spaced fractions, each solved for closure.
     vertex, opposite = math.radians(m.shift_vertex_deg), math.radians(m.shift_opposite_deg)
     shift = [hexagon]
@@ -100,22 +110,30 @@ def build_plan(config: ScenarioConfig, knots: int = 7) -> ManeuverPlan:
         try:
             shift.append(np.array(solve_closed_posture(model, target).q))
         except ConfigError as e:
-            raise ConfigError(f"maneuver.shift_vertex_deg, shift_opposite_deg: the CoM shift "
-                              f"cannot close within the joint limit ({e})") from None
+            raise ConfigError(
+                f"maneuver.shift_vertex_deg, shift_opposite_deg: the CoM shift "
+                f"cannot close within the joint limit ({e})"
+            ) from None
     shift = np.array([_check_limits(q, limit, "CoM shift") for q in shift])
     open_posture = np.zeros(n)
     open_posture[YAW_JOINTS] = math.radians(m.open_yaw_deg)
     return ManeuverPlan(
-        curl=curl, shift=PosturePath(shift, smooth=True), rolling=hexagon,
+        curl=curl,
+        shift=PosturePath(shift, smooth=True),
+        rolling=hexagon,
         open_posture=open_posture,
-        shift_duration=m.shift_duration, return_duration=m.return_duration,
-        open_duration=m.open_duration, engagement_time=m.engagement_time,
+        shift_duration=m.shift_duration,
+        return_duration=m.return_duration,
+        open_duration=m.open_duration,
+        engagement_time=m.engagement_time,
         latch_tolerance=m.latch_tolerance,
         latch_angle_tolerance=math.radians(m.latch_angle_tolerance_deg),
-        return_spin=m.return_spin)
+        return_spin=m.return_spin,
+    )
 
 
 # ---------------------------------------------------------------- the add-on
+
 
 class Maneuver(AddOn):
     """From snake to wheel (`maneuver.enabled`). Adds the "mode_supervisor" (its
@@ -134,29 +152,50 @@ class Maneuver(AddOn):
 
     def add_to(self, builder, station) -> None:
         config = station.config
-        supervisor = builder.AddNamedSystem("mode_supervisor", ModeSupervisor(
-            station.plant, station.instance, self.plan, config.maneuver.commands,
-            station.X_WG.rotation().col(1), config.maneuver.period))
+        supervisor = builder.AddNamedSystem(
+            "mode_supervisor",
+            ModeSupervisor(
+                station.plant,
+                station.instance,
+                self.plan,
+                config.maneuver.commands,
+                station.X_WG.rotation().col(1),
+                config.maneuver.period,
+            ),
+        )
         builder.Connect(station.ports["state"], supervisor.GetInputPort("plant_state"))
         station.desired_state = supervisor.GetOutputPort("desired_state")
-        LogVectorOutput(supervisor.GetOutputPort("mode"), builder,
-                        config.output.log_period).set_name("mode_log")
+        LogVectorOutput(
+            supervisor.GetOutputPort("mode"), builder, config.output.log_period
+        ).set_name("mode_log")
         if station.meshcat is not None:
-            marker = builder.AddNamedSystem("mode_marker", ModeMarker(
-                station.meshcat, station.plant, 1.0 / config.output.recording_fps))
+            marker = builder.AddNamedSystem(
+                "mode_marker",
+                ModeMarker(station.meshcat, station.plant, 1.0 / config.output.recording_fps),
+            )
             builder.Connect(supervisor.GetOutputPort("mode"), marker.GetInputPort("mode"))
             builder.Connect(station.ports["state"], marker.GetInputPort("plant_state"))
 
     def set_initial_state(self, station, root_context) -> None:
         plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
-        set_lying_chain(station.plant, station.instance, plant_context, station.X_WG,
-                        station.config.model, station.config.initial.gap)
+        set_lying_chain(
+            station.plant,
+            station.instance,
+            plant_context,
+            station.X_WG,
+            station.config.model,
+            station.config.initial.gap,
+        )
         station.plant.SetConstraintActiveStatus(plant_context, station.latch_id, False)
 
     def between_steps(self, station, root_context) -> None:
         supervisor = station.diagram.GetSubsystemByName("mode_supervisor")
-        want = bool(supervisor.GetOutputPort("latch_active").Eval(
-            supervisor.GetMyContextFromRoot(root_context))[0] > 0.5)
+        want = bool(
+            supervisor.GetOutputPort("latch_active").Eval(
+                supervisor.GetMyContextFromRoot(root_context)
+            )[0]
+            > 0.5
+        )
         plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
         if want != station.plant.GetConstraintActiveStatus(plant_context, station.latch_id):
             station.plant.SetConstraintActiveStatus(plant_context, station.latch_id, want)
@@ -166,11 +205,12 @@ class Maneuver(AddOn):
         return {"mode": mode, "mode_name": [MANEUVER_MODES[k] for k in mode]}
 
     def summary(self, station, root_context, df) -> dict:
-        q_desired = station.log_data("setpoint_log", root_context, len(df))[:len(JOINT_NAMES)].T
+        q_desired = station.log_data("setpoint_log", root_context, len(df))[: len(JOINT_NAMES)].T
         return maneuver_summary(station.config, df, q_desired)
 
 
 # ---------------------------------------------------------------- outputs
+
 
 def mode_timeline(df) -> list[dict]:
     """[{mode, t_start, t_end}] from the timeseries' `mode_name` column (s)."""
@@ -205,9 +245,11 @@ def maneuver_summary(config: ScenarioConfig, df, q_desired: np.ndarray) -> dict:
         peak = float(tau[rows][k])
         per_mode[name] = {
             "duration": float(rows.sum() * config.output.log_period),
-            "peak_abs_torque": peak, "peak_torque_joint": JOINT_NAMES[k[1]],
+            "peak_abs_torque": peak,
+            "peak_torque_joint": JOINT_NAMES[k[1]],
             "peak_torque_fraction_of_limit": peak / limit,
-            "max_tracking_error_deg": float(tracking[rows].max())}
+            "max_tracking_error_deg": float(tracking[rows].max()),
+        }
     held = np.isin(names, ["latched", "initiating", "tumbling"])
     last = df["t"].to_numpy() >= df["t"].iloc[-1] - 1.0
     return {

@@ -38,36 +38,59 @@ class Observers(AddOn):
         dt = config.output.log_period
         state = station.ports["state"]
         if o.noise_position > 0 or o.noise_velocity > 0:
-            sensor = builder.AddNamedSystem("state_sensor", NoisyStateSensor(
-                plant, o.noise_position, o.noise_velocity, rate, o.seed))
+            sensor = builder.AddNamedSystem(
+                "state_sensor",
+                NoisyStateSensor(plant, o.noise_position, o.noise_velocity, rate, o.seed),
+            )
             builder.Connect(state, sensor.get_input_port())
             state = sensor.GetOutputPort("measured_state")
             LogVectorOutput(state, builder, dt).set_name("observer_state_log")
         dynamics = PlantDynamics(plant, instance)
         shapes = [(m.length, m.diameter / 2) for m in modules(config.model)]
-        centroidal = builder.AddNamedSystem("centroidal_observer", CentroidalMomentumObserver(
-            plant, instance, station.X_WG, shapes, o.gain, rate, o.contact_threshold,
-            time_step=plant.time_step(), dynamics=dynamics))
+        centroidal = builder.AddNamedSystem(
+            "centroidal_observer",
+            CentroidalMomentumObserver(
+                plant,
+                instance,
+                station.X_WG,
+                shapes,
+                o.gain,
+                rate,
+                o.contact_threshold,
+                time_step=plant.time_step(),
+                dynamics=dynamics,
+            ),
+        )
         builder.Connect(state, centroidal.GetInputPort("state"))
         if o.told_kicks and "kick_force" in station.ports:
             builder.Connect(station.ports["kick_force"], centroidal.GetInputPort("kick_force"))
         LogVectorOutput(centroidal.GetOutputPort("contact_wrench"), builder, dt).set_name(
-            "observer_log")
+            "observer_log"
+        )
         if o.generalized:
-            gm = builder.AddNamedSystem("generalized_observer", GeneralizedMomentumObserver(
-                plant, o.gain, rate, plant.time_step(), dynamics=dynamics))
+            gm = builder.AddNamedSystem(
+                "generalized_observer",
+                GeneralizedMomentumObserver(
+                    plant, o.gain, rate, plant.time_step(), dynamics=dynamics
+                ),
+            )
             builder.Connect(state, gm.GetInputPort("state"))
             builder.Connect(station.ports["joint_torques"], gm.GetInputPort("actuation"))
             LogVectorOutput(gm.GetOutputPort("generalized_force"), builder, dt).set_name(
-                "gm_observer_log")
-            LogVectorOutput(plant.get_generalized_contact_forces_output_port(instance),
-                            builder, dt).set_name("generalized_contact_log")
+                "gm_observer_log"
+            )
+            LogVectorOutput(
+                plant.get_generalized_contact_forces_output_port(instance), builder, dt
+            ).set_name("generalized_contact_log")
 
     def columns(self, station, root_context, n, columns, kinematics) -> dict:
         seen = (kinematics.com, kinematics.positions, kinematics.long_axes)
         if station.diagram.HasSubsystemNamed("observer_state_log"):  # noisy: what they saw
-            k = state_kinematics(station.plant, station.instance,
-                                 station.log_data("observer_state_log", root_context, n))
+            k = state_kinematics(
+                station.plant,
+                station.instance,
+                station.log_data("observer_state_log", root_context, n),
+            )
             seen = (k.com, k.positions, k.long_axes)
         return observer_columns(station, root_context, n, columns, seen)
 

@@ -50,8 +50,7 @@ def make_meshcat() -> Meshcat:
     return Meshcat(MeshcatParams(host="localhost", port=0))
 
 
-def posture_controller(state_projection, output_projection, gains: ControllerConfig,
-                       n_joints: int):
+def posture_controller(state_projection, output_projection, gains: ControllerConfig, n_joints: int):
     """The joints' PID: u = kp e + ki integral(e) + kd de/dt, e = q_d - q (rad), with
     ports named as Drake's PidController's ("estimated_state", "desired_state" in,
     "control" out, N m). With ki = 0 it is that law without the integral's state, a
@@ -60,8 +59,13 @@ def posture_controller(state_projection, output_projection, gains: ControllerCon
     have (each such call costs an exception inside the bindings)."""
     kp, ki, kd = (np.full(n_joints, g) for g in (gains.kp, gains.ki, gains.kd))
     if gains.ki != 0.0:
-        return PidController(state_projection=state_projection,
-                             output_projection=output_projection, kp=kp, ki=ki, kd=kd)
+        return PidController(
+            state_projection=state_projection,
+            output_projection=output_projection,
+            kp=kp,
+            ki=ki,
+            kd=kd,
+        )
     K = np.hstack([np.diag(kp), np.diag(kd)])  # on [q_d - q; v_d - v]
     builder = DiagramBuilder()
     stack = builder.AddSystem(Multiplexer([2 * n_joints, state_projection.shape[1]]))
@@ -113,46 +117,80 @@ class Station:
         """The station's initial state (the latched loop upright on the slope, as
         `config.initial` says), then each add-on's."""
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
-        set_upright_loop(self.plant, self.instance, plant_context, self.posture.q, self.X_WG,
-                         self.config.model, self.config.initial)
-        self.plant.SetConstraintActiveStatus(plant_context, self.latch_id,
-                                             self.config.initial.latched)
+        set_upright_loop(
+            self.plant,
+            self.instance,
+            plant_context,
+            self.posture.q,
+            self.X_WG,
+            self.config.model,
+            self.config.initial,
+        )
+        self.plant.SetConstraintActiveStatus(
+            plant_context, self.latch_id, self.config.initial.latched
+        )
         for addon in self.addons:
             addon.set_initial_state(self, root_context)
 
 
-def build_station(config: ScenarioConfig, addons: list[AddOn] = (),
-                  meshcat: Meshcat | None = None) -> Station:
+def build_station(
+    config: ScenarioConfig, addons: list[AddOn] = (), meshcat: Meshcat | None = None
+) -> Station:
     """Builds the tumbling station for `config` with `addons` (in order); with
     `meshcat`, also a visualizer. Returns the Station, its diagram built."""
     builder = DiagramBuilder()
     addons = list(addons)
-    robot = make_plant(config.model, builder=builder, config=plant_config(config),
-                       environment=config.environment, contact=config.contact, latched=True,
-                       add_geometry=[a.add_geometry for a in addons])
+    robot = make_plant(
+        config.model,
+        builder=builder,
+        config=plant_config(config),
+        environment=config.environment,
+        contact=config.contact,
+        latched=True,
+        add_geometry=[a.add_geometry for a in addons],
+    )
     plant = robot.plant
     bodies, joints = robot.parts()
-    station = Station(config, plant, robot.scene_graph, robot.instance, robot.latch_id,
-                      posture_angles(config.posture, config.model), robot.X_WG, bodies,
-                      joints, meshcat, addons)
+    station = Station(
+        config,
+        plant,
+        robot.scene_graph,
+        robot.instance,
+        robot.latch_id,
+        posture_angles(config.posture, config.model),
+        robot.X_WG,
+        bodies,
+        joints,
+        meshcat,
+        addons,
+    )
     n_joints = len(joints)
     joint_indices = [j.index() for j in joints]
 
     # Posture control: desired [q, v] of the 11 joints, PID, effort limit.
-    pid = builder.AddNamedSystem("posture_controller", posture_controller(
-        plant.MakeStateSelectorMatrix(joint_indices),
-        plant.MakeActuatorSelectorMatrix(joint_indices), config.controller, n_joints))
+    pid = builder.AddNamedSystem(
+        "posture_controller",
+        posture_controller(
+            plant.MakeStateSelectorMatrix(joint_indices),
+            plant.MakeActuatorSelectorMatrix(joint_indices),
+            config.controller,
+            n_joints,
+        ),
+    )
     limit = config.model.effort_limit
     saturation = builder.AddNamedSystem(
-        "torque_limit", Saturation(np.full(n_joints, -limit), np.full(n_joints, limit)))
+        "torque_limit", Saturation(np.full(n_joints, -limit), np.full(n_joints, limit))
+    )
     builder.Connect(plant.get_state_output_port(), pid.GetInputPort("estimated_state"))
     builder.Connect(pid.GetOutputPort("control"), saturation.get_input_port())
     builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
     station.ports.update(
-        state=plant.get_state_output_port(), body_poses=plant.get_body_poses_output_port(),
+        state=plant.get_state_output_port(),
+        body_poses=plant.get_body_poses_output_port(),
         body_spatial_velocities=plant.get_body_spatial_velocities_output_port(),
         joint_torques=saturation.get_output_port(),
-        contact_results=plant.get_contact_results_output_port())
+        contact_results=plant.get_contact_results_output_port(),
+    )
 
     for addon in addons:
         addon.add_to(builder, station)
@@ -160,32 +198,45 @@ def build_station(config: ScenarioConfig, addons: list[AddOn] = (),
     if station.desired_state is None:
         desired = np.concatenate([station.posture.q, np.zeros(n_joints)])
         station.desired_state = builder.AddNamedSystem(
-            "posture_source", ConstantVectorSource(desired)).get_output_port()
+            "posture_source", ConstantVectorSource(desired)
+        ).get_output_port()
     builder.Connect(station.desired_state, pid.GetInputPort("desired_state"))
     if station.module_forces is None:
-        raise ValueError("the station has no ground law: one add-on must fill the "
-                         "module_forces slot (see cobra_drake.station.addons_for)")
+        raise ValueError(
+            "the station has no ground law: one add-on must fill the "
+            "module_forces slot (see cobra_drake.station.addons_for)"
+        )
 
-    forces = builder.AddNamedSystem("applied_forces",
-                                    ForceListSum(1 + len(station.applied_forces)))
+    forces = builder.AddNamedSystem("applied_forces", ForceListSum(1 + len(station.applied_forces)))
     for k, port in enumerate(station.applied_forces):
         builder.Connect(port, forces.GetInputPort(f"forces_{k + 1}"))
-    builder.Connect(forces.GetOutputPort("spatial_forces"),
-                    plant.get_applied_spatial_force_input_port())
+    builder.Connect(
+        forces.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+    )
     builder.ExportInput(forces.GetInputPort("forces_0"), "external_forces")
 
     mods = modules(config.model)
-    monitor = builder.AddNamedSystem("divergence_monitor", DivergenceMonitor(
-        plant, bodies, [m.length for m in mods], [m.diameter / 2 for m in mods], robot.X_WG,
-        config.limits))
+    monitor = builder.AddNamedSystem(
+        "divergence_monitor",
+        DivergenceMonitor(
+            plant,
+            bodies,
+            [m.length for m in mods],
+            [m.diameter / 2 for m in mods],
+            robot.X_WG,
+            config.limits,
+        ),
+    )
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("state"))
     builder.Connect(plant.get_body_poses_output_port(), monitor.GetInputPort("body_poses"))
 
     dt = config.output.log_period
-    for name, port in (("state_log", plant.get_state_output_port()),
-                       ("torque_log", saturation.get_output_port()),
-                       ("contact_log", station.module_forces),
-                       ("setpoint_log", station.desired_state)):
+    for name, port in (
+        ("state_log", plant.get_state_output_port()),
+        ("torque_log", saturation.get_output_port()),
+        ("contact_log", station.module_forces),
+        ("setpoint_log", station.desired_state),
+    ):
         LogVectorOutput(port, builder, dt).set_name(name)
 
     builder.ExportOutput(plant.get_state_output_port(), "state")
@@ -195,8 +246,11 @@ def build_station(config: ScenarioConfig, addons: list[AddOn] = (),
 
     if meshcat is not None:
         station.visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, robot.scene_graph, meshcat,
-            MeshcatVisualizerParams(publish_period=1.0 / config.output.recording_fps))
+            builder,
+            robot.scene_graph,
+            meshcat,
+            MeshcatVisualizerParams(publish_period=1.0 / config.output.recording_fps),
+        )
     station.diagram = builder.Build()
     station.diagram.set_name(f"tumbling_diagram[{config.name}]")
     return station

@@ -51,8 +51,14 @@ def penetration(result) -> np.ndarray:
     mods = modules(result.config.model)
     lengths = np.array([m.length for m in mods])
     radii = np.array([m.diameter / 2 for m in mods])
-    return depths(kin.long_axes, kin.positions, lengths, radii,
-                  station.X_WG.rotation().col(2), station.X_WG.translation())
+    return depths(
+        kin.long_axes,
+        kin.positions,
+        lengths,
+        radii,
+        station.X_WG.rotation().col(2),
+        station.X_WG.translation(),
+    )
 
 
 def contacts(df: pd.DataFrame, module: str, threshold: float = 0.0) -> tuple[float, int]:
@@ -98,8 +104,13 @@ def metrics(result, module: str = "L10") -> dict:
 
 def contact_durations(results: dict) -> pd.DataFrame:
     """Total time in contact (s) per module (rows) and model (columns)."""
-    return pd.DataFrame({model: [contacts(r.timeseries, m)[0] for m in MODULE_NAMES]
-                         for model, r in results.items()}, index=MODULE_NAMES)
+    return pd.DataFrame(
+        {
+            model: [contacts(r.timeseries, m)[0] for m in MODULE_NAMES]
+            for model, r in results.items()
+        },
+        index=MODULE_NAMES,
+    )
 
 
 @dataclass
@@ -116,8 +127,13 @@ class Comparison:
         return float((d.max() - d.min()) / d.mean()) if len(d) else float("nan")
 
 
-def compare(config: ScenarioConfig, models=MODELS, integrator: str = "scenario",
-            record: bool = False, progress=None) -> Comparison:
+def compare(
+    config: ScenarioConfig,
+    models=MODELS,
+    integrator: str = "scenario",
+    record: bool = False,
+    progress=None,
+) -> Comparison:
     """Runs `config` under each contact model in `models`. `progress(model, config)`,
     if given, is called before each run."""
     configs = {model: config_for(config, model, integrator) for model in models}  # checks first
@@ -132,8 +148,10 @@ def compare(config: ScenarioConfig, models=MODELS, integrator: str = "scenario",
 
 # ---------------------------------------------------------------- output
 
+
 def markdown_table(table: pd.DataFrame) -> str:
     """The table as GitHub markdown, numbers to 4 significant digits."""
+
     def fmt(v):
         if isinstance(v, (float, np.floating)):
             return f"{v:.4g}"
@@ -158,9 +176,11 @@ def plot_overlay(results: dict, path, joint: str = "J10", module: str = "L10"):
     fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex="col")
     first = next(iter(results.values())).timeseries
     window = contact_period(first, module)
-    rows = [(f"tau_{joint}", f"{joint} torque (N m)"),
-            (f"fn_{module}", f"normal force on {module} (N)"),
-            (f"ft_{module}", f"friction on {module} (N)")]
+    rows = [
+        (f"tau_{joint}", f"{joint} torque (N m)"),
+        (f"fn_{module}", f"normal force on {module} (N)"),
+        (f"ft_{module}", f"friction on {module} (N)"),
+    ]
     for col, span in enumerate([window, None]):
         for model, r in results.items():
             d = r.timeseries
@@ -186,15 +206,19 @@ def write_comparison(comparison: Comparison, out_dir, runs: bool = True) -> dict
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = {"table": out / "comparison.csv", "markdown": out / "comparison.md",
-             "durations": out / "contact_durations.csv"}
+    paths = {
+        "table": out / "comparison.csv",
+        "markdown": out / "comparison.md",
+        "durations": out / "contact_durations.csv",
+    }
     comparison.table.to_csv(paths["table"], index=False, float_format="%.6g")
     spread = comparison.downhill_spread()
     paths["markdown"].write_text(
         markdown_table(comparison.table)
         + f"\nSpread of downhill distance (max - min) / mean: {spread:.1%}\n\n"
         + "Time in contact per module (s):\n\n"
-        + markdown_table(comparison.durations.reset_index(names="module")))
+        + markdown_table(comparison.durations.reset_index(names="module"))
+    )
     comparison.durations.to_csv(paths["durations"], index_label="module", float_format="%.6g")
     paths["figure"] = plot_overlay(comparison.results, out / "figures" / "compare_J10_L10.png")
     if runs:

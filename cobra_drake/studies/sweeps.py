@@ -63,6 +63,7 @@ TOPPLE_ALIASES = {
 
 # ---------------------------------------------------------------- grids and cases
 
+
 def parse_grid(items: str | typing.Sequence[str]) -> dict[str, list]:
     """Parses "a=1,2;b=x,y" (or several such strings) into {"a": [1, 2], "b": ["x",
     "y"]}, each value read as a YAML scalar. Raises ConfigError on a malformed item."""
@@ -80,8 +81,7 @@ def parse_grid(items: str | typing.Sequence[str]) -> dict[str, list]:
                 raise ConfigError(f"--grid: field '{name}' given twice")
             texts = [v.strip() for v in values.split(",")]
             if not values.strip() or any(not v for v in texts):
-                raise ConfigError(f"--grid {name}: expected comma-separated values, "
-                                  f"got '{values}'")
+                raise ConfigError(f"--grid {name}: expected comma-separated values, got '{values}'")
             grid[name] = [_scalar(v) for v in texts]
     return grid
 
@@ -110,10 +110,11 @@ def check_grid_names(grid: dict, kind: str) -> None:
         try:
             hint = field_type(ScenarioConfig, path)
         except ConfigError:
-            aliases = ", ".join(sorted({**ALIASES, **(TOPPLE_ALIASES if kind == "topple"
-                                                      else {})}))
-            raise ConfigError(f"--grid: unknown field '{name}' (give a scenario field such "
-                              f"as environment.slope_deg, or one of: {aliases})") from None
+            aliases = ", ".join(sorted({**ALIASES, **(TOPPLE_ALIASES if kind == "topple" else {})}))
+            raise ConfigError(
+                f"--grid: unknown field '{name}' (give a scenario field such "
+                f"as environment.slope_deg, or one of: {aliases})"
+            ) from None
         if dc.is_dataclass(hint):
             raise ConfigError(f"--grid {name}: '{path}' is a group of fields, not a field")
 
@@ -121,13 +122,19 @@ def check_grid_names(grid: dict, kind: str) -> None:
 def case_id(kind: str, scenario: dict, params: dict) -> str:
     """A stable id (12 hex digits) of a case: the hash of its kind, base scenario and
     parameters, so that the same sweep started again finds its finished cases."""
-    text = json.dumps({"kind": kind, "scenario": scenario, "params": params},
-                      sort_keys=True, default=str)
+    text = json.dumps(
+        {"kind": kind, "scenario": scenario, "params": params}, sort_keys=True, default=str
+    )
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def make_cases(scenario: dict, grid: dict[str, list], kind: str = "simulate",
-               overrides: typing.Sequence[str] = (), check_names: bool = True) -> list[dict]:
+def make_cases(
+    scenario: dict,
+    grid: dict[str, list],
+    kind: str = "simulate",
+    overrides: typing.Sequence[str] = (),
+    check_names: bool = True,
+) -> list[dict]:
     """Every combination of the grid (in the order given, the last name varying
     fastest) as a case dict: {"id", "kind", "params", "scenario"}. `overrides` are
     `--set` items applied to the base scenario first. `check_names=False` allows grid
@@ -159,6 +166,7 @@ def case_tree(case: dict) -> dict:
 
 # ---------------------------------------------------------------- running one case
 
+
 def run_case(case: dict) -> dict:
     """Runs one case in this process and returns its record: {"id", "params",
     "status": "ok" | "failed", "result" (a flat dict) or "error" (one line), "wall_time"
@@ -176,8 +184,12 @@ def run_case(case: dict) -> dict:
         record["error"] = f"{type(e).__name__}: {first_line(e)}"
         record["traceback"] = traceback.format_exc(limit=6)
     # CPU time beside wall time: on a shared machine the two part ways.
-    record.update(wall_time=time.perf_counter() - start, cpu_time=time.process_time() - cpu,
-                  host=socket.gethostname(), pid=os.getpid())
+    record.update(
+        wall_time=time.perf_counter() - start,
+        cpu_time=time.process_time() - cpu,
+        host=socket.gethostname(),
+        pid=os.getpid(),
+    )
     return record
 
 
@@ -209,6 +221,7 @@ def _jsonable(d: dict) -> dict:
 
 
 # ---------------------------------------------------------------- results file
+
 
 class ResultsFile:
     """A JSON-lines file of case records, one line per finished case, written with
@@ -256,6 +269,7 @@ class ResultsFile:
 
 # ---------------------------------------------------------------- progress
 
+
 class Progress:
     """A progress line on stderr: cases done (of all), failed, rate, time left."""
 
@@ -279,11 +293,14 @@ class Progress:
         elapsed = time.perf_counter() - self.start
         rate = ran / elapsed if elapsed > 0 else 0.0
         left = (self.total - self.done) / rate if rate > 0 else math.inf
-        what = "failed: " + record.get("error", "")[:120] if record.get("status") == "failed" \
-            else "ok"
-        self._print(f"{self.done}/{self.total} done, {self.failed} failed, "
-                    f"{rate * 60:.2f} cases/min, {_fmt_time(left)} left "
-                    f"(case {record['id']} {_fmt_params(record['params'])}: {what}){note}")
+        what = (
+            "failed: " + record.get("error", "")[:120] if record.get("status") == "failed" else "ok"
+        )
+        self._print(
+            f"{self.done}/{self.total} done, {self.failed} failed, "
+            f"{rate * 60:.2f} cases/min, {_fmt_time(left)} left "
+            f"(case {record['id']} {_fmt_params(record['params'])}: {what}){note}"
+        )
 
     def message(self, text: str) -> None:
         self._print(text)
@@ -301,24 +318,40 @@ def _fmt_params(params: dict) -> str:
 
 # ---------------------------------------------------------------- runners
 
-def pending_cases(cases: list[dict], results: ResultsFile,
-                  retry_failed: bool = False) -> list[dict]:
+
+def pending_cases(
+    cases: list[dict], results: ResultsFile, retry_failed: bool = False
+) -> list[dict]:
     """The cases the results file does not have yet (nor, unless `retry_failed`, has as
     failed)."""
     latest = results.latest()
-    return [c for c in cases if c["id"] not in latest
-            or (retry_failed and latest[c["id"]].get("status") == "failed")]
+    return [
+        c
+        for c in cases
+        if c["id"] not in latest or (retry_failed and latest[c["id"]].get("status") == "failed")
+    ]
 
 
 def _died_record(case: dict, attempts: int, why: str) -> dict:
-    return {"id": case["id"], "kind": case["kind"], "params": case["params"],
-            "status": "failed", "error": f"worker died {attempts} time(s) running this "
-            f"case ({why})", "wall_time": None}
+    return {
+        "id": case["id"],
+        "kind": case["kind"],
+        "params": case["params"],
+        "status": "failed",
+        "error": f"worker died {attempts} time(s) running this case ({why})",
+        "wall_time": None,
+    }
 
 
-def run_local(cases: list[dict], results: ResultsFile, workers: int | None = None,
-              fn: typing.Callable[[dict], dict] = run_case, retry_failed: bool = False,
-              max_attempts: int = 3, progress: Progress | None = None) -> list[dict]:
+def run_local(
+    cases: list[dict],
+    results: ResultsFile,
+    workers: int | None = None,
+    fn: typing.Callable[[dict], dict] = run_case,
+    retry_failed: bool = False,
+    max_attempts: int = 3,
+    progress: Progress | None = None,
+) -> list[dict]:
     """Runs the unfinished `cases` in `workers` spawned processes (default: one per
     core), appending each record to `results` as it arrives. A case whose process dies
     is run again in a new pool, up to `max_attempts` times (only as many cases as
@@ -359,10 +392,14 @@ def run_local(cases: list[dict], results: ResultsFile, workers: int | None = Non
                         running[future] = case  # handled with the others below
                         continue
                     except Exception as e:  # noqa: BLE001 - a case function of one's own
-                        record = {"id": case["id"], "kind": case["kind"],
-                                  "params": case["params"], "status": "failed",
-                                  "error": f"{type(e).__name__}: {first_line(e)}",
-                                  "wall_time": None}
+                        record = {
+                            "id": case["id"],
+                            "kind": case["kind"],
+                            "params": case["params"],
+                            "status": "failed",
+                            "error": f"{type(e).__name__}: {first_line(e)}",
+                            "wall_time": None,
+                        }
                     results.append(record)
                     progress.update(record)
             if broken:
@@ -379,8 +416,10 @@ def run_local(cases: list[dict], results: ResultsFile, workers: int | None = Non
                         results.append(record)
                         progress.update(record)
                     else:
-                        progress.message(f"a worker process died: case {case['id']} "
-                                         f"will run again (attempt {attempts[case['id']] + 1})")
+                        progress.message(
+                            f"a worker process died: case {case['id']} "
+                            f"will run again (attempt {attempts[case['id']] + 1})"
+                        )
                         queue.insert(0, case)
         finally:
             pool.shutdown(wait=not broken, cancel_futures=True)
@@ -388,9 +427,14 @@ def run_local(cases: list[dict], results: ResultsFile, workers: int | None = Non
     return [latest[c["id"]] for c in cases if c["id"] in latest]
 
 
-def run_dask(cases: list[dict], results: ResultsFile, scheduler,
-             fn: typing.Callable[[dict], dict] = run_case, retry_failed: bool = False,
-             progress: Progress | None = None) -> list[dict]:
+def run_dask(
+    cases: list[dict],
+    results: ResultsFile,
+    scheduler,
+    fn: typing.Callable[[dict], dict] = run_case,
+    retry_failed: bool = False,
+    progress: Progress | None = None,
+) -> list[dict]:
     """Runs the unfinished `cases` on a dask.distributed cluster: `scheduler` is its
     address ("tcp://host:port") or a `distributed.Client`. Records are appended to
     `results` as they complete, here in the client process. When a worker dies the
@@ -400,8 +444,9 @@ def run_dask(cases: list[dict], results: ResultsFile, scheduler,
     try:
         from distributed import Client, as_completed
     except ImportError:  # pragma: no cover - the dask extra is not installed
-        raise ConfigError("--scheduler needs dask.distributed: pip install "
-                          "'cobra_drake[dask]'") from None
+        raise ConfigError(
+            "--scheduler needs dask.distributed: pip install 'cobra_drake[dask]'"
+        ) from None
     todo = pending_cases(cases, results, retry_failed)
     progress = progress or Progress(len(cases), len(cases) - len(todo))
     own = not isinstance(scheduler, Client)
@@ -414,17 +459,23 @@ def run_dask(cases: list[dict], results: ResultsFile, scheduler,
         for case in todo:
             # pure=False: a case is run even if an identical one ran before; the key
             # names it in the dashboard.
-            future = client.submit(fn, case, pure=False, key=f"cobra-{case['kind']}-{case['id']}-"
-                                   f"{os.urandom(3).hex()}")
+            future = client.submit(
+                fn, case, pure=False, key=f"cobra-{case['kind']}-{case['id']}-{os.urandom(3).hex()}"
+            )
             futures[future] = case
         for future in as_completed(list(futures)):
             case = futures[future]
             try:
                 record = future.result()
             except Exception as e:  # noqa: BLE001 - KilledWorker and the like
-                record = {"id": case["id"], "kind": case["kind"], "params": case["params"],
-                          "status": "failed", "error": f"{type(e).__name__}: {first_line(e)}",
-                          "wall_time": None}
+                record = {
+                    "id": case["id"],
+                    "kind": case["kind"],
+                    "params": case["params"],
+                    "status": "failed",
+                    "error": f"{type(e).__name__}: {first_line(e)}",
+                    "wall_time": None,
+                }
             results.append(record)
             progress.update(record)
     finally:
@@ -434,9 +485,14 @@ def run_dask(cases: list[dict], results: ResultsFile, scheduler,
     return [latest[c["id"]] for c in cases if c["id"] in latest]
 
 
-def run_sweep(cases: list[dict], results_path: str | Path, scheduler=None,
-              workers: int | None = None, retry_failed: bool = False,
-              fn: typing.Callable[[dict], dict] = run_case) -> list[dict]:
+def run_sweep(
+    cases: list[dict],
+    results_path: str | Path,
+    scheduler=None,
+    workers: int | None = None,
+    retry_failed: bool = False,
+    fn: typing.Callable[[dict], dict] = run_case,
+) -> list[dict]:
     """Runs `cases` locally (`scheduler` None) or on a Dask cluster, into the JSON-lines
     file `results_path`; returns the latest record of every case, in case order."""
     results = ResultsFile(results_path)
@@ -447,6 +503,7 @@ def run_sweep(cases: list[dict], results_path: str | Path, scheduler=None,
 
 # ---------------------------------------------------------------- tables
 
+
 def records_table(records: list[dict]):
     """A pandas table, one row per record: the parameters, status, error, and the
     result's fields."""
@@ -454,8 +511,12 @@ def records_table(records: list[dict]):
 
     rows = []
     for r in records:
-        row = {"case_id": r["id"], **r["params"], "status": r.get("status"),
-               "error": r.get("error")}
+        row = {
+            "case_id": r["id"],
+            **r["params"],
+            "status": r.get("status"),
+            "error": r.get("error"),
+        }
         for k, v in (r.get("result") or {}).items():
             row.setdefault(k, v)
             if k == "status":  # the threshold search's own status

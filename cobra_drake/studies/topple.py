@@ -80,9 +80,13 @@ class ThresholdResult:
 
 # ---------------------------------------------------------------- config
 
-def load_topple(path: str | Path | None = None, overrides: typing.Sequence[str] = (),
-                data: str | None = None,
-                tree: dict | None = None) -> tuple[ScenarioConfig, ToppleConfig]:
+
+def load_topple(
+    path: str | Path | None = None,
+    overrides: typing.Sequence[str] = (),
+    data: str | None = None,
+    tree: dict | None = None,
+) -> tuple[ScenarioConfig, ToppleConfig]:
     """Loads a scenario with a `topple:` group from a YAML file, a YAML string `data`
     or a plain dict `tree`, applies `--set` overrides (`topple.horizon=2` reaches the
     group), and returns (scenario, topple), both checked."""
@@ -91,14 +95,20 @@ def load_topple(path: str | Path | None = None, overrides: typing.Sequence[str] 
     return config, config.topple
 
 
-def kick_scenario(config: ScenarioConfig, topple: ToppleConfig,
-                  magnitude: float) -> ScenarioConfig:
+def kick_scenario(config: ScenarioConfig, topple: ToppleConfig, magnitude: float) -> ScenarioConfig:
     """The scenario of one kick: `config` with only this kick, run to the end of the
     horizon, quiet (no recording, figures, observers), topple angle as `topple`'s."""
     c = copy.deepcopy(config)
-    c.kicks = [KickConfig(start=topple.kick_time, duration=topple.duration,
-                          magnitude=float(magnitude), shape=topple.shape,
-                          direction=list(topple.direction), module=topple.module)]
+    c.kicks = [
+        KickConfig(
+            start=topple.kick_time,
+            duration=topple.duration,
+            magnitude=float(magnitude),
+            shape=topple.shape,
+            direction=list(topple.direction),
+            module=topple.module,
+        )
+    ]
     c.duration = topple.kick_time + topple.horizon
     c.output.recording = False
     c.output.figures = False
@@ -108,6 +118,7 @@ def kick_scenario(config: ScenarioConfig, topple: ToppleConfig,
 
 
 # ---------------------------------------------------------------- measuring
+
 
 class LoopGauge:
     """Tilt (deg) and spin (rad/s) of the loop from a plant context, as the time series
@@ -120,10 +131,15 @@ class LoopGauge:
         self.axis = rolling_axis(station.X_WG.rotation())  # positive spin rolls downhill
 
     def tilt_and_spin(self, plant_context) -> tuple[float, float]:
-        p = np.array([self.plant.EvalBodyPoseInWorld(plant_context, b).translation()
-                      for b in self.bodies])
-        w = np.array([self.plant.EvalBodySpatialVelocityInWorld(plant_context, b).rotational()
-                      for b in self.bodies])
+        p = np.array(
+            [self.plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in self.bodies]
+        )
+        w = np.array(
+            [
+                self.plant.EvalBodySpatialVelocityInWorld(plant_context, b).rotational()
+                for b in self.bodies
+            ]
+        )
         return tilt_and_spin(p, w, self.n_G, self.axis)
 
 
@@ -156,8 +172,11 @@ class ToppleWatch(AddOn):
     def monitor(self, station, root):
         t = root.get_time()
         # The kick force is piecewise smooth: integrate it every step (trapezoid).
-        force = float(np.linalg.norm(self.kick_port.Eval(
-            self.kick_port.get_system().GetMyContextFromRoot(root))[:3]))
+        force = float(
+            np.linalg.norm(
+                self.kick_port.Eval(self.kick_port.get_system().GetMyContextFromRoot(root))[:3]
+            )
+        )
         if self.last_t is not None:
             self.impulse += 0.5 * (force + self.last_force) * (t - self.last_t)
         self.last_t, self.last_force = t, force
@@ -199,8 +218,11 @@ class KickProbe:
         self.saved = self.run.snapshot()
         plant_context = self.station.plant.GetMyContextFromRoot(self.run.root)
         self.tilt_at_kick, self.spin_at_kick = self.watch.gauge.tilt_and_spin(plant_context)
-        self.speed_at_kick = float(np.linalg.norm(
-            self.station.plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)))
+        self.speed_at_kick = float(
+            np.linalg.norm(
+                self.station.plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)
+            )
+        )
         recent = [s for t, _, s in self.watch.samples if t >= topple.kick_time - 0.5]
         self.mean_spin_before_kick = float(np.mean(recent)) if recent else self.spin_at_kick
         self.probes: list[Probe] = []
@@ -209,29 +231,35 @@ class KickProbe:
         """Kicks with peak `magnitude` (N) from the saved state; the result is also
         appended to `probes`."""
         self.run.restore(self.saved)
-        self.kicks.set_magnitudes(self.kicks.GetMyMutableContextFromRoot(self.run.root),
-                                  [magnitude])
+        self.kicks.set_magnitudes(
+            self.kicks.GetMyMutableContextFromRoot(self.run.root), [magnitude]
+        )
         self.watch.reset(watch_from=self.topple.kick_time)
         self.n_simulations += 1
-        status = self.run.advance_or_raise(self.topple.kick_time + self.topple.horizon,
-                                           f"the probe at {magnitude:.4g} N")
+        status = self.run.advance_or_raise(
+            self.topple.kick_time + self.topple.horizon, f"the probe at {magnitude:.4g} N"
+        )
         toppled = status == TERMINATED
         applied = self.watch.impulse
         if toppled and self.run.time < self.topple.kick_time + self.topple.duration:
             applied = math.nan  # stopped inside the pulse: the impulse is not all applied
         expected = impulse(self.kick, magnitude)
         if math.isfinite(applied) and abs(applied - expected) > 0.02 * expected + 1e-3:
-            raise RuntimeError(f"the kick applied {applied:.4g} N s, not the configured "
-                               f"{expected:.4g} N s: the KickSource does not read the "
-                               "magnitude from its context")
-        result = Probe(float(magnitude), bool(toppled), self.watch.max_tilt,
-                       self.watch.topple_time, applied)
+            raise RuntimeError(
+                f"the kick applied {applied:.4g} N s, not the configured "
+                f"{expected:.4g} N s: the KickSource does not read the "
+                "magnitude from its context"
+            )
+        result = Probe(
+            float(magnitude), bool(toppled), self.watch.max_tilt, self.watch.topple_time, applied
+        )
         self.probes.append(result)
         return result
 
 
-def bracket_and_bisect(probe: typing.Callable[[float], Probe],
-                       topple: ToppleConfig) -> tuple[Probe | None, Probe | None, str, str]:
+def bracket_and_bisect(
+    probe: typing.Callable[[float], Probe], topple: ToppleConfig
+) -> tuple[Probe | None, Probe | None, str, str]:
     """The search itself, on any `probe(magnitude) -> Probe`: returns (lower, upper,
     status, note). `upper` is the smallest magnitude seen to topple and `lower` the
     largest seen not to, with `upper - lower <= rel_tol * upper` when status is "ok".
@@ -262,8 +290,12 @@ def bracket_and_bisect(probe: typing.Callable[[float], Probe],
         lower, f = first, topple.initial_force
         while upper is None:
             if f >= topple.max_force:
-                return lower, None, "no_topple_up_to_max_force", \
-                    f"upright after {topple.max_force:g} N"
+                return (
+                    lower,
+                    None,
+                    "no_topple_up_to_max_force",
+                    f"upright after {topple.max_force:g} N",
+                )
             f = min(f * topple.bracket_factor, topple.max_force)
             try:
                 p = probe(f)
@@ -282,8 +314,11 @@ def bracket_and_bisect(probe: typing.Callable[[float], Probe],
     return lower, upper, "ok", note
 
 
-def find_threshold(config: ScenarioConfig, topple: ToppleConfig,
-                   progress: typing.Callable[[Probe], None] | None = None) -> ThresholdResult:
+def find_threshold(
+    config: ScenarioConfig,
+    topple: ToppleConfig,
+    progress: typing.Callable[[Probe], None] | None = None,
+) -> ThresholdResult:
     """The smallest peak kick magnitude (N) that topples the loop within the horizon,
     by bracketing and bisection (`bracket_and_bisect`) from the state reached at
     `topple.kick_time`, every probe a full contact simulation of the kick."""
@@ -297,14 +332,16 @@ def find_threshold(config: ScenarioConfig, topple: ToppleConfig,
         return p
 
     lower, upper, status, note = bracket_and_bisect(probe, topple)
-    threshold = 0.0 if status == "topples_without_kick" else (
-        upper.magnitude if upper is not None else math.nan)
+    threshold = (
+        0.0
+        if status == "topples_without_kick"
+        else (upper.magnitude if upper is not None else math.nan)
+    )
     nan = math.nan
     return ThresholdResult(
         threshold=threshold,
         below=lower.magnitude if lower is not None else nan,
-        threshold_impulse=(impulse(runner.kick, threshold)
-                           if math.isfinite(threshold) else nan),
+        threshold_impulse=(impulse(runner.kick, threshold) if math.isfinite(threshold) else nan),
         tilt_below_deg=lower.max_tilt_deg if lower is not None else nan,
         spin_at_kick=runner.spin_at_kick,
         mean_spin_before_kick=runner.mean_spin_before_kick,
@@ -331,37 +368,44 @@ def recheck(config: ScenarioConfig, topple: ToppleConfig, magnitude: float) -> P
     tilt = np.abs(after["tilt_deg"].to_numpy())
     over = np.flatnonzero(tilt > topple.tilt_deg)
     t_over = float(after["t"].iloc[over[0]] - topple.kick_time) if over.size else math.nan
-    applied = float(np.trapezoid(np.linalg.norm(df[["kick_x", "kick_y", "kick_z"]].to_numpy(),
-                                                axis=1), df["t"]))
+    applied = float(
+        np.trapezoid(np.linalg.norm(df[["kick_x", "kick_y", "kick_z"]].to_numpy(), axis=1), df["t"])
+    )
     return Probe(float(magnitude), bool(over.size), float(tilt.max()), t_over, applied)
 
 
 # ---------------------------------------------------------------- tables
 
+
 def threshold_row(result: ThresholdResult, topple: ToppleConfig, params: dict) -> dict:
     """One row of thresholds.csv: the case's parameters, then the measured numbers."""
     row = dict(params)
-    row.update({
-        "kick_time": topple.kick_time,
-        "pulse_duration": topple.duration,
-        "shape": topple.shape,
-        "horizon": topple.horizon,
-        "topple_tilt_deg": topple.tilt_deg,
-        "spin_at_kick": result.spin_at_kick,
-        "mean_spin_before_kick": result.mean_spin_before_kick,
-        "speed_at_kick": result.speed_at_kick,
-        "tilt_at_kick_deg": result.tilt_at_kick_deg,
-        "threshold_force": result.threshold,
-        "threshold_impulse": result.threshold_impulse,
-        "force_below": result.below,
-        "tilt_below_deg": result.tilt_below_deg,
-        "rel_gap": ((result.threshold - result.below) / result.threshold
-                    if result.threshold and math.isfinite(result.threshold) else math.nan),
-        "n_simulations": result.n_simulations,
-        "status": result.status,
-        "note": result.note,
-        "wall_time": result.wall_time,
-    })
+    row.update(
+        {
+            "kick_time": topple.kick_time,
+            "pulse_duration": topple.duration,
+            "shape": topple.shape,
+            "horizon": topple.horizon,
+            "topple_tilt_deg": topple.tilt_deg,
+            "spin_at_kick": result.spin_at_kick,
+            "mean_spin_before_kick": result.mean_spin_before_kick,
+            "speed_at_kick": result.speed_at_kick,
+            "tilt_at_kick_deg": result.tilt_at_kick_deg,
+            "threshold_force": result.threshold,
+            "threshold_impulse": result.threshold_impulse,
+            "force_below": result.below,
+            "tilt_below_deg": result.tilt_below_deg,
+            "rel_gap": (
+                (result.threshold - result.below) / result.threshold
+                if result.threshold and math.isfinite(result.threshold)
+                else math.nan
+            ),
+            "n_simulations": result.n_simulations,
+            "status": result.status,
+            "note": result.note,
+            "wall_time": result.wall_time,
+        }
+    )
     return row
 
 
@@ -379,8 +423,9 @@ def paper_virtual_force(spins, k: float, model=None) -> np.ndarray:
 
     out = []
     for spin in spins:
-        result = kick_analysis(KickSettings(spin=float(spin), tilt_deg=1.0, k=[float(k)]),
-                               model=model)
+        result = kick_analysis(
+            KickSettings(spin=float(spin), tilt_deg=1.0, k=[float(k)]), model=model
+        )
         out.append(float(result.summary["per_k"][0]["peak_force"]))
     return np.array(out)
 
@@ -397,35 +442,70 @@ def threshold_figure(table, path, growth_rates=PAPER_GROWTH_RATES, model=None) -
     fig, ax = plt.subplots(figsize=(8, 5.5))
     ok = table[table["status"] == "ok"] if "status" in table else table
     fixed = {"case_id", "status", "error", "search_status"} | set(
-        ["kick_time", "pulse_duration", "shape", "horizon", "topple_tilt_deg",
-         "spin_at_kick", "mean_spin_before_kick", "speed_at_kick", "tilt_at_kick_deg",
-         "threshold_force", "threshold_impulse", "force_below", "tilt_below_deg", "rel_gap",
-         "n_simulations", "note", "wall_time"])
+        [
+            "kick_time",
+            "pulse_duration",
+            "shape",
+            "horizon",
+            "topple_tilt_deg",
+            "spin_at_kick",
+            "mean_spin_before_kick",
+            "speed_at_kick",
+            "tilt_at_kick_deg",
+            "threshold_force",
+            "threshold_impulse",
+            "force_below",
+            "tilt_below_deg",
+            "rel_gap",
+            "n_simulations",
+            "note",
+            "wall_time",
+        ]
+    )
     spin_names = {"spin", "initial.spin_rate", "duration", "topple.duration"}
-    others = [c for c in ok.columns if c not in fixed and c not in spin_names
-              and ok[c].nunique(dropna=True) > 1]
+    others = [
+        c
+        for c in ok.columns
+        if c not in fixed and c not in spin_names and ok[c].nunique(dropna=True) > 1
+    ]
     keys = ["pulse_duration"] + others
     for i, (values, group) in enumerate(ok.groupby(keys, sort=True, dropna=False)):
         values = values if isinstance(values, tuple) else (values,)
         label = f"pulse {values[0] * 1e3:.0f} ms" + "".join(
-            f", {k}={v}" for k, v in zip(others, values[1:]))
+            f", {k}={v}" for k, v in zip(others, values[1:])
+        )
         group = group.sort_values("spin_at_kick")
         found = group[group["search_status"] == "ok"] if "search_status" in group else group
         color = f"C{i % 10}"
         ax.plot(found["spin_at_kick"], found["threshold_force"], "o-", color=color, label=label)
-        bound = group[group["search_status"].isin(["no_topple_up_to_max_force",
-                                                   "diverged_above"])] \
-            if "search_status" in group else group.iloc[:0]
+        bound = (
+            group[group["search_status"].isin(["no_topple_up_to_max_force", "diverged_above"])]
+            if "search_status" in group
+            else group.iloc[:0]
+        )
         if len(bound):
-            ax.plot(bound["spin_at_kick"], bound["force_below"], "^", mfc="none", color=color,
-                    ms=9, label=f"{label}: upright up to (no threshold found)")
+            ax.plot(
+                bound["spin_at_kick"],
+                bound["force_below"],
+                "^",
+                mfc="none",
+                color=color,
+                ms=9,
+                label=f"{label}: upright up to (no threshold found)",
+            )
     spins = ok["spin_at_kick"].abs() if len(ok) else []
     top = max(float(np.max(spins)) if len(spins) else 0.0, 1.0)
     s = np.linspace(0.25, max(top, 10.0), 16)
     try:
         for j, k in enumerate(growth_rates):
-            ax.plot(s, paper_virtual_force(s, k, model), "--", color="0.4", lw=1.0 + 0.5 * j,
-                    label=f"paper: virtual force for a 1 deg tilt, k = {k:g}/s")
+            ax.plot(
+                s,
+                paper_virtual_force(s, k, model),
+                "--",
+                color="0.4",
+                lw=1.0 + 0.5 * j,
+                label=f"paper: virtual force for a 1 deg tilt, k = {k:g}/s",
+            )
     except ImportError:  # the kick analysis is not installed: no comparison curve
         pass
     ax.set_yscale("log")
@@ -433,9 +513,14 @@ def threshold_figure(table, path, growth_rates=PAPER_GROWTH_RATES, model=None) -
     ax.set_ylabel("peak kick force (N)")
     horizon = table["horizon"].dropna().unique() if "horizon" in table else []
     angle = table["topple_tilt_deg"].dropna().unique() if "topple_tilt_deg" in table else []
-    ax.set_title("Smallest sideways kick at the top module that topples the loop"
-                 + (f"\n(tilt > {angle[0]:g} deg within {horizon[0]:g} s)"
-                    if len(horizon) == 1 and len(angle) == 1 else ""))
+    ax.set_title(
+        "Smallest sideways kick at the top module that topples the loop"
+        + (
+            f"\n(tilt > {angle[0]:g} deg within {horizon[0]:g} s)"
+            if len(horizon) == 1 and len(angle) == 1
+            else ""
+        )
+    )
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="best")
     fig.tight_layout()

@@ -50,8 +50,9 @@ def nearest_module(points, positions, axes, half_lengths, radii) -> np.ndarray:
     d2 = np.einsum("nmk,nmk->nm", d, d)
     radial = np.sqrt(np.maximum(d2 - s * s, 0.0)) - radii
     axial = np.abs(s) - half_lengths
-    gap = (np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0))
-           + np.minimum(np.maximum(radial, axial), 0.0))
+    gap = np.hypot(np.maximum(radial, 0.0), np.maximum(axial, 0.0)) + np.minimum(
+        np.maximum(radial, axial), 0.0
+    )
     finite = np.isfinite(points).all(axis=1)
     best = np.argmin(np.where(finite[:, None], gap, 0.0), axis=1) + 1
     return np.where(finite, best, 0)
@@ -91,17 +92,32 @@ class CentroidalMomentumObserver(ResidualObserver):
     which form is in use.
     """
 
-    def __init__(self, plant, instance, X_WG, module_shapes, gain: float, rate: float,
-                 contact_threshold: float = 2.0, time_step: float = 0.0,
-                 dynamics: PlantDynamics | None = None):
+    def __init__(
+        self,
+        plant,
+        instance,
+        X_WG,
+        module_shapes,
+        gain: float,
+        rate: float,
+        contact_threshold: float = 2.0,
+        time_step: float = 0.0,
+        dynamics: PlantDynamics | None = None,
+    ):
         discrete = bool(time_step > 0 and rate > 0 and abs(rate * time_step - 1.0) < 1e-9)
-        super().__init__(plant, 6, gain, rate,
-                         extra=6 * plant.num_velocities() + 3 if discrete else 0,
-                         dynamics=dynamics if dynamics is not None
-                         else PlantDynamics(plant, instance))
+        super().__init__(
+            plant,
+            6,
+            gain,
+            rate,
+            extra=6 * plant.num_velocities() + 3 if discrete else 0,
+            dynamics=dynamics if dynamics is not None else PlantDynamics(plant, instance),
+        )
         self.discrete_form = discrete
-        require(contact_threshold > 0, f"observer.contact_threshold: must be > 0 N, "
-                f"got {contact_threshold!r}")
+        require(
+            contact_threshold > 0,
+            f"observer.contact_threshold: must be > 0 N, got {contact_threshold!r}",
+        )
         self._instance = [instance]
         self._mass = plant.CalcTotalMass(self._scratch, self._instance)
         self._gravity_force = self._mass * plant.gravity_field().gravity_vector()
@@ -110,8 +126,9 @@ class CentroidalMomentumObserver(ResidualObserver):
         self._bodies = [plant.GetBodyByName(n, instance) for n in MODULE_NAMES]
         base = plant.GetUniqueFloatingBaseBodyOrThrow(instance)
         self._base = base
-        self._base_v = slice(base.floating_velocities_start_in_v(),
-                             base.floating_velocities_start_in_v() + 6)  # [w; v] in world
+        self._base_v = slice(
+            base.floating_velocities_start_in_v(), base.floating_velocities_start_in_v() + 6
+        )  # [w; v] in world
         shapes = np.asarray(module_shapes, dtype=float)
         self.half_lengths, self.radii = shapes[:, 0] / 2, shapes[:, 1].copy()
         self._kick_port = self.DeclareVectorInputPort("kick_force", 6)
@@ -132,7 +149,8 @@ class CentroidalMomentumObserver(ResidualObserver):
         memo = dyn.memo
         if "P,sigma" not in memo:
             h = self._plant.CalcSpatialMomentumInWorldAboutPoint(
-                self._scratch, self._instance, dyn.com())
+                self._scratch, self._instance, dyn.com()
+            )
             memo["P,sigma"] = np.concatenate([h.translational(), h.rotational()])
         return memo["P,sigma"]
 
@@ -172,8 +190,9 @@ class CentroidalMomentumObserver(ResidualObserver):
         moment about the CoM) at states with CoM `p_cm` (n, 3) and module centres and
         axes `positions`, `axes` (n, 12, 3): the outputs' geometry, for logged samples."""
         wrench = np.atleast_2d(wrench)
-        cop = center_of_pressure(wrench[:, FORCE], wrench[:, MOMENT], p_cm, self.X_WG,
-                                 self.contact_threshold)
+        cop = center_of_pressure(
+            wrench[:, FORCE], wrench[:, MOMENT], p_cm, self.X_WG, self.contact_threshold
+        )
         return cop, nearest_module(cop, positions, axes, self.half_lengths, self.radii)
 
     def estimate(self, context) -> np.ndarray:
@@ -183,8 +202,10 @@ class CentroidalMomentumObserver(ResidualObserver):
         memo = dyn.memo
         if "module frames" not in memo:
             poses = [self._plant.EvalBodyPoseInWorld(self._scratch, b) for b in self._bodies]
-            memo["module frames"] = (np.array([X.translation() for X in poses])[None],
-                                     np.array([X.rotation().col(2) for X in poses])[None])
+            memo["module frames"] = (
+                np.array([X.translation() for X in poses])[None],
+                np.array([X.rotation().col(2) for X in poses])[None],
+            )
         cop, module = self.estimates_from(r, dyn.com()[None], *memo["module frames"])
         out = np.empty(SIZE)
         out[FORCE], out[MOMENT], out[COP], out[MODULE] = r[:3], r[3:], cop[0], module[0]

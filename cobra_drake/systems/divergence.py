@@ -33,8 +33,16 @@ class DivergenceMonitor(LeafSystem):
     [q; v]) and `body_poses` (the plant's). `bodies` are the modules, `lengths` and
     `radii` (m) their shells', `X_WG` the ground frame. Stateless."""
 
-    def __init__(self, plant, bodies, lengths, radii, X_WG, limits: LimitsConfig,
-                 period: float = CHECK_PERIOD):
+    def __init__(
+        self,
+        plant,
+        bodies,
+        lengths,
+        radii,
+        X_WG,
+        limits: LimitsConfig,
+        period: float = CHECK_PERIOD,
+    ):
         super().__init__()
         self._plant = plant
         self._nq = plant.num_positions()
@@ -46,7 +54,8 @@ class DivergenceMonitor(LeafSystem):
         self._limits = limits
         self._state = self.DeclareVectorInputPort("state", plant.num_multibody_states())
         self._poses = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate())
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
         self.DeclarePeriodicPublishEvent(period, 0.0, self._check)
 
     def diagnose(self, context) -> str | None:
@@ -55,18 +64,22 @@ class DivergenceMonitor(LeafSystem):
         t = context.get_time()
         if not np.all(np.isfinite(x)):
             return f"state became NaN/inf at t = {t:.4f} s"
-        if np.max(np.abs(x[self._nq:])) > self._limits.max_speed:
-            return (f"a velocity exceeded limits.max_speed = {self._limits.max_speed} "
-                    f"at t = {t:.4f} s")
+        if np.max(np.abs(x[self._nq :])) > self._limits.max_speed:
+            return (
+                f"a velocity exceeded limits.max_speed = {self._limits.max_speed} at t = {t:.4f} s"
+            )
         poses = self._poses.Eval(context)
         centres = np.array([poses[i].translation() for i in self._index])
         axes = np.array([poses[i].rotation().col(2) for i in self._index])
-        depth = float(np.max(depths(axes, centres, self._lengths, self._radii, self._n,
-                                    self._origin)))
+        depth = float(
+            np.max(depths(axes, centres, self._lengths, self._radii, self._n, self._origin))
+        )
         if depth > self._limits.max_penetration:
-            return (f"runaway penetration: a module is {depth:.3f} m into the ground "
-                    f"(limits.max_penetration = {self._limits.max_penetration} m) at "
-                    f"t = {t:.4f} s")
+            return (
+                f"runaway penetration: a module is {depth:.3f} m into the ground "
+                f"(limits.max_penetration = {self._limits.max_penetration} m) at "
+                f"t = {t:.4f} s"
+            )
         return None
 
     def _check(self, context):

@@ -17,10 +17,10 @@ class ForceListSum(LeafSystem):
 
     def __init__(self, n: int):
         super().__init__()
-        self._inputs = [self.DeclareAbstractInputPort(f"forces_{i}", Value[ForceList]())
-                        for i in range(n)]
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](),
-                                       self._calc)
+        self._inputs = [
+            self.DeclareAbstractInputPort(f"forces_{i}", Value[ForceList]()) for i in range(n)
+        ]
+        self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](), self._calc)
 
     def _calc(self, context, output):
         forces = []

@@ -8,7 +8,6 @@ import numpy as np
 from cobra_drake.systems.plant_dynamics import (
     PlantDynamics,
     coriolis_transpose_times_v,
-    quaternion_starts,
 )
 from cobra_drake.systems.residual_observer import ResidualObserver
 
@@ -31,12 +30,17 @@ class GeneralizedMomentumObserver(ResidualObserver):
     `discrete_form` says which is in use.
     """
 
-    def __init__(self, plant, gain: float, rate: float, time_step: float = 0.0,
-                 dynamics: PlantDynamics | None = None):
+    def __init__(
+        self,
+        plant,
+        gain: float,
+        rate: float,
+        time_step: float = 0.0,
+        dynamics: PlantDynamics | None = None,
+    ):
         nv = plant.num_velocities()
         discrete = bool(time_step > 0 and rate > 0 and abs(rate * time_step - 1.0) < 1e-9)
-        super().__init__(plant, nv, gain, rate, extra=nv * nv if discrete else 0,
-                         dynamics=dynamics)
+        super().__init__(plant, nv, gain, rate, extra=nv * nv if discrete else 0, dynamics=dynamics)
         self.discrete_form = discrete
         self._fd = plant.CreateDefaultContext()
         self._B = plant.MakeActuationMatrix()
@@ -45,10 +49,13 @@ class GeneralizedMomentumObserver(ResidualObserver):
             joint = plant.get_joint(index)
             if joint.num_velocities() > 0:
                 start = joint.velocity_start()
-                self._damping[start:start + joint.num_velocities()] = joint.default_damping_vector()
+                self._damping[start : start + joint.num_velocities()] = (
+                    joint.default_damping_vector()
+                )
         self._actuation_port = self.DeclareVectorInputPort("actuation", plant.num_actuators())
-        self.DeclareVectorOutputPort("generalized_force", nv,
-                                     lambda context, out: out.SetFromVector(self.residual(context)))
+        self.DeclareVectorOutputPort(
+            "generalized_force", nv, lambda context, out: out.SetFromVector(self.residual(context))
+        )
 
     def _momentum(self, dyn):
         memo = dyn.memo
@@ -59,9 +66,12 @@ class GeneralizedMomentumObserver(ResidualObserver):
     def _known(self, context, dyn):
         plant, ctx = self._plant, self._scratch
         u = self._actuation_port.Eval(context)
-        return (self._B @ u + plant.CalcGravityGeneralizedForces(ctx)
-                - self._damping * dyn.velocities()
-                + coriolis_transpose_times_v(plant, ctx, self._fd))
+        return (
+            self._B @ u
+            + plant.CalcGravityGeneralizedForces(ctx)
+            - self._damping * dyn.velocities()
+            + coriolis_transpose_times_v(plant, ctx, self._fd)
+        )
 
     # Discrete form: sample = [M v, B u + tau_g - C v, M flattened].
     def _sample(self, context, dyn):
@@ -75,6 +85,6 @@ class GeneralizedMomentumObserver(ResidualObserver):
             return super()._external(context, dyn, sample, dt)
         n = self._n
         v = dyn.velocities()
-        M_k = sample[2 * n:].reshape(n, n)
+        M_k = sample[2 * n :].reshape(n, n)
         # Joint damping acts implicitly, on the new velocity.
-        return (M_k @ v - sample[:n]) / dt - sample[n:2 * n] + self._damping * v
+        return (M_k @ v - sample[:n]) / dt - sample[n : 2 * n] + self._damping * v

@@ -54,27 +54,43 @@ class KickSource(LeafSystem):
         self._bodies = [plant.GetBodyByName(n, instance) for n in MODULE_NAMES]
         self._body_index = [int(b.index()) for b in self._bodies]
         self._poses = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate())
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
         self._state = [self.DeclareDiscreteState(5) for _ in self._kicks]
         self._magnitudes = self.DeclareNumericParameter(
-            BasicVector([k.magnitude for k in self._kicks]))
+            BasicVector([k.magnitude for k in self._kicks])
+        )
         if self._kicks:
             self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._latch)
         # Without kicks the outputs do not depend on time: Drake then caches them, and
         # the plant's every-step evaluation of its applied-force input costs nothing.
-        timed = ({self.time_ticket(), self.all_state_ticket(), self.all_parameters_ticket()}
-                 if self._kicks else {self.nothing_ticket()})
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](),
-                                       self._calc_forces, prerequisites_of_calc=timed)
+        timed = (
+            {self.time_ticket(), self.all_state_ticket(), self.all_parameters_ticket()}
+            if self._kicks
+            else {self.nothing_ticket()}
+        )
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: Value[ForceList](),
+            self._calc_forces,
+            prerequisites_of_calc=timed,
+        )
         self.DeclareVectorOutputPort(
-            "kick_force", 6, self._calc_kick_force,
-            prerequisites_of_calc=(timed | {self.input_port_ticket(self._poses.get_index())}
-                                   if self._kicks else {self.nothing_ticket()}))
+            "kick_force",
+            6,
+            self._calc_kick_force,
+            prerequisites_of_calc=(
+                timed | {self.input_port_ticket(self._poses.get_index())}
+                if self._kicks
+                else {self.nothing_ticket()}
+            ),
+        )
 
     def set_magnitudes(self, context, magnitudes) -> None:
         """Sets the kicks' peak magnitudes (N) in this system's `context`."""
         context.get_mutable_numeric_parameter(self._magnitudes).SetFromVector(
-            np.asarray(magnitudes, dtype=float))
+            np.asarray(magnitudes, dtype=float)
+        )
 
     def magnitudes(self, context) -> np.ndarray:
         """The kicks' peak magnitudes (N) in `context`."""
@@ -91,10 +107,12 @@ class KickSource(LeafSystem):
             if x[_LATCHED] or t < kick.start - 1e-12:
                 continue
             p = self._positions(context)
-            module = (int(np.argmax(p @ self._n)) if kick.module == "top"
-                      else MODULE_NAMES.index(kick.module))
-            direction = (np.asarray(kick.direction, float) if kick.direction
-                         else loop_normal(p))
+            module = (
+                int(np.argmax(p @ self._n))
+                if kick.module == "top"
+                else MODULE_NAMES.index(kick.module)
+            )
+            direction = np.asarray(kick.direction, float) if kick.direction else loop_normal(p)
             new = np.concatenate([[1.0, module], direction / np.linalg.norm(direction)])
             discrete_state.get_mutable_vector(self._state[k]).SetFromVector(new)
 

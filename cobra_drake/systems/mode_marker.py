@@ -9,9 +9,14 @@ from pydrake.systems.framework import LeafSystem
 from cobra_drake.config import MANEUVER_MODES
 
 MODE_COLORS = {  # by mode name
-    "open_chain": (0.6, 0.6, 0.6), "curling": (0.1, 0.5, 1.0), "latching": (1.0, 0.85, 0.0),
-    "latched": (0.0, 0.8, 0.2), "initiating": (1.0, 0.5, 0.0), "tumbling": (0.9, 0.1, 0.1),
-    "unlatching": (0.7, 0.2, 0.9)}
+    "open_chain": (0.6, 0.6, 0.6),
+    "curling": (0.1, 0.5, 1.0),
+    "latching": (1.0, 0.85, 0.0),
+    "latched": (0.0, 0.8, 0.2),
+    "initiating": (1.0, 0.5, 0.0),
+    "tumbling": (0.9, 0.1, 0.1),
+    "unlatching": (0.7, 0.2, 0.9),
+}
 
 
 class ModeMarker(LeafSystem):
@@ -26,7 +31,8 @@ class ModeMarker(LeafSystem):
         self._height = height
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._state = self.DeclareVectorInputPort(
-            "plant_state", plant.num_positions() + plant.num_velocities())
+            "plant_state", plant.num_positions() + plant.num_velocities()
+        )
         for name, rgb in MODE_COLORS.items():
             meshcat.SetObject(f"/maneuver/mode/{name}", Sphere(0.04), Rgba(*rgb, 1.0))
             meshcat.SetProperty(f"/maneuver/mode/{name}", "visible", False)

@@ -22,7 +22,6 @@ instant, as the observers do.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,8 +70,15 @@ class ModeSupervisor(LeafSystem):
     evaluated continuously in time from the mode's entry time.
     """
 
-    def __init__(self, plant, instance, plan: ManeuverPlan, commands: list[ManeuverCommand],
-                 rolling_axis_W, period: float):
+    def __init__(
+        self,
+        plant,
+        instance,
+        plan: ManeuverPlan,
+        commands: list[ManeuverCommand],
+        rolling_axis_W,
+        period: float,
+    ):
         super().__init__()
         check_commands(commands)
         self._plant = plant
@@ -85,16 +91,19 @@ class ModeSupervisor(LeafSystem):
         self._axis = np.asarray(rolling_axis_W, dtype=float)
         self._n = len(joints)
         self._state_in = self.DeclareVectorInputPort(
-            "plant_state", plant.num_positions() + plant.num_velocities())
+            "plant_state", plant.num_positions() + plant.num_velocities()
+        )
         self._mode = self.DeclareAbstractState(Value[object](OPEN_CHAIN))
         self._state = self.DeclareDiscreteState(_N_STATE - 1)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._decide)
         state = {self.xd_ticket(), self.xa_ticket()}
-        self.DeclareVectorOutputPort("desired_state", 2 * self._n, self._calc_desired,
-                                     {self.time_ticket()} | state)
+        self.DeclareVectorOutputPort(
+            "desired_state", 2 * self._n, self._calc_desired, {self.time_ticket()} | state
+        )
         self.DeclareVectorOutputPort("mode", 1, self._calc_mode, state)
-        self.DeclareVectorOutputPort("latch_active", 1, self._calc_latch,
-                                     {self.time_ticket()} | state)
+        self.DeclareVectorOutputPort(
+            "latch_active", 1, self._calc_latch, {self.time_ticket()} | state
+        )
         self.DeclareVectorOutputPort("spin", 1, self._calc_spin, {self.all_input_ports_ticket()})
 
     # ------------------------------------------------------------ measurements
@@ -107,16 +116,23 @@ class ModeSupervisor(LeafSystem):
     def latch_error(self, context) -> tuple[float, float]:
         """(m, rad): the plug's distance from the socket and its rotation from it."""
         X_SP = self._plug.CalcPose(self._set_plant(context), self._socket)
-        return (float(np.linalg.norm(X_SP.translation())),
-                float(X_SP.rotation().ToAngleAxis().angle()))
+        return (
+            float(np.linalg.norm(X_SP.translation())),
+            float(X_SP.rotation().ToAngleAxis().angle()),
+        )
 
     def measured_spin(self, context) -> float:
         """Angular velocity of the side standing on the ground, (L06, L07), about the
         rolling axis (rad/s): unlike the mean over all modules it stays zero while the
         posture changes and only turns when the loop tips over its downhill vertex."""
         pc = self._set_plant(context)
-        w = np.mean([self._plant.EvalBodySpatialVelocityInWorld(pc, b).rotational()
-                     for b in self._bodies[5:7]], axis=0)
+        w = np.mean(
+            [
+                self._plant.EvalBodySpatialVelocityInWorld(pc, b).rotational()
+                for b in self._bodies[5:7]
+            ],
+            axis=0,
+        )
         return float(w @ self._axis)
 
     # ------------------------------------------------------------ set-points
@@ -137,7 +153,7 @@ class ModeSupervisor(LeafSystem):
         mode, t = int(x[_MODE]), time - x[_T_ENTRY]
         zeros = np.zeros(self._n)
         if mode == OPEN_CHAIN:
-            q = p.open_posture if x[_UNLATCHED] else p.curl.desired(0.0)[:self._n]
+            q = p.open_posture if x[_UNLATCHED] else p.curl.desired(0.0)[: self._n]
             return np.concatenate([q, zeros])
         if mode in (CURLING, LATCHING):
             return p.curl.desired(time - x[_T_CURL])
@@ -171,7 +187,8 @@ class ModeSupervisor(LeafSystem):
     def latch_holds(self, x, time: float) -> bool:
         mode = int(x[_MODE])
         return mode in LATCH_HOLDS or (
-            mode == UNLATCHING and time - x[_T_ENTRY] < self._plan.engagement_time)
+            mode == UNLATCHING and time - x[_T_ENTRY] < self._plan.engagement_time
+        )
 
     def _calc_latch(self, context, output):
         x = self.state_vector(context)
@@ -184,8 +201,11 @@ class ModeSupervisor(LeafSystem):
 
     def _command_due(self, x, t: float, mode: int) -> bool:
         k = int(x[_NEXT])
-        return (k < len(self._commands) and self._commands[k][0] == mode
-                and t >= self._commands[k][1] - 1e-9)
+        return (
+            k < len(self._commands)
+            and self._commands[k][0] == mode
+            and t >= self._commands[k][1] - 1e-9
+        )
 
     def next_state(self, x, context) -> np.ndarray:
         """The discrete state after a decision at the context's time."""

@@ -22,8 +22,9 @@ class NoisyStateSensor(LeafSystem):
 
     _BLOCK = 1024  # samples drawn at a time
 
-    def __init__(self, plant, noise_position: float, noise_velocity: float, rate: float,
-                 seed: int = 0):
+    def __init__(
+        self, plant, noise_position: float, noise_velocity: float, rate: float, seed: int = 0
+    ):
         super().__init__()
         check_gain_rate(1.0, rate)
         for name, value in (("noise_position", noise_position), ("noise_velocity", noise_velocity)):
@@ -48,5 +49,5 @@ class NoisyStateSensor(LeafSystem):
         k = int(math.floor(context.get_time() * self._rate + 1e-6))
         x = self.get_input_port(0).Eval(context) + self.noise(k)
         for s in self._quaternions:
-            x[s:s + 4] /= np.linalg.norm(x[s:s + 4])
+            x[s : s + 4] /= np.linalg.norm(x[s : s + 4])
         output.SetFromVector(x)

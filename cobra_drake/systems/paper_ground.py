@@ -46,9 +46,14 @@ from cobra_drake.systems.force_sum import ForceList
 def layout(n: int) -> dict[str, slice]:
     """Slices of the `module_forces` vector for n modules; for 12 modules it is the
     layout of `systems.contact_forces` (FN, FT, FORCE, MOMENT, COP)."""
-    return {"FN": slice(0, n), "FT": slice(n, 2 * n), "FORCE": slice(2 * n, 2 * n + 3),
-            "MOMENT": slice(2 * n + 3, 2 * n + 6), "COP": slice(2 * n + 6, 2 * n + 9),
-            "SIZE": 2 * n + 9}
+    return {
+        "FN": slice(0, n),
+        "FT": slice(n, 2 * n),
+        "FORCE": slice(2 * n, 2 * n + 3),
+        "MOMENT": slice(2 * n + 3, 2 * n + 6),
+        "COP": slice(2 * n + 6, 2 * n + 9),
+        "SIZE": 2 * n + 9,
+    }
 
 
 def _smoothstep(x: np.ndarray) -> np.ndarray:
@@ -59,7 +64,7 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
 def stribeck(speed: np.ndarray, mu_s: float, mu_c: float, v_s: float) -> np.ndarray:
     """The paper's friction factor s(v) = mu_c - (mu_c - mu_s) exp(-|v|^2 / v_s^2):
     mu_s at rest, mu_c when sliding fast."""
-    return mu_c - (mu_c - mu_s) * np.exp(-(speed / v_s) ** 2)
+    return mu_c - (mu_c - mu_s) * np.exp(-((speed / v_s) ** 2))
 
 
 def ground_law(height: np.ndarray, v_G: np.ndarray, params) -> np.ndarray:
@@ -81,9 +86,11 @@ def ground_law(height: np.ndarray, v_G: np.ndarray, params) -> np.ndarray:
         speed = np.linalg.norm(vt, axis=1)
         s = stribeck(speed, params.mu_s, params.mu_c, params.v_s)
         # tanh(|v|/eps) v/|v|, written so that it is v/eps (not 0/0) at rest.
-        scale = np.where(speed > 1e-300,
-                         np.tanh(speed / params.sign_velocity) / np.maximum(speed, 1e-300),
-                         1.0 / params.sign_velocity)
+        scale = np.where(
+            speed > 1e-300,
+            np.tanh(speed / params.sign_velocity) / np.maximum(speed, 1e-300),
+            1.0 / params.sign_velocity,
+        )
         ft = -(s * fz * scale)[:, None] * vt - params.mu_v * vt
     else:
         s = stribeck(np.abs(vt), params.mu_s, params.mu_c, params.v_s)
@@ -120,14 +127,17 @@ class PaperGround(LeafSystem):
         self._n = self._R_WG[:, 2]
         self._layout = layout(len(self._bodies))
         self._poses = self.DeclareAbstractInputPort(
-            "body_poses", plant.get_body_poses_output_port().Allocate())
+            "body_poses", plant.get_body_poses_output_port().Allocate()
+        )
         self._velocities = self.DeclareAbstractInputPort(
-            "body_spatial_velocities",
-            plant.get_body_spatial_velocities_output_port().Allocate())
-        self.DeclareAbstractOutputPort("spatial_forces", lambda: Value[ForceList](),
-                                       self._calc_forces)
-        self.DeclareVectorOutputPort("module_forces", self._layout["SIZE"],
-                                     self._calc_module_forces)
+            "body_spatial_velocities", plant.get_body_spatial_velocities_output_port().Allocate()
+        )
+        self.DeclareAbstractOutputPort(
+            "spatial_forces", lambda: Value[ForceList](), self._calc_forces
+        )
+        self.DeclareVectorOutputPort(
+            "module_forces", self._layout["SIZE"], self._calc_module_forces
+        )
         self.DeclareVectorOutputPort("penetration", len(self._bodies), self._calc_depth)
 
     def _contacts(self, context):

@@ -30,7 +30,7 @@ class PlantDynamics:
         self.key = None
         self.memo: dict = {}  # values at the selected state, cleared when it changes
 
-    def at(self, x: np.ndarray) -> "PlantDynamics":
+    def at(self, x: np.ndarray) -> PlantDynamics:
         key = x.tobytes()
         if key != self.key:
             self.plant.SetPositionsAndVelocities(self.context, x)
@@ -53,18 +53,20 @@ class PlantDynamics:
         """tau_g(q) - C(q, v) v, generalized (N m or N); do not modify in place."""
         memo = self.memo
         if "g-Cv" not in memo:
-            memo["g-Cv"] = (self.plant.CalcGravityGeneralizedForces(self.context)
-                            - self.plant.CalcBiasTerm(self.context))
+            memo["g-Cv"] = self.plant.CalcGravityGeneralizedForces(
+                self.context
+            ) - self.plant.CalcBiasTerm(self.context)
         return memo["g-Cv"]
 
     def com(self) -> np.ndarray:
         """The CoM of the instance given at construction (else of all bodies), m."""
         memo = self.memo
         if "com" not in memo:
-            memo["com"] = (self.plant.CalcCenterOfMassPositionInWorld(self.context)
-                           if self._instances is None else
-                           self.plant.CalcCenterOfMassPositionInWorld(self.context,
-                                                                      self._instances))
+            memo["com"] = (
+                self.plant.CalcCenterOfMassPositionInWorld(self.context)
+                if self._instances is None
+                else self.plant.CalcCenterOfMassPositionInWorld(self.context, self._instances)
+            )
         return memo["com"]
 
 

@@ -50,8 +50,15 @@ class ResidualObserver(LeafSystem):
     The plant is evaluated through `dynamics` (a PlantDynamics, shared with other
     observers of the same state, else its own)."""
 
-    def __init__(self, plant, size: int, gain: float, rate: float, extra: int = 0,
-                 dynamics: PlantDynamics | None = None):
+    def __init__(
+        self,
+        plant,
+        size: int,
+        gain: float,
+        rate: float,
+        extra: int = 0,
+        dynamics: PlantDynamics | None = None,
+    ):
         super().__init__()
         check_gain_rate(gain, rate)
         self._plant = plant
@@ -90,7 +97,7 @@ class ResidualObserver(LeafSystem):
     def _external(self, context, dyn, sample, dt) -> np.ndarray:
         """The mean unknown rate of change of p since the last update, dt s ago."""
         n = self._n
-        return (self._momentum(dyn) - sample[:n]) / dt - sample[n:2 * n]
+        return (self._momentum(dyn) - sample[:n]) / dt - sample[n : 2 * n]
 
     def residual(self, context, dyn: PlantDynamics | None = None) -> np.ndarray:
         """The estimate r of the unknown rate of change of p, at the context's time."""
@@ -98,13 +105,13 @@ class ResidualObserver(LeafSystem):
         n, t = self._n, context.get_time()
         dt = t - z[0]
         if dt <= 1e-12:
-            return z[1:1 + n].copy()
+            return z[1 : 1 + n].copy()
         dyn = self._measured(context) if dyn is None else dyn
         key = (dyn.key, t, z.tobytes())
         if key != self._r_key:
-            r_k = z[1:1 + n]
+            r_k = z[1 : 1 + n]
             beta = -math.expm1(-self.gain * dt)  # 1 - exp(-K dt), accurate for small K dt
-            self._r = r_k + beta * (self._external(context, dyn, z[1 + n:], dt) - r_k)
+            self._r = r_k + beta * (self._external(context, dyn, z[1 + n :], dt) - r_k)
             self._r_key = key
         return self._r
 
@@ -115,6 +122,7 @@ class ResidualObserver(LeafSystem):
 
     def _update(self, context, state):
         dyn = self._measured(context)
-        z = np.concatenate([[context.get_time()], self.residual(context, dyn),
-                            self._sample(context, dyn)])
+        z = np.concatenate(
+            [[context.get_time()], self.residual(context, dyn), self._sample(context, dyn)]
+        )
         state.get_mutable_discrete_state(self._xd).SetFromVector(z)
