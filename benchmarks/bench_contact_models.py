@@ -4,17 +4,28 @@ L10 loads, penetration and cost (wall time per simulated second)."""
 
 from __future__ import annotations
 
-from cobra_drake.studies.contact_comparison import compare
+from pathlib import Path
+
 from cobra_drake.config import load_scenario
 from cobra_drake.run.runner import run_scenario
-from pathlib import Path
+from cobra_drake.studies.contact_comparison import compare
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SCENARIOS = REPO_ROOT / "scenarios"
-KEYS = ("downhill_distance", "mean_speed", "mean_spin_rate", "peak_fn_L10", "mean_fn_L10",
-        "mean_contact_duration", "max_penetration", "max_tilt_deg", "wall_time",
-        "realtime_factor", "integrator")
+KEYS = (
+    "downhill_distance",
+    "mean_speed",
+    "mean_spin_rate",
+    "peak_fn_L10",
+    "mean_fn_L10",
+    "mean_contact_duration",
+    "max_penetration",
+    "max_tilt_deg",
+    "wall_time",
+    "realtime_factor",
+    "integrator",
+)
 
 
 def run(quick: bool = False) -> dict:
@@ -30,6 +41,14 @@ def run(quick: bool = False) -> dict:
         "duration_s": duration,
         "models": models,
         "downhill_spread": comparison.downhill_spread(),
-        "paper_preset": {k: sunk[k] for k in ("downhill_distance", "mean_spin_rate",
-                                              "max_penetration", "max_tilt_deg", "wall_time")},
+        "paper_preset": {
+            k: sunk[k]
+            for k in (
+                "downhill_distance",
+                "mean_spin_rate",
+                "max_penetration",
+                "max_tilt_deg",
+                "wall_time",
+            )
+        },
     }

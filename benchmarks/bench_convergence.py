@@ -7,10 +7,16 @@ from convergence import drake_outputs, fastest_within, paper_config, relative_er
 
 FULL = {
     "duration": 10.0,
-    "point": {"discrete": [1e-2, 5e-3, 2e-3, 1e-3, 5e-4], "cenic": [1e-1, 1e-2, 1e-3],
-              "reference": ("discrete", 1e-4)},
-    "hydroelastic": {"discrete": [5e-3, 2e-3, 1e-3, 5e-4], "cenic": [],
-                     "reference": ("discrete", 2e-4)},
+    "point": {
+        "discrete": [1e-2, 5e-3, 2e-3, 1e-3, 5e-4],
+        "cenic": [1e-1, 1e-2, 1e-3],
+        "reference": ("discrete", 1e-4),
+    },
+    "hydroelastic": {
+        "discrete": [5e-3, 2e-3, 1e-3, 5e-4],
+        "cenic": [],
+        "reference": ("discrete", 2e-4),
+    },
 }
 QUICK = {
     "duration": 0.4,
@@ -20,10 +26,12 @@ QUICK = {
 
 
 def _config(duration, model, scheme, value):
-    setting = (f"integrator.time_step={value}" if scheme == "discrete"
-               else f"integrator.accuracy={value}")
-    return paper_config(duration, [f"contact.model={model}", f"integrator.scheme={scheme}",
-                                   setting])
+    setting = (
+        f"integrator.time_step={value}" if scheme == "discrete" else f"integrator.accuracy={value}"
+    )
+    return paper_config(
+        duration, [f"contact.model={model}", f"integrator.scheme={scheme}", setting]
+    )
 
 
 def run(quick: bool = False) -> dict:
@@ -37,17 +45,27 @@ def run(quick: bool = False) -> dict:
         for scheme in ("discrete", "cenic"):
             for value in spec[scheme]:
                 out = drake_outputs(_config(plan["duration"], model, scheme, value))
-                out.update(scheme=scheme, setting=value,
-                           relative_error=(relative_errors(out, reference)
-                                           if out["error"] is None else None))
+                out.update(
+                    scheme=scheme,
+                    setting=value,
+                    relative_error=(
+                        relative_errors(out, reference) if out["error"] is None else None
+                    ),
+                )
                 rows.append(out)
                 print(f"  {model} {scheme} {value}: {out}", flush=True)
         best = fastest_within(rows)
         results["models"][model] = {
             "reference": {"scheme": ref_scheme, "setting": ref_value, **reference},
             "settings": rows,
-            "fastest_within_tolerance": (None if best is None else
-                                         {"scheme": best["scheme"], "setting": best["setting"],
-                                          "wall_time": best["wall_time"]}),
+            "fastest_within_tolerance": (
+                None
+                if best is None
+                else {
+                    "scheme": best["scheme"],
+                    "setting": best["setting"],
+                    "wall_time": best["wall_time"],
+                }
+            ),
         }
     return results

@@ -8,7 +8,7 @@ import time
 
 
 def run(quick: bool = False) -> dict:
-    from cobra_drake.analysis import kick
+    from cobra_drake.analysis import kick, kick_checks
 
     settings = kick.KickSettings()  # spin 10 rad/s, 1 deg, k = 1, 2, 5, 10, 20
     kick._cached.cache_clear()
@@ -22,28 +22,40 @@ def run(quick: bool = False) -> dict:
         kick.kick_analysis(settings)
         warm.append(time.perf_counter() - start)
     start = time.perf_counter()
-    ids = [kick.inverse_dynamics_check(result, k, samples=20 if quick else 200)
-           for k in settings.k]
+    ids = [
+        kick_checks.inverse_dynamics_check(result, k, samples=20 if quick else 200)
+        for k in settings.k
+    ]
     id_s = time.perf_counter() - start
     sims = {}
-    for k in ([20.0] if quick else settings.k):
+    for k in [20.0] if quick else settings.k:
         start = time.perf_counter()
-        sim = kick.simulate_kick(result, k)
-        sims[f"k={k:g}"] = {"wall_s": time.perf_counter() - start,
-                            "simulated_s": sim["t_end"] - sim["t_start"],
-                            "tilt_change_deg": sim["measured_tilt_change_deg"],
-                            "tracking_error_fraction": sim["max_tracking_error_fraction_of_tilt"],
-                            "passed": sim["passed"]}
+        sim = kick_checks.simulate_kick(result, k)
+        sims[f"k={k:g}"] = {
+            "wall_s": time.perf_counter() - start,
+            "simulated_s": sim["t_end"] - sim["t_start"],
+            "tilt_change_deg": sim["measured_tilt_change_deg"],
+            "tracking_error_fraction": sim["max_tracking_error_fraction_of_tilt"],
+            "passed": sim["passed"],
+        }
     return {
-        "settings": {"spin_rad_s": settings.spin, "tilt_deg": settings.tilt_deg,
-                     "k": settings.k, "samples_per_k": len(result.table) // len(settings.k),
-                     "lever": settings.lever},
-        "analysis_5k_cold_s": cold, "analysis_5k_warm_s": min(warm), "target_s": 1.0,
+        "settings": {
+            "spin_rad_s": settings.spin,
+            "tilt_deg": settings.tilt_deg,
+            "k": settings.k,
+            "samples_per_k": len(result.table) // len(settings.k),
+            "lever": settings.lever,
+        },
+        "analysis_5k_cold_s": cold,
+        "analysis_5k_warm_s": min(warm),
+        "target_s": 1.0,
         "peak_force_N": {f"k={r['k']:g}": r["peak_force"] for r in result.summary["per_k"]},
         "peak_moment_Nm": {f"k={r['k']:g}": r["peak_moment"] for r in result.summary["per_k"]},
         "lever_arm_m": result.summary["lever_arm"]["length_m"],
-        "inverse_dynamics": {"time_s": id_s,
-                             "worst_error_rel_peak": max(c["max_error_rel_peak"] for c in ids)},
+        "inverse_dynamics": {
+            "time_s": id_s,
+            "worst_error_rel_peak": max(c["max_error_rel_peak"] for c in ids),
+        },
         "simulation": sims,
     }
 

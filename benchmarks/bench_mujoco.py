@@ -4,13 +4,16 @@ converged answers differ."""
 
 from __future__ import annotations
 
-from convergence import (OUTPUTS, drake_outputs, fastest_within, paper_config,
-                         relative_errors)
+from convergence import OUTPUTS, drake_outputs, fastest_within, paper_config, relative_errors
 
-FULL = {"duration": 10.0, "drake": [5e-3, 2e-3, 1e-3, 5e-4], "drake_ref": 1e-4,
-        "mujoco": [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4], "mujoco_ref": 5e-5}
-QUICK = {"duration": 0.3, "drake": [2e-3], "drake_ref": 1e-3,
-         "mujoco": [2e-3], "mujoco_ref": 1e-3}
+FULL = {
+    "duration": 10.0,
+    "drake": [5e-3, 2e-3, 1e-3, 5e-4],
+    "drake_ref": 1e-4,
+    "mujoco": [4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4],
+    "mujoco_ref": 5e-5,
+}
+QUICK = {"duration": 0.3, "drake": [2e-3], "drake_ref": 1e-3, "mujoco": [2e-3], "mujoco_ref": 1e-3}
 
 
 def _sweep(settings, reference, simulate):
@@ -27,8 +30,8 @@ def _sweep(settings, reference, simulate):
 
 def run(quick: bool = False) -> dict:
     try:
-        from mujoco_peer import simulate_mujoco
         import mujoco
+        from mujoco_peer import simulate_mujoco
     except ImportError:
         return {"skipped": "mujoco not installed: pip install -e '.[bench]'"}
     plan = QUICK if quick else FULL
@@ -46,15 +49,17 @@ def run(quick: bool = False) -> dict:
     mj_ref, mj_rows = _sweep(plan["mujoco"], plan["mujoco_ref"], peer)
     d_best, m_best = fastest_within(drake_rows), fastest_within(mj_rows)
     result = {
-        "duration_s": duration, "mujoco_version": mujoco.__version__,
+        "duration_s": duration,
+        "mujoco_version": mujoco.__version__,
         "drake": {"reference": drake_ref, "settings": drake_rows},
         "mujoco": {"reference": mj_ref, "settings": mj_rows},
-        "drake_fastest_within_2pct": d_best and {"time_step": d_best["setting"],
-                                                 "wall_time": d_best["wall_time"]},
-        "mujoco_fastest_within_2pct": m_best and {"timestep": m_best["setting"],
-                                                  "wall_time": m_best["wall_time"]},
+        "drake_fastest_within_2pct": d_best
+        and {"time_step": d_best["setting"], "wall_time": d_best["wall_time"]},
+        "mujoco_fastest_within_2pct": m_best
+        and {"timestep": m_best["setting"], "wall_time": m_best["wall_time"]},
         "converged_outputs_difference": {
-            k: (drake_ref[k] - mj_ref[k]) / mj_ref[k] if mj_ref[k] else None for k in OUTPUTS},
+            k: (drake_ref[k] - mj_ref[k]) / mj_ref[k] if mj_ref[k] else None for k in OUTPUTS
+        },
     }
     if d_best and m_best:
         result["drake_over_mujoco_wall_time"] = d_best["wall_time"] / m_best["wall_time"]

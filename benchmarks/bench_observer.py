@@ -8,17 +8,24 @@ the observers cost per simulated second. The first 0.05 s (the landing) are skip
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
-from cobra_drake.analysis.observer_metrics import observe
 from cobra_drake.config import load_scenario
 from cobra_drake.run.runner import run_scenario
-from pathlib import Path
+from cobra_drake.studies.observation import observe
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
 SCENARIO = REPO_ROOT / "scenarios" / "paper_tumble.yaml"
-KEYS = ("force_rel_rms", "moment_rel_rms", "force_rel_rms_10ms", "cop_error_median",
-        "cop_error_p95", "module_correct", "module_correct_single_side")
+KEYS = (
+    "force_rel_rms",
+    "moment_rel_rms",
+    "force_rel_rms_10ms",
+    "cop_error_median",
+    "cop_error_p95",
+    "module_correct",
+    "module_correct_single_side",
+)
 
 
 def _config(duration, overrides=()):
@@ -39,35 +46,65 @@ def run(quick: bool = False) -> dict:
     sweep_t = 0.3 if quick else 3.0
     gains = [300.0, 3000.0] if quick else [100.0, 300.0, 1000.0, 3000.0, 10000.0]
     velocity_noise = [1e-3] if quick else [1e-4, 1e-3, 1e-2]
-    out = {"settings": {"scenario": "paper_tumble", "duration_s": main_t,
-                        "sweep_duration_s": sweep_t, "skip_s": 0.05}}
+    out = {
+        "settings": {
+            "scenario": "paper_tumble",
+            "duration_s": main_t,
+            "sweep_duration_s": sweep_t,
+            "skip_s": 0.05,
+        }
+    }
 
     contact, m = _score(main_t)
-    out["default"] = {"gain_1_s": m["settings"]["gain"], "rate_hz": m["settings"]["rate"],
-                      **contact, "contact_samples": m["contact"]["contact_samples"],
-                      "single_side_samples": m["contact"]["single_side_samples"]}
-    out["targets_met"] = bool(contact["force_rel_rms"] < 0.10
-                              and contact["cop_error_median"] < 0.02
-                              and contact["module_correct_single_side"] >= 0.90)
+    out["default"] = {
+        "gain_1_s": m["settings"]["gain"],
+        "rate_hz": m["settings"]["rate"],
+        **contact,
+        "contact_samples": m["contact"]["contact_samples"],
+        "single_side_samples": m["contact"]["single_side_samples"],
+    }
+    out["targets_met"] = bool(
+        contact["force_rel_rms"] < 0.10
+        and contact["cop_error_median"] < 0.02
+        and contact["module_correct_single_side"] >= 0.90
+    )
 
     out["vs_gain"] = {}
     for noise in (0.0, 1e-3):
         for gain in gains:
-            c, _ = _score(sweep_t, [f"observer.gain={gain}", f"observer.noise_velocity={noise}",
-                                    "observer.generalized=false"])
+            c, _ = _score(
+                sweep_t,
+                [
+                    f"observer.gain={gain}",
+                    f"observer.noise_velocity={noise}",
+                    "observer.generalized=false",
+                ],
+            )
             out["vs_gain"][f"gain_{gain:g}_noise_v_{noise:g}"] = c
     out["vs_noise"] = {}
     for noise in velocity_noise:
-        for gain in ((3000.0,) if quick else (300.0, 3000.0)):
-            c, _ = _score(sweep_t, [f"observer.noise_velocity={noise}", f"observer.gain={gain}",
-                                    "observer.generalized=false"])
+        for gain in (3000.0,) if quick else (300.0, 3000.0):
+            c, _ = _score(
+                sweep_t,
+                [
+                    f"observer.noise_velocity={noise}",
+                    f"observer.gain={gain}",
+                    "observer.generalized=false",
+                ],
+            )
             out["vs_noise"][f"noise_v_{noise:g}_gain_{gain:g}"] = c
     c, _ = _score(sweep_t, ["observer.noise_position=1e-3", "observer.generalized=false"])
     out["vs_noise"]["noise_q_0.001_gain_3000"] = c
     out["vs_rate"] = {}
-    for rate in ([500.0] if quick else [500.0, 250.0]):
-        c, _ = _score(sweep_t, [f"observer.rate={rate}", "observer.match_plant_step=false",
-                                "observer.generalized=false"])
+    for rate in [500.0] if quick else [500.0, 250.0]:
+        c, _ = _score(
+            sweep_t,
+            [
+                f"observer.rate={rate}",
+                "observer.match_plant_step=false",
+                "observer.generalized=false",
+            ],
+        )
         out["vs_rate"][f"rate_{rate:g}"] = c  # the continuous form (period > step)
 
     # The open chain: the latch opened at t = 0, the joint-space observer's own case.
@@ -79,18 +116,25 @@ def run(quick: bool = False) -> dict:
 
     # A sideways kick the observer is not told about (and, for comparison, told).
     start = 0.2 if quick else 1.0
-    kick = (f"kicks=[{{start: {start}, duration: 0.05, magnitude: 30.0, "
-            f"shape: half_sine, module: top}}]")
+    kick = (
+        f"kicks=[{{start: {start}, duration: 0.05, magnitude: 30.0, "
+        f"shape: half_sine, module: top}}]"
+    )
     out["kick"] = {}
     for told in (False, True):
-        _, m = _score(start + 0.2, [kick, f"observer.told_kicks={str(told).lower()}",
-                                    "observer.generalized=false"])
+        _, m = _score(
+            start + 0.2,
+            [kick, f"observer.told_kicks={str(told).lower()}", "observer.generalized=false"],
+        )
         out["kick"]["told" if told else "untold"] = m["kicks"][0] if m["kicks"] else {}
 
     # Cost: CPU seconds per simulated second with and without the observers.
     cost = {}
-    for name, sets in (("off", ["observer.enabled=false"]),
-                       ("centroidal", ["observer.generalized=false"]), ("both", [])):
+    for name, sets in (
+        ("off", ["observer.enabled=false"]),
+        ("centroidal", ["observer.generalized=false"]),
+        ("both", []),
+    ):
         config = _config(sweep_t, sets)
         t = time.process_time()
         run_scenario(config, record=False)

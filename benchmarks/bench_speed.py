@@ -10,10 +10,10 @@ import statistics
 import time
 
 import numpy as np
+from convergence import paper_config
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Saturation
 
-from convergence import paper_config
 from cobra_drake.config.drake import plant_config
 from cobra_drake.robot.plant import add_ground_collision, make_plant
 from cobra_drake.run.runner import Run, make_simulator, run_scenario
@@ -29,20 +29,33 @@ def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> flo
     add_geometry = []
     if ground and config.contact.model != "paper":  # the paper's law has no collision geometry
         add_geometry.append(lambda r: add_ground_collision(r.plant, r.X_WG, config.contact))
-    robot = make_plant(config.model, builder=builder, config=plant_config(config),
-                       environment=config.environment if ground else None,
-                       contact=config.contact, latched=latch, add_geometry=add_geometry)
+    robot = make_plant(
+        config.model,
+        builder=builder,
+        config=plant_config(config),
+        environment=config.environment if ground else None,
+        contact=config.contact,
+        latched=latch,
+        add_geometry=add_geometry,
+    )
     plant = robot.plant
     _, joints = robot.parts()
     ref = Run(config, record=False)  # for the posture and the initial state
-    x0 = ref.station.plant.GetPositionsAndVelocities(ref.station.plant.GetMyContextFromRoot(ref.root))
+    x0 = ref.station.plant.GetPositionsAndVelocities(
+        ref.station.plant.GetMyContextFromRoot(ref.root)
+    )
     q_posture = ref.station.posture.q
     n = len(joints)
     idx = [j.index() for j in joints]
     source = builder.AddSystem(ConstantVectorSource(np.concatenate([q_posture, np.zeros(n)])))
-    pid = builder.AddSystem(posture_controller(plant.MakeStateSelectorMatrix(idx),
-                                               plant.MakeActuatorSelectorMatrix(idx),
-                                               config.controller, n))
+    pid = builder.AddSystem(
+        posture_controller(
+            plant.MakeStateSelectorMatrix(idx),
+            plant.MakeActuatorSelectorMatrix(idx),
+            config.controller,
+            n,
+        )
+    )
     limit = config.model.effort_limit
     sat = builder.AddSystem(Saturation(np.full(n, -limit), np.full(n, limit)))
     builder.Connect(plant.get_state_output_port(), pid.GetInputPort("estimated_state"))
@@ -51,7 +64,9 @@ def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> flo
     builder.Connect(sat.get_output_port(), plant.get_actuation_input_port())
     diagram = builder.Build()
     simulator = make_simulator(config, diagram)
-    plant.SetPositionsAndVelocities(plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), x0)
+    plant.SetPositionsAndVelocities(
+        plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), x0
+    )
     simulator.Initialize()
     start = time.perf_counter()
     simulator.AdvanceTo(config.duration)
@@ -73,10 +88,12 @@ def run(quick: bool = False) -> dict:
     no_observers = full_wall(["observer.enabled=false"])
     no_logs = full_wall(["observer.enabled=false", f"output.log_period={duration}"])
     no_gm = full_wall(["observer.generalized=false"])
-    tree = statistics.median(bare_plant_wall_time(config, latch=False, ground=False)
-                             for _ in range(repeats))
-    tree_weld = statistics.median(bare_plant_wall_time(config, latch=True, ground=False)
-                                  for _ in range(repeats))
+    tree = statistics.median(
+        bare_plant_wall_time(config, latch=False, ground=False) for _ in range(repeats)
+    )
+    tree_weld = statistics.median(
+        bare_plant_wall_time(config, latch=True, ground=False) for _ in range(repeats)
+    )
     per_step = {
         "plant_tree_alone_no_weld_no_contact": tree / steps * 1e6,
         "plant_weld_latch": (tree_weld - tree) / steps * 1e6,
@@ -89,18 +106,29 @@ def run(quick: bool = False) -> dict:
         "kick_monitor_and_rest": (no_logs - bare_t) / steps * 1e6,
     }
     return {
-        "setting": {"scheme": config.integrator.scheme, "time_step": config.integrator.time_step,
-                    "accuracy": config.integrator.accuracy, "contact": config.contact.model,
-                    "log_period": config.output.log_period, "duration_s": duration,
-                    "repeats": repeats},
+        "setting": {
+            "scheme": config.integrator.scheme,
+            "time_step": config.integrator.time_step,
+            "accuracy": config.integrator.accuracy,
+            "contact": config.contact.model,
+            "log_period": config.output.log_period,
+            "duration_s": duration,
+            "repeats": repeats,
+        },
         "full_diagram_wall_s": full_t,
         "full_diagram_realtime_factor": duration / full_t,
         "bare_plant_wall_s": bare_t,
         "bare_plant_realtime_factor": duration / bare_t,
         "overhead_ratio": full_t / bare_t,
-        "without_observers": {"wall_s": no_observers, "realtime_factor": duration / no_observers,
-                              "overhead_ratio": no_observers / bare_t},
+        "without_observers": {
+            "wall_s": no_observers,
+            "realtime_factor": duration / no_observers,
+            "overhead_ratio": no_observers / bare_t,
+        },
         "us_per_step": per_step,
-        "targets": {"realtime_factor_min": 30.0, "overhead_ratio_max": 1.3,
-                    "us_per_step_for_30x": config.integrator.time_step / 30.0 * 1e6},
+        "targets": {
+            "realtime_factor_min": 30.0,
+            "overhead_ratio_max": 1.3,
+            "us_per_step_for_30x": config.integrator.time_step / 30.0 * 1e6,
+        },
     }

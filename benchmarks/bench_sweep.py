@@ -21,8 +21,13 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 def _cases(n: int, duration: float) -> list[dict]:
     base = yaml.safe_load((REPO_ROOT / "scenarios" / "paper_tumble.yaml").read_text())
     slopes = [round(4.0 + 8.0 * i / max(n - 1, 1), 3) for i in range(n)]
-    overrides = [f"duration={duration}", "output.log_period=0.01", "output.recording=false",
-                 "output.figures=false", "observer.enabled=false"]
+    overrides = [
+        f"duration={duration}",
+        "output.log_period=0.01",
+        "output.recording=false",
+        "output.figures=false",
+        "observer.enabled=false",
+    ]
     return sweeps.make_cases(base, {"slope": slopes}, "simulate", overrides)
 
 
@@ -36,21 +41,30 @@ def _throughput(cases, workers: int) -> dict:
     cpu = [r["cpu_time"] for r in records]
     # The runner's own cost: wall time beyond the cases' own, spread over the workers
     # (spawning, importing Drake, writing results).
-    return {"workers": workers, "cases": len(cases), "wall_s": wall,
-            "cases_per_s": len(cases) / wall,
-            "mean_case_wall_s": sum(per_case) / len(per_case),
-            "mean_case_cpu_s": sum(cpu) / len(cpu),
-            "runner_overhead_s": wall - sum(per_case) / workers}
+    return {
+        "workers": workers,
+        "cases": len(cases),
+        "wall_s": wall,
+        "cases_per_s": len(cases) / wall,
+        "mean_case_wall_s": sum(per_case) / len(per_case),
+        "mean_case_cpu_s": sum(cpu) / len(cpu),
+        "runner_overhead_s": wall - sum(per_case) / workers,
+    }
 
 
 def _compare(n: int, duration: float) -> dict:
     cases = _cases(n, duration)
     one = _throughput(cases, 1)
     two = _throughput(cases, 2)
-    return {"cases": n, "simulated_s_per_case": duration, "one_worker": one,
-            "two_workers": two, "speedup_2_over_1": two["cases_per_s"] / one["cases_per_s"],
-            # > 1 when the two workers slow each other (or others share the cores).
-            "case_slowdown_with_2": two["mean_case_wall_s"] / one["mean_case_wall_s"]}
+    return {
+        "cases": n,
+        "simulated_s_per_case": duration,
+        "one_worker": one,
+        "two_workers": two,
+        "speedup_2_over_1": two["cases_per_s"] / one["cases_per_s"],
+        # > 1 when the two workers slow each other (or others share the cores).
+        "case_slowdown_with_2": two["mean_case_wall_s"] / one["mean_case_wall_s"],
+    }
 
 
 def run(quick: bool = False) -> dict:
@@ -59,8 +73,11 @@ def run(quick: bool = False) -> dict:
     sizes = {"small": (2, 0.1)} if quick else {"small": (8, 2.0), "study": (16, 3.0)}
     results = {name: _compare(n, duration) for name, (n, duration) in sizes.items()}
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    results["settings"] = {"scenario": "paper_tumble, point contact, SAP 1 ms, no observers",
-                           "cores": os.cpu_count(), "load_average_1min_at_end": load}
+    results["settings"] = {
+        "scenario": "paper_tumble, point contact, SAP 1 ms, no observers",
+        "cores": os.cpu_count(),
+        "load_average_1min_at_end": load,
+    }
     results["target_speedup"] = 1.8
     results["target_checked_on"] = "study" if "study" in results else "small"
     return results

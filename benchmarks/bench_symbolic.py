@@ -13,7 +13,7 @@ import numpy as np
 def run(quick: bool = False) -> dict:
     import pydrake.symbolic as sym
 
-    from cobra_drake.analysis import energy
+    from cobra_drake.analysis import energy, energy_checks, energy_report
 
     start = time.perf_counter()
     c = energy.cobra()
@@ -24,23 +24,28 @@ def run(quick: bool = False) -> dict:
         g = energy.generate_chain(c)
         gens.append(g.generation_time)
     rng = np.random.default_rng(0)
-    context = energy.random_state(c, rng)
+    context = energy_checks.random_state(c, rng)
     q, v = c.plant.GetPositions(context), c.plant.GetVelocities(context)
     calls = 20 if quick else 500
-    per_call = {name: energy.time_per_call(g.functions[name], q, v, calls=calls,
-                                           repeats=3 if quick else 7)
-                for name in ("energy_momentum", "drake", "com")}
+    per_call = {
+        name: energy_report.time_per_call(
+            g.functions[name], q, v, calls=calls, repeats=3 if quick else 7
+        )
+        for name in ("energy_momentum", "drake", "com")
+    }
     x = c.plant.GetPositionsAndVelocities(context)
 
     def plant_call_fn():  # setting the state invalidates Drake's cache, as a new state would
         c.plant.SetPositionsAndVelocities(context, x)
         p = c.plant.CalcCenterOfMassPositionInWorld(context)
-        return (c.plant.CalcKineticEnergy(context),
-                c.plant.CalcSpatialMomentumInWorldAboutPoint(context, p))
+        return (
+            c.plant.CalcKineticEnergy(context),
+            c.plant.CalcSpatialMomentumInWorldAboutPoint(context, p),
+        )
 
-    plant_call = energy.time_per_call(plant_call_fn, calls=calls)
+    plant_call = energy_report.time_per_call(plant_call_fn, calls=calls)
     start = time.perf_counter()
-    report = energy.energy_checks(c, g, samples=3 if quick else 100, seed=1)
+    report = energy_checks.energy_checks(c, g, samples=3 if quick else 100, seed=1)
     checks_s = time.perf_counter() - start
     start = time.perf_counter()
     fixed = energy.fixed_posture_expressions(c.data, c.posture)
@@ -57,15 +62,24 @@ def run(quick: bool = False) -> dict:
             "call_target_ms": 1.0,
             "numeric_plant_K_com_sigma_call_ms": 1e3 * plant_call,
         },
-        "checks": {"count": len(report["checks"]), "all_passed": report["all_passed"],
-                   "worst_relative_error": max(ch["worst_error"] for ch in report["checks"]),
-                   "samples_per_family": 3 if quick else 100, "time_s": checks_s},
-        "fixed_posture": {"build_s": fixed_s,
-                          "K_chars_tidy": len(str(energy.tidy(fixed.K))),
-                          "K_rigid_chars_tidy": len(str(energy.tidy(fixed.K_rigid)))},
-        "tosymbolic_fixed_posture": {"K_build_s": ts["build_s"], "hessian_s": ts["hessian_s"],
-                                     "K_chars": ts["K_string_chars"],
-                                     "K_chars_tidy": len(str(energy.tidy(K_ts)))},
+        "checks": {
+            "count": len(report["checks"]),
+            "all_passed": report["all_passed"],
+            "worst_relative_error": max(ch["worst_error"] for ch in report["checks"]),
+            "samples_per_family": 3 if quick else 100,
+            "time_s": checks_s,
+        },
+        "fixed_posture": {
+            "build_s": fixed_s,
+            "K_chars_tidy": len(str(energy.tidy(fixed.K))),
+            "K_rigid_chars_tidy": len(str(energy.tidy(fixed.K_rigid))),
+        },
+        "tosymbolic_fixed_posture": {
+            "K_build_s": ts["build_s"],
+            "hessian_s": ts["hessian_s"],
+            "K_chars": ts["K_string_chars"],
+            "K_chars_tidy": len(str(energy.tidy(K_ts))),
+        },
     }
     if not quick:
         # The naive route: Drake's symbolic plant with every q and v symbolic.
@@ -87,10 +101,14 @@ def run(quick: bool = False) -> dict:
         value = K.Evaluate(env)
         evaluate = time.perf_counter() - start
         results["naive_tosymbolic_full_chain_K"] = {
-            "build_s": build, "string_chars": chars, "to_string_s": to_str,
+            "build_s": build,
+            "string_chars": chars,
+            "to_string_s": to_str,
             "one_evaluate_s": evaluate,
-            "agrees_with_plant": bool(abs(value - c.plant.CalcKineticEnergy(context))
-                                      < 1e-9 * value)}
+            "agrees_with_plant": bool(
+                abs(value - c.plant.CalcKineticEnergy(context)) < 1e-9 * value
+            ),
+        }
     return results
 
 

@@ -5,8 +5,9 @@ simulations it took. One process (Drake is single-threaded)."""
 
 from __future__ import annotations
 
-from cobra_drake.studies.topple import find_threshold, load_topple
 from pathlib import Path
+
+from cobra_drake.studies.topple import find_threshold, load_topple
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -20,10 +21,21 @@ def run(quick: bool = False) -> dict:
     sims = r.n_simulations
     simulated = topple.kick_time + sum(
         (p.topple_time if p.toppled and p.topple_time == p.topple_time else topple.horizon)
-        for p in r.probes)
-    return {"settings": {"kick_time_s": topple.kick_time, "pulse_s": topple.duration,
-                         "horizon_s": topple.horizon, "rel_tol": topple.rel_tol},
-            "spin_at_kick_rad_s": r.spin_at_kick, "threshold_N": r.threshold,
-            "threshold_impulse_Ns": r.threshold_impulse, "status": r.status,
-            "n_simulations": sims, "simulated_s_total": simulated,
-            "wall_s": r.wall_time, "wall_per_simulated_s": r.wall_time / simulated}
+        for p in r.probes
+    )
+    return {
+        "settings": {
+            "kick_time_s": topple.kick_time,
+            "pulse_s": topple.duration,
+            "horizon_s": topple.horizon,
+            "rel_tol": topple.rel_tol,
+        },
+        "spin_at_kick_rad_s": r.spin_at_kick,
+        "threshold_N": r.threshold,
+        "threshold_impulse_Ns": r.threshold_impulse,
+        "status": r.status,
+        "n_simulations": sims,
+        "simulated_s_total": simulated,
+        "wall_s": r.wall_time,
+        "wall_per_simulated_s": r.wall_time / simulated,
+    }

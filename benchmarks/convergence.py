@@ -4,10 +4,10 @@ and compare its outputs with a reference."""
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 from cobra_drake.config import load_scenario
 from cobra_drake.run.runner import run_scenario
-from pathlib import Path
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -31,9 +31,10 @@ def windowed_peak(t, f, window: float = WINDOW) -> float:
 
 
 def paper_config(duration: float, overrides=()):
-    config = load_scenario(REPO_ROOT / "scenarios" / "paper_tumble.yaml",
-                           [f"duration={duration}", "output.recording=false",
-                            "output.figures=false", *overrides])
+    config = load_scenario(
+        REPO_ROOT / "scenarios" / "paper_tumble.yaml",
+        [f"duration={duration}", "output.recording=false", "output.figures=false", *overrides],
+    )
     return config
 
 
@@ -48,11 +49,15 @@ def drake_outputs(config) -> dict:
     result = run_scenario(config)
     wall = time.perf_counter() - start
     s = result.summary
-    return {"downhill_distance": s["downhill_distance"], "mean_spin_rate": s["mean_spin_rate"],
-            "peak_normal_L10": float(result.timeseries["fn_L10"].max()),
-            "peak_normal_L10_5ms": windowed_peak(result.timeseries["t"], result.timeseries["fn_L10"]),
-            "wall_time": s["wall_time"], "wall_time_with_postprocessing": wall,
-            "error": s["error"]}
+    return {
+        "downhill_distance": s["downhill_distance"],
+        "mean_spin_rate": s["mean_spin_rate"],
+        "peak_normal_L10": float(result.timeseries["fn_L10"].max()),
+        "peak_normal_L10_5ms": windowed_peak(result.timeseries["t"], result.timeseries["fn_L10"]),
+        "wall_time": s["wall_time"],
+        "wall_time_with_postprocessing": wall,
+        "error": s["error"],
+    }
 
 
 def relative_errors(outputs: dict, reference: dict) -> dict:
@@ -61,6 +66,7 @@ def relative_errors(outputs: dict, reference: dict) -> dict:
 
 def fastest_within(rows: list[dict], tolerance: float = TOLERANCE):
     """The row with the smallest wall time whose outputs are all within `tolerance`."""
-    good = [r for r in rows if r.get("error") is None
-            and max(r["relative_error"].values()) <= tolerance]
+    good = [
+        r for r in rows if r.get("error") is None and max(r["relative_error"].values()) <= tolerance
+    ]
     return min(good, key=lambda r: r["wall_time"]) if good else None

@@ -11,13 +11,13 @@ from __future__ import annotations
 import time
 
 import numpy as np
-
 from convergence import windowed_peak
+
 from cobra_drake.config import ScenarioConfig
+from cobra_drake.kinematics import loop_normal
 from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES
 from cobra_drake.robot.model_mjcf import generate_mjcf
 from cobra_drake.run.runner import Run
-from cobra_drake.kinematics import loop_normal
 
 
 def drake_initial_state(config: ScenarioConfig):
@@ -30,7 +30,6 @@ def drake_initial_state(config: ScenarioConfig):
     V = station.plant.EvalBodySpatialVelocityInWorld(context, station.bodies[0])
     angles = {j.name(): j.get_angle(context) for j in station.joints}
     return X, V, angles, np.asarray(station.posture.q)
-
 
 
 def simulate_mujoco(config: ScenarioConfig, timestep: float, sample_period: float = 1e-3) -> dict:

@@ -36,9 +36,14 @@ def machine() -> dict:
                 break
     except OSError:
         pass
-    return {"cpu": cpu, "cores": os.cpu_count(), "python": platform.python_version(),
-            "drake": getattr(pydrake, "__version__", "1.58.0"), "numpy": numpy.__version__,
-            "platform": platform.platform()}
+    return {
+        "cpu": cpu,
+        "cores": os.cpu_count(),
+        "python": platform.python_version(),
+        "drake": getattr(pydrake, "__version__", "1.58.0"),
+        "numpy": numpy.__version__,
+        "platform": platform.platform(),
+    }
 
 
 def discover() -> dict[str, Path]:
@@ -63,9 +68,14 @@ def run(names: list[str] | None = None, quick: bool = False, write: bool = True)
         print(f"[bench] {name} ...", flush=True)
         start = time.perf_counter()
         data = load(found[name]).run(quick=quick)
-        data = {"benchmark": name, "quick": quick, "machine": machine(),
-                "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-                "elapsed_s": time.perf_counter() - start, "results": data}
+        data = {
+            "benchmark": name,
+            "quick": quick,
+            "machine": machine(),
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+            "elapsed_s": time.perf_counter() - start,
+            "results": data,
+        }
         results[name] = data
         if write:
             RESULTS.mkdir(exist_ok=True)
@@ -94,16 +104,26 @@ def _fmt(v):
 
 def write_readme() -> Path:
     """The results table, from every results/*.json."""
-    lines = ["# Benchmark results", "",
-             "Written by `make bench` (`python benchmarks/run_all.py`); medians over "
-             "repeated runs where a benchmark repeats. Re-run to reproduce.", ""]
+    lines = [
+        "# Benchmark results",
+        "",
+        "Written by `make bench` (`python benchmarks/run_all.py`); medians over "
+        "repeated runs where a benchmark repeats. Re-run to reproduce.",
+        "",
+    ]
     for path in sorted(RESULTS.glob("*.json")):
         data = json.loads(path.read_text())
         m = data["machine"]
-        lines += [f"## {data['benchmark']}", "",
-                  f"{data['date']}; {m['cpu']}, {m['cores']} cores; Python {m['python']}, "
-                  f"drake {m['drake']}{'; QUICK settings' if data['quick'] else ''}; "
-                  f"took {data['elapsed_s']:.1f} s", "", "| quantity | value |", "|---|---|"]
+        lines += [
+            f"## {data['benchmark']}",
+            "",
+            f"{data['date']}; {m['cpu']}, {m['cores']} cores; Python {m['python']}, "
+            f"drake {m['drake']}{'; QUICK settings' if data['quick'] else ''}; "
+            f"took {data['elapsed_s']:.1f} s",
+            "",
+            "| quantity | value |",
+            "|---|---|",
+        ]
         lines += [f"| {k} | {_fmt(v)} |" for k, v in _rows("", data["results"])]
         lines.append("")
     out = RESULTS / "README.md"

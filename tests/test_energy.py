@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from pydrake.symbolic import Expression, Variable, cos, exp, sin
 
-from cobra_drake.analysis import energy, momentum
+from cobra_drake.analysis import energy, energy_checks, momentum
 from cobra_drake.analysis.symbolic import Tape, compile_source, python_source
 from cobra_drake.cli.main import main
 from cobra_drake.config import ModelConfig
@@ -58,11 +58,11 @@ def test_tape_derivatives_and_generated_code_match_direct_evaluation():
 def test_all_identities_and_cross_checks_hold(cobra, chain, fixed):
     """Every check to 1e-9 relative at random states, at the tumbling posture, on the RPY
     base and through ToSymbolic: the plant and our expressions are independent."""
-    report = energy.energy_checks(cobra, chain, fixed, samples=8, seed=3)
+    report = energy_checks.energy_checks(cobra, chain, fixed, samples=8, seed=3)
     bad = {c["name"]: c["worst_error"] for c in report["checks"] if not c["passed"]}
     assert not bad, bad
     assert report["all_passed"]
-    assert {c["name"] for c in report["checks"]} == set(energy.CHECKS)
+    assert {c["name"] for c in report["checks"]} == set(energy_checks.CHECKS)
     assert all(c["samples"] >= 1 for c in report["checks"])
 
 
@@ -71,8 +71,8 @@ def test_dK_domega_is_sigma_cm_only_in_com_coordinates(cobra, chain):
     head origin, h_Ho = sigma_cm + m (p_cm - p_Ho) x v_cm, not sigma_cm; with the CoM
     velocity it is sigma_cm."""
     rng = np.random.default_rng(7)
-    context = energy.random_state(cobra, rng)
-    ref = energy.plant_values(cobra, context)
+    context = energy_checks.random_state(cobra, rng)
+    ref = energy_checks.plant_values(cobra, context)
     q, v = ref["q"], ref["v"]
     drake = chain.drake(q, v)
     com = chain.com(q, np.concatenate([v[:3], ref["v_cm"], v[6:]]))
@@ -130,7 +130,7 @@ def test_generated_chain_follows_the_model_config():
     """A heavier tail changes K and sigma_cm, and the generated code still matches the
     plant (the chain is read from the plant, not hard-coded)."""
     c = energy.cobra(ModelConfig(tail_mass=0.9, body_length=0.2))
-    report = energy.energy_checks(c, samples=2, seed=5)
+    report = energy_checks.energy_checks(c, samples=2, seed=5)
     assert report["all_passed"], [ch for ch in report["checks"] if not ch["passed"]]
     assert c.data.total_mass == pytest.approx(6.4)
 
@@ -138,7 +138,7 @@ def test_generated_chain_follows_the_model_config():
 def test_energy_command_writes_expressions_and_checks(tmp_path, capsys):
     assert main(["energy", "--out", str(tmp_path), "--samples", "3"]) == 0
     report = json.loads((tmp_path / "checks.json").read_text())
-    assert report["all_passed"] and len(report["checks"]) == len(energy.CHECKS)
+    assert report["all_passed"] and len(report["checks"]) == len(energy_checks.CHECKS)
     for ch in report["checks"]:
         assert set(ch) >= {"name", "worst_error", "passed", "tolerance"}
     assert report["timings"]["full_chain_generation_s"] > 0
@@ -157,7 +157,7 @@ def test_energy_command_writes_expressions_and_checks(tmp_path, capsys):
     }
     exec((tmp_path / "chain_energy_momentum.py").read_text(), namespace)
     c = energy.cobra()
-    context = energy.random_state(c, np.random.default_rng(0))
+    context = energy_checks.random_state(c, np.random.default_rng(0))
     q, v = c.plant.GetPositions(context), c.plant.GetVelocities(context)
     assert namespace["energy_momentum"](q, v)[0] == pytest.approx(
         c.plant.CalcKineticEnergy(context), rel=1e-12

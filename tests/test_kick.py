@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from cobra_drake.analysis import kick as K
+from cobra_drake.analysis import kick_checks as KC
 from cobra_drake.cli.main import main
 from cobra_drake.errors import ConfigError
 
@@ -68,24 +69,24 @@ def test_gyroscopic_direction(paper):
 
 @pytest.mark.parametrize("k", [1.0, 20.0])
 def test_inverse_dynamics_agrees(paper, k):
-    check = K.inverse_dynamics_check(paper, k, samples=40)
+    check = KC.inverse_dynamics_check(paper, k, samples=40)
     assert check["max_error_rel_peak"] < 1e-9
 
 
 def test_euler_equations_agree(paper):
     for k in paper.settings.k:
-        assert K.euler_equations_check(paper, k, samples=100) < 1e-9
+        assert KC.euler_equations_check(paper, k, samples=100) < 1e-9
 
 
 def test_simulation_with_the_kick_tilts_the_axis(paper):
     """The welded loop, spun up and given the computed moment, tilts by the prescribed
     amount; 10 % less moment and it falls short (the check can fail)."""
-    good = K.simulate_kick(paper, 10.0)
+    good = KC.simulate_kick(paper, 10.0)
     assert good["passed"]
     assert good["measured_tilt_change_deg"] == pytest.approx(1.0, rel=0.03)
     assert good["max_tracking_error_fraction_of_tilt"] < 1e-3
     assert good["com_drift_m"] < 1e-4
-    weak = K.simulate_kick(paper, 10.0, scale=0.9)
+    weak = KC.simulate_kick(paper, 10.0, scale=0.9)
     assert not weak["passed"]
     assert weak["measured_tilt_change_deg"] == pytest.approx(0.9, rel=0.03)
 

@@ -26,7 +26,7 @@ def register(subparsers) -> None:
 
 
 def run_energy(args) -> int:
-    from cobra_drake.analysis.energy import write_energy
+    from cobra_drake.analysis.energy_report import write_energy
     from cobra_drake.config import load_scenario
 
     config = load_scenario(args.scenario, args.overrides)

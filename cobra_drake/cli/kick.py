@@ -88,7 +88,8 @@ def register(subparsers) -> None:
 
 
 def run_kick(args) -> int:
-    from cobra_drake.analysis.kick import KickSettings, parse_rates, validate, write_kick
+    from cobra_drake.analysis.kick import KickSettings, parse_rates, validate
+    from cobra_drake.analysis.kick_report import write_kick
     from cobra_drake.config import load_scenario
 
     settings = KickSettings(
