@@ -209,6 +209,18 @@ def _run(case: dict) -> dict:
     return _jsonable(summary)
 
 
+def failed_record(case: dict, error: BaseException) -> dict:
+    """The record of a case whose run raised outside `run_case` (a worker that died)."""
+    return {
+        "id": case["id"],
+        "kind": case["kind"],
+        "params": case["params"],
+        "status": "failed",
+        "error": f"{type(error).__name__}: {first_line(error)}",
+        "wall_time": None,
+    }
+
+
 def _jsonable(d: dict) -> dict:
     out = {}
     for k, v in d.items():
@@ -392,14 +404,7 @@ def run_local(
                         running[future] = case  # handled with the others below
                         continue
                     except Exception as e:  # noqa: BLE001 - a case function of one's own
-                        record = {
-                            "id": case["id"],
-                            "kind": case["kind"],
-                            "params": case["params"],
-                            "status": "failed",
-                            "error": f"{type(e).__name__}: {first_line(e)}",
-                            "wall_time": None,
-                        }
+                        record = failed_record(case, e)
                     results.append(record)
                     progress.update(record)
             if broken:
@@ -468,14 +473,7 @@ def run_dask(
             try:
                 record = future.result()
             except Exception as e:  # noqa: BLE001 - KilledWorker and the like
-                record = {
-                    "id": case["id"],
-                    "kind": case["kind"],
-                    "params": case["params"],
-                    "status": "failed",
-                    "error": f"{type(e).__name__}: {first_line(e)}",
-                    "wall_time": None,
-                }
+                record = failed_record(case, e)
             results.append(record)
             progress.update(record)
     finally:
