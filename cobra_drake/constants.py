@@ -32,9 +32,21 @@ TAIL_INERTIA = (22.3399e-4, 21.8196e-4, 13.1895e-4)
 # pitching joints").
 FIRST_JOINT_IS_YAW = True
 # Each body module carries a Dynamixel XH540-W270-R (COBRA thesis). ROBOTIS e-Manual,
-# XH540-W270: stall torque 10.6 N m at 12 V; no-load speed 30 rev/min at 12 V.
-ACTUATOR_EFFORT_LIMIT = 10.6  # N m
-ACTUATOR_VELOCITY_LIMIT = 30.0 * 2.0 * math.pi / 60.0  # rad/s
+# X540-W270 specifications (XH540-W270 and XM540-W270 share them), at 12 V: gear ratio
+# 272.5:1, stall torque 10.6 N m at 4.4 A (2.409 N m/A at the output), no-load speed
+# 30 rev/min, backlash 0.25 deg, coreless motor (Maxon for the XH540). In Position
+# Control Mode the servo's PID drives the motor's voltage (PWM).
+ACTUATOR_EFFORT_LIMIT = 10.6  # N m, stall torque at 12 V (published)
+ACTUATOR_VELOCITY_LIMIT = 30.0 * 2.0 * math.pi / 60.0  # rad/s, no-load speed (published)
+ACTUATOR_GEAR_RATIO = 272.5  # published
+# Not published: the rotor's inertia. 1e-6 kg m^2 is the order of 22-25 mm coreless
+# motors (Maxon's catalogue lists 5-11 g cm^2 for that size); estimate. Reflected
+# through the gear it is J N^2 = 0.074 kg m^2 at each joint, about 14 times the inertia
+# of one module about the joint.
+ACTUATOR_ROTOR_INERTIA = 1.0e-6  # kg m^2, estimate
+# Not published: the gearbox's friction. 0.3 N m at the output (3 % of stall) is the
+# order of the drag of a multi-stage metal spur gearbox of this ratio; estimate.
+ACTUATOR_COULOMB_FRICTION = 0.3  # N m, estimate
 # The paper gives no joint range. Our choice: +-90 deg, beyond the 60 deg the hexagon
 # needs and short of the shells of neighbouring modules meeting.
 JOINT_LIMIT = math.radians(90.0)  # rad

@@ -12,10 +12,11 @@ contact:
 integrator:
   scheme: discrete
   time_step: 0.001
-controller:           # stiffer than the paper scenario, with integral action: the
-  kp: 80.0            # curl lifts half the robot, and the head must reach the socket
-  ki: 60.0            # within the latch tolerance against gravity
-  kd: 2.0
+controller:           # stiffer than the paper scenario: the curl lifts half the robot,
+  kp: 80.0            # and the head must reach the socket within the latch tolerance
+  ki: 0.0             # no integral: with the gearmotor's friction and reflected inertia
+  kd: 2.0             # it winds up and hunts (README, "Actuators"); ki: 60 was needed
+                      # only by the bare clamp (model.actuator.preset: clamp)
 maneuver:
   enabled: true
   commands:

@@ -64,7 +64,9 @@ def test_joints_alternate_yaw_and_pitch_with_limits():
         np.testing.assert_allclose(joint.revolute_axis(), axis)
         assert joint.position_upper_limits()[0] == pytest.approx(math.pi / 2)
     for actuator_index in plant.GetJointActuatorIndices(instance):
-        assert plant.get_joint_actuator(actuator_index).effort_limit() == pytest.approx(10.6)
+        # The stall torque (published) plus the gear's friction (estimate), which the
+        # drive adds to it (the plant clamps actuation at this limit).
+        assert plant.get_joint_actuator(actuator_index).effort_limit() == pytest.approx(10.6 + 0.3)
 
 
 def test_default_posture_is_a_closed_hexagon():

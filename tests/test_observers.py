@@ -331,7 +331,7 @@ def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(
     """The table's est_cop and est_contact_module, computed after the run from the
     logged wrench and the state the observer saw, equal what the observer's `estimate`
     port gives online at the same instant (noisy state included)."""
-    paper_config.duration = 0.33  # ends during a vertex impact, in contact
+    paper_config.duration = 0.29  # ends during a vertex impact, in contact
     paper_config.observer.noise_position = noise_position
     run = Run(paper_config)
     run.advance(paper_config.duration)

@@ -23,6 +23,9 @@ from cobra_drake.studies.observation import observe
 from cobra_drake.studies.topple import find_threshold, load_topple
 
 BASE = json.loads((Path(__file__).parent / "data" / "main_baseline.json").read_text())
+# main's joints were bare torque sources clamped at the effort limit: the "clamp" preset
+# of model.actuator since issue 13 (the default is now the gearmotor).
+CLAMP = ["model.actuator.preset=clamp"]
 REL = 1e-9  # the same arithmetic in the same order: equal to round-off
 
 
@@ -34,7 +37,7 @@ def _close(got: dict, expected: dict):
 @pytest.mark.parametrize("case", ["paper_3s", "lean_2s"])
 def test_paper_scenario_summary_is_mains(case):
     b = BASE[case]
-    result = run_scenario(load_scenario(SCENARIOS / "paper_tumble.yaml", b["overrides"]))
+    result = run_scenario(load_scenario(SCENARIOS / "paper_tumble.yaml", b["overrides"] + CLAMP))
     _close(result.summary, b["summary"])
     if "final_state_sum" in b:
         assert abs(result.states[-1]).sum() == pytest.approx(b["final_state_sum"], rel=REL)
@@ -42,14 +45,14 @@ def test_paper_scenario_summary_is_mains(case):
 
 def test_observer_metrics_are_mains():
     b = BASE["observer_1s"]
-    _, metrics = observe(load_scenario(SCENARIOS / "paper_tumble.yaml", b["overrides"]))
+    _, metrics = observe(load_scenario(SCENARIOS / "paper_tumble.yaml", b["overrides"] + CLAMP))
     _close(metrics["contact"], b["contact"])
     _close(metrics["generalized"], b["generalized"])
 
 
 def test_topple_threshold_and_every_probe_are_mains():
     b = BASE["topple_10"]
-    config, topple = load_topple(SCENARIOS / "topple_paper.yaml", b["overrides"])
+    config, topple = load_topple(SCENARIOS / "topple_paper.yaml", b["overrides"] + CLAMP)
     result = find_threshold(config, topple)
     assert (result.threshold, result.below, result.n_simulations) == (
         b["threshold"],
@@ -64,7 +67,10 @@ def test_topple_threshold_and_every_probe_are_mains():
 
 def test_maneuver_timeline_is_mains_within_one_supervisor_period():
     b = BASE["maneuver_8_5s"]
-    config = load_scenario(SCENARIOS / "latch_and_tumble.yaml", b["overrides"])
+    # main's latch_and_tumble.yaml had integral action (ki = 60), needed by the clamp.
+    config = load_scenario(
+        SCENARIOS / "latch_and_tumble.yaml", b["overrides"] + CLAMP + ["controller.ki=60"]
+    )
     result = run_scenario(config)
     timeline = result.summary["mode_timeline"]
     assert [m["mode"] for m in timeline] == [m["mode"] for m in b["mode_timeline"]]

@@ -75,7 +75,8 @@ def test_posture_held_within_tolerance_and_torques_within_limits(paper_run):
     error = np.degrees(np.abs(df[Q].to_numpy() - np.asarray(paper_run.station.posture.q)))
     assert error.max() < POSTURE_MAX_DEG
     assert np.percentile(error, 95) < POSTURE_P95_DEG
-    assert np.abs(df[TAU].to_numpy()).max() <= C.ACTUATOR_EFFORT_LIMIT + 1e-9
+    limit = C.ACTUATOR_EFFORT_LIMIT + C.ACTUATOR_COULOMB_FRICTION  # drive + gear friction
+    assert np.abs(df[TAU].to_numpy()).max() <= limit + 1e-9
 
 
 def test_small_lean_stays_small_over_three_seconds(paper_config):

@@ -16,6 +16,7 @@ Units: SI; angular velocities in rad/s, world (W) components unless named _H.
 
 from __future__ import annotations
 
+import dataclasses as dc
 import time
 from dataclasses import dataclass, field
 
@@ -69,8 +70,11 @@ class Cobra:
 
 
 def cobra(model: ModelConfig | None = None, yaw_deg: float = 60.0) -> Cobra:
-    """The free COBRA plant for `model` and its closed tumbling posture."""
+    """The free COBRA plant for `model` and its closed tumbling posture: the paper's
+    chain of links, without the motors' rotors (the paper's derivation has none; their
+    reflected inertia would add 1/2 J N^2 qdot_i^2 per joint to Drake's mass matrix)."""
     model = model or ModelConfig()
+    model = dc.replace(model, actuator=dc.replace(model.actuator, rotor_inertia=0.0))
     robot = make_plant(model)
     plant, instance = robot.plant, robot.instance
     bodies, joints = cobra_parts(plant, instance)

@@ -44,6 +44,7 @@ from cobra_drake.analysis.symbolic import (
     quiet,
 )
 from cobra_drake.config import ModelConfig
+from cobra_drake.config.loading import config_from_key, config_key
 from cobra_drake.errors import ConfigError
 
 TILT_AXES = ("travel", "vertical")
@@ -296,7 +297,7 @@ def kick_function(loop: Loop, tilt_about: str) -> KickFunction:
 
 @lru_cache(maxsize=8)
 def _cached(model_key, resting_side: int, tilt_about: str):
-    model = None if model_key is None else ModelConfig(**dict(model_key))
+    model = None if model_key is None else config_from_key(model_key, ModelConfig)
     loop = make_loop(model, resting_side)
     return loop, kick_function(loop, tilt_about)
 
@@ -304,7 +305,7 @@ def _cached(model_key, resting_side: int, tilt_about: str):
 def _model_key(model):
     if model is None or model == ModelConfig():
         return None
-    return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in asdict(model).items())
+    return config_key(model)
 
 
 def loop_and_function(model: ModelConfig | None, settings: KickSettings):

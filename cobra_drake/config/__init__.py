@@ -13,6 +13,7 @@ from cobra_drake.config.schema import (
     CONTACT_MODELS,
     MANEUVER_COMMANDS,
     MANEUVER_MODES,
+    ActuatorConfig,
     ContactConfig,
     ControllerConfig,
     EnvironmentConfig,
@@ -32,6 +33,7 @@ from cobra_drake.config.schema import (
 )
 
 __all__ = [
+    "ActuatorConfig",
     "CONTACT_MODELS",
     "MANEUVER_COMMANDS",
     "MANEUVER_MODES",

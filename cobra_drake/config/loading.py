@@ -16,12 +16,17 @@ import yaml
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
 from cobra_drake.config.schema import (
+    ACTUATOR_PRESETS,
     GRAVITY_PRESETS,
     PAPER_GROUND_PRESETS,
+    ActuatorConfig,
     PaperGroundConfig,
     ScenarioConfig,
 )
 from cobra_drake.errors import ConfigError
+
+# Groups with a `preset:` field: the preset fills every field not given.
+PRESETS = {PaperGroundConfig: PAPER_GROUND_PRESETS, ActuatorConfig: ACTUATOR_PRESETS}
 
 
 def load_scenario(
@@ -66,6 +71,16 @@ def config_from_tree(tree: dict, schema: type = ScenarioConfig):
 def dump_scenario(config: ScenarioConfig) -> str:
     """The fully resolved config as YAML (loading it gives the same config)."""
     return yaml_dump_typed(config)
+
+
+def config_key(config) -> str:
+    """A hashable key of a config (its YAML): equal configs, equal keys (for caches)."""
+    return yaml_dump_typed(config)
+
+
+def config_from_key(key: str, schema: type):
+    """The config a `config_key` was made from."""
+    return yaml_load_typed(schema=schema, data=key)
 
 
 def apply_override(tree: dict, item: str) -> None:
@@ -129,13 +144,11 @@ def field_type(schema: type, dotted: str):
 
 def _check_value(value, hint, name):
     origin = typing.get_origin(hint)
-    if hint is PaperGroundConfig and isinstance(value, dict) and "preset" in value:
-        preset = value["preset"]
-        if preset not in PAPER_GROUND_PRESETS:
-            raise ConfigError(
-                f"{name}.preset: unknown '{preset}' (presets: {', '.join(PAPER_GROUND_PRESETS)})"
-            )
-        value = {**PAPER_GROUND_PRESETS[preset], **value}  # given fields win
+    if hint in PRESETS and isinstance(value, dict) and "preset" in value:
+        presets, preset = PRESETS[hint], value["preset"]
+        if preset not in presets:
+            raise ConfigError(f"{name}.preset: unknown '{preset}' (presets: {', '.join(presets)})")
+        value = {**presets[preset], **value}  # given fields win
     if dc.is_dataclass(hint):
         return check_tree(value, hint, f"{name}.")
     if origin is list:

@@ -70,6 +70,63 @@ def check_pulse(shape: str, direction: list[float], module: str, prefix: str) ->
     )
 
 
+ACTUATOR_DRIVES = ("voltage", "current")
+
+
+@dc.dataclass
+class ActuatorConfig:
+    """The joints' gearmotors (README, "Actuators"). The stall torque is
+    `model.effort_limit`. `preset` fills every field not given: "xh540" (these defaults:
+    the Dynamixel XH540-W270 at 12 V, published numbers and documented estimates) or
+    "clamp" (a bare torque source clamped at the effort limit, nothing behind it: the
+    model before issue 13)."""
+
+    preset: str = "xh540"
+    gear_ratio: float = C.ACTUATOR_GEAR_RATIO  # published
+    rotor_inertia: float = C.ACTUATOR_ROTOR_INERTIA  # kg m^2 (estimate); 0: none
+    no_load_speed: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s at the output (published)
+    # "voltage": Position Control Mode, the PID sets the motor's voltage (clamped at the
+    # stall torque's), the back EMF damps the joint: the torque-speed line
+    # tau = tau_stall V / V_max - (tau_stall / no_load_speed) w. "current": current-based
+    # position control, the back EMF compensated within the voltage limit: the torque
+    # stays in the band the line allows at the joint's speed. "none": the bare clamp.
+    drive: str = "voltage"
+    coulomb_friction: float = C.ACTUATOR_COULOMB_FRICTION  # N m at the output (estimate)
+    friction_velocity: float = 0.05  # rad/s, the friction's sign is tanh(w / this)
+
+    def emf_damping(self, stall_torque: float) -> float:
+        """N m s/rad at the joint: the slope of the torque-speed line (voltage drive)."""
+        return stall_torque / self.no_load_speed if self.drive == "voltage" else 0.0
+
+    def validate(self, prefix: str = "model.actuator.") -> None:
+        finite_fields(self, prefix)
+        require(
+            self.preset in ACTUATOR_PRESETS,
+            f"{prefix}preset: unknown '{self.preset}' (presets: {', '.join(ACTUATOR_PRESETS)})",
+        )
+        require(
+            self.drive in ACTUATOR_DRIVES + ("none",),
+            f"{prefix}drive: unknown "
+            f"'{self.drive}' (choose from {', '.join(ACTUATOR_DRIVES + ('none',))})",
+        )
+        require(self.gear_ratio > 0, f"{prefix}gear_ratio: must be > 0, got {self.gear_ratio}")
+        for name in ("rotor_inertia", "coulomb_friction"):
+            require(
+                getattr(self, name) >= 0, f"{prefix}{name}: must be >= 0, got {getattr(self, name)}"
+            )
+        for name in ("no_load_speed", "friction_velocity"):
+            require(
+                getattr(self, name) > 0,
+                f"{prefix}{name}: must be > 0 rad/s, got {getattr(self, name)}",
+            )
+
+
+ACTUATOR_PRESETS = {
+    "xh540": {},  # the dataclass defaults
+    "clamp": {"rotor_inertia": 0.0, "drive": "none", "coulomb_friction": 0.0},
+}
+
+
 @dc.dataclass
 class ModelConfig:
     """Geometry, mass and actuation of the 12-module robot (defaults: the paper's)."""
@@ -92,6 +149,12 @@ class ModelConfig:
     effort_limit: float = C.ACTUATOR_EFFORT_LIMIT  # N m
     velocity_limit: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s (not enforced in simulation)
     joint_damping: float = 0.0  # N m s/rad, viscous friction in each joint
+    actuator: ActuatorConfig = dc.field(default_factory=ActuatorConfig)
+
+    def damping(self) -> float:
+        """N m s/rad of each joint in the plant: its viscous friction plus, under a
+        voltage drive, the motor's back EMF (Drake treats joint damping implicitly)."""
+        return self.joint_damping + self.actuator.emf_damping(self.effort_limit)
 
     def validate(self, prefix: str = "model.") -> None:
         """Raises ConfigError for impossible geometry or mass."""
@@ -133,6 +196,7 @@ class ModelConfig:
             self.joint_damping >= 0,
             f"{prefix}joint_damping: must be >= 0, got {self.joint_damping}",
         )
+        self.actuator.validate(f"{prefix}actuator.")
 
 
 @dc.dataclass

@@ -142,6 +142,15 @@ def _joint(index: int, parent: Module, child: Module, m: ModelConfig) -> str:
     axis = "1 0 0" if joint_is_yaw(index) else "0 1 0"
     kind = "yaw" if joint_is_yaw(index) else "pitch"
     limit = math.radians(m.joint_limit_deg)
+    a = m.actuator
+    # Drake clamps actuation at the effort limit: the drive's torque plus its friction.
+    effort = m.effort_limit + a.coulomb_friction
+    rotor = ""
+    if a.rotor_inertia > 0:  # reflected inertia J N^2 on the joint's diagonal of M
+        rotor = (
+            f"\n      <drake:rotor_inertia>{_fmt(a.rotor_inertia)}</drake:rotor_inertia>"
+            f"\n      <drake:gear_ratio>{_fmt(a.gear_ratio)}</drake:gear_ratio>"
+        )
     return f"""    <joint name="{JOINT_NAMES[index]}" type="revolute">
       <!-- {kind}: between {parent.name} and {child.name}, at their interface -->
       <parent>{parent.name}</parent>
@@ -151,10 +160,10 @@ def _joint(index: int, parent: Module, child: Module, m: ModelConfig) -> str:
         <xyz>{axis}</xyz>
         <limit>
           <lower>{_fmt(-limit)}</lower><upper>{_fmt(limit)}</upper>
-          <effort>{_fmt(m.effort_limit)}</effort><velocity>{_fmt(m.velocity_limit)}</velocity>
+          <effort>{_fmt(effort)}</effort><velocity>{_fmt(m.velocity_limit)}</velocity>
         </limit>
-        <dynamics><damping>{_fmt(m.joint_damping)}</damping></dynamics>
-      </axis>
+        <dynamics><damping>{_fmt(m.damping())}</damping></dynamics>
+      </axis>{rotor}
     </joint>
 """
 
@@ -172,7 +181,9 @@ def generate_sdf(m: ModelConfig | None = None, contact: ContactConfig | None = N
      alternating yaw (x) and pitch (y), J01 yaw. Module frames: z along the chain
      (head to tail), x dorsal; each frame at the module's centre and CoM.
      Masses, lengths, diameters and inertias: the paper, "Results and Discussion".
-     Effort limit {_fmt(m.effort_limit)} N m: Dynamixel XH540-W270-R stall torque at 12 V. -->
+     Effort limit {_fmt(m.effort_limit)} N m: Dynamixel XH540-W270-R stall torque at 12 V
+     (plus the gear friction); damping, rotor inertia and gear ratio: the gearmotor model
+     (model.actuator, README "Actuators"). -->
 <sdf version="1.9" xmlns:drake="http://drake.mit.edu">
   <model name="{MODEL_NAME}">
 """

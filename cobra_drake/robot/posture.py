@@ -16,6 +16,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from cobra_drake.config import ModelConfig, PostureConfig
+from cobra_drake.config.loading import config_from_key, config_key
 from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import YAW_JOINTS
 from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
@@ -110,19 +111,15 @@ def solve_closed_posture(
 
 @lru_cache(maxsize=32)
 def _hexagon(model_key: tuple, yaw: float) -> ClosedPosture:
-    model = ModelConfig(**{k: (list(v) if isinstance(v, tuple) else v) for k, v in model_key})
+    model = config_from_key(model_key, ModelConfig)
     q_target = np.zeros(len(YAW_JOINTS) * 2 - 1)
     q_target[YAW_JOINTS] = yaw
     return solve_closed_posture(model, q_target)
 
 
-def _key(model: ModelConfig) -> tuple:
-    return tuple((k, tuple(v) if isinstance(v, list) else v) for k, v in vars(model).items())
-
-
 def hexagon_posture(model: ModelConfig | None = None, yaw_deg: float = 60.0) -> ClosedPosture:
     """The closed tumbling posture nearest six equal yaw bends of `yaw_deg`, pitch 0."""
-    return _hexagon(_key(model or ModelConfig()), math.radians(yaw_deg))
+    return _hexagon(config_key(model or ModelConfig()), math.radians(yaw_deg))
 
 
 def posture_angles(posture: PostureConfig, model: ModelConfig) -> ClosedPosture:

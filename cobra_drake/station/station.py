@@ -7,8 +7,9 @@ the ground law and the coming controllers and terrains are add-ons
 (cobra_drake/station/addon.py) that it loops over.
 
 Subsystems the station names: "plant", "scene_graph", "posture_source" (unless an
-add-on supplies the set-points), "posture_controller", "torque_limit",
-"applied_forces", "divergence_monitor", and the loggers "state_log", "torque_log",
+add-on supplies the set-points), "posture_controller", "torque_limit" (the joints'
+drive: a Saturation or the gearmotor drive), "applied_forces", "divergence_monitor",
+and the loggers "state_log", "torque_log",
 "contact_log" (the `module_forces` slot, systems/contact_forces.py layout),
 "setpoint_log" (the joints' desired [q; v]). Named ports for add-ons (`ports`): "state",
 "body_poses", "body_spatial_velocities", "joint_torques" (after the effort limit),
@@ -24,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams
 from pydrake.math import RigidTransform
+from pydrake.multibody.tree import JointActuatorIndex
 from pydrake.systems.controllers import PidController
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import (
@@ -43,11 +45,34 @@ from cobra_drake.robot.posture import ClosedPosture, posture_angles
 from cobra_drake.station.addon import AddOn
 from cobra_drake.systems.divergence import DivergenceMonitor
 from cobra_drake.systems.force_sum import ForceListSum
+from cobra_drake.systems.gearmotor import GearmotorDrive
 
 
 def make_meshcat() -> Meshcat:
     """A Meshcat server on loopback only, on a free port; it opens no browser."""
     return Meshcat(MeshcatParams(host="localhost", port=0))
+
+
+def add_actuators(builder, plant, config: ScenarioConfig):
+    """The joints' drive between the posture controller and the plant ("torque_limit"):
+    Drake's Saturation at the effort limit for the bare clamp (no gearbox friction, no
+    current drive), else the GearmotorDrive (systems/gearmotor.py), which also reads
+    the joints' speeds. Returns the system; its input "command" (or the Saturation's
+    input) takes the controller's output."""
+    a, limit, n = config.model.actuator, config.model.effort_limit, plant.num_actuators()
+    if a.coulomb_friction == 0 and a.drive != "current":
+        return builder.AddNamedSystem(
+            "torque_limit", Saturation(np.full(n, -limit), np.full(n, limit))
+        )
+    # The actuation vector is in actuator order: each actuator's joint speed.
+    nq = plant.num_positions()
+    selector = np.zeros((n, plant.num_multibody_states()))
+    for k in range(n):
+        joint = plant.get_joint_actuator(JointActuatorIndex(k)).joint()
+        selector[k, nq + joint.velocity_start()] = 1.0
+    drive = builder.AddNamedSystem("torque_limit", GearmotorDrive(selector, limit, a))
+    builder.Connect(plant.get_state_output_port(), drive.GetInputPort("state"))
+    return drive
 
 
 def posture_controller(state_projection, output_projection, gains: ControllerConfig, n_joints: int):
@@ -177,12 +202,9 @@ def build_station(
             n_joints,
         ),
     )
-    limit = config.model.effort_limit
-    saturation = builder.AddNamedSystem(
-        "torque_limit", Saturation(np.full(n_joints, -limit), np.full(n_joints, limit))
-    )
+    saturation = add_actuators(builder, plant, config)
     builder.Connect(plant.get_state_output_port(), pid.GetInputPort("estimated_state"))
-    builder.Connect(pid.GetOutputPort("control"), saturation.get_input_port())
+    builder.Connect(pid.GetOutputPort("control"), saturation.get_input_port(0))
     builder.Connect(saturation.get_output_port(), plant.get_actuation_input_port())
     station.ports.update(
         state=plant.get_state_output_port(),
