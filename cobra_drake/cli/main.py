@@ -20,6 +20,7 @@ SUBCOMMANDS = [
     "cobra_drake.cli.topple",
     "cobra_drake.cli.sweep",
     "cobra_drake.cli.observe",
+    "cobra_drake.cli.stability",
 ]
 
 

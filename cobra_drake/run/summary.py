@@ -8,6 +8,39 @@ import pandas as pd
 from cobra_drake.robot.model import JOINT_NAMES
 
 
+def lean_growth(
+    df: pd.DataFrame, start: float = 1.0, max_tilt_deg: float = 20.0, smooth: float = 0.5
+) -> dict:
+    """How the loop's lean grows or decays: the exponential rate (1/s) of its |tilt|,
+    smoothed over `smooth` s (the impacts shake it at every sixth of a turn), fitted by
+    least squares on the log from `start` s until |tilt| first passes `max_tilt_deg`
+    (the linear regime), and the mean spin (rad/s) over the same window. NaN when the
+    window is shorter than 1 s."""
+    t, tilt, spin = (df[c].to_numpy() for c in ("t", "tilt_deg", "spin"))
+    nan = {
+        "lean_growth_rate": float("nan"),
+        "lean_window_start": float("nan"),
+        "lean_window_end": float("nan"),
+        "spin_in_lean_window": float("nan"),
+    }
+    over = np.flatnonzero((t >= start) & (np.abs(tilt) > max_tilt_deg))
+    end = t[over[0]] if over.size else t[-1] if len(t) else 0.0
+    window = (t >= start) & (t <= end)
+    if end - start < 1.0 or window.sum() < 10:
+        return nan
+    dt = float(np.median(np.diff(t)))
+    k = max(1, int(round(smooth / dt)))
+    smoothed = np.convolve(np.abs(tilt), np.ones(k) / k, mode="same")
+    w = window & (smoothed > 0)
+    rate = float(np.polyfit(t[w], np.log(smoothed[w]), 1)[0])
+    return {
+        "lean_growth_rate": rate,
+        "lean_window_start": float(start),
+        "lean_window_end": float(end),
+        "spin_in_lean_window": float(spin[window].mean()),
+    }
+
+
 def integrator_text(config) -> str:
     """How time advanced, in words."""
     i = config.integrator
@@ -46,6 +79,7 @@ def summarize(station, root, df: pd.DataFrame, wall_time: float, error: str | No
         "posture_closure_error": station.posture.position_error,
         "contact_model": config.contact.model,
         "integrator": integrator_text(config),
+        **lean_growth(df),
         "addons": [a.name for a in station.addons],
         "diverged": error is not None,
         "error": error,
