@@ -1,0 +1,173 @@
+"""What the gearmotor model changes (issue 13; README, "Actuators"), against the bare
+clamp (`model.actuator.preset: clamp`, the model before it):
+
+- the paper's tumble on 10 and 24 deg, 10 s: distance, mean spin, joint deflection at
+  impacts (largest and 95th percentile deviation from the posture), peak torque;
+- 16 deg for 30 s from a 2 deg lean: heading of travel (deg off the fall line, mean over
+  the last 5 s), largest tilt, whether and when it toppled, distance; with the
+  sensitivity table (rotor inertia x0.5 / x1 / x2, gear friction off / estimate / x2);
+- topple thresholds (50 ms sideways kick after 1 s, 4 and 10 rad/s starts);
+- the manoeuvre (latch_and_tumble.yaml, 8.5 s): when it latches and starts rolling,
+  under the voltage drive, the current drive and the clamp (with main's ki = 60).
+
+Every case is one full contact simulation, run one after another in this process."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = REPO_ROOT / "scenarios"
+QUIET = [
+    "output.recording=false",
+    "output.figures=false",
+    "observer.enabled=false",
+    "output.log_period=0.01",
+]
+CLAMP = ["model.actuator.preset=clamp"]
+
+
+def tumble(overrides: list[str]) -> dict:
+    """One run of the paper scenario with `overrides`: its numbers."""
+    from cobra_drake.config import load_scenario
+    from cobra_drake.robot.model import JOINT_NAMES
+    from cobra_drake.run.runner import run_scenario
+
+    config = load_scenario(SCENARIOS / "paper_tumble.yaml", QUIET + overrides)
+    result = run_scenario(config)
+    df, s = result.timeseries, result.summary
+    q = df[[f"q_{j}" for j in JOINT_NAMES]].to_numpy()
+    deviation = np.degrees(np.abs(q - np.asarray(result.station.posture.q)).max(axis=1))
+    settled = df["t"].to_numpy() >= 0.2
+    R = result.station.X_WG.rotation().matrix()
+    v_G = df[["vcom_x", "vcom_y", "vcom_z"]].to_numpy() @ R  # ground-frame components
+    last = df["t"].to_numpy() >= df["t"].iloc[-1] - 5.0
+    heading = np.degrees(np.arctan2(v_G[last, 1], v_G[last, 0]))
+    over = np.flatnonzero(np.abs(df["tilt_deg"].to_numpy()) > config.output.topple_tilt_deg)
+    return {
+        "distance_m": s["downhill_distance"],
+        "mean_spin_rad_s": s["mean_spin_rate"],
+        "max_joint_deflection_deg": float(deviation[settled].max()),
+        "p95_joint_deflection_deg": float(np.percentile(deviation[settled], 95)),
+        "peak_torque_Nm": s["max_abs_torque"],
+        "max_tilt_deg": s["max_tilt_deg"],
+        "toppled": s["toppled"],
+        "topple_time_s": float(df["t"].iloc[over[0]]) if over.size else None,
+        "heading_last_5s_deg": float(np.mean(heading)) if not s["toppled"] else None,
+        "wall_s": s["wall_time"],
+        "error": s["error"],
+    }
+
+
+def threshold(overrides: list[str]) -> dict:
+    from cobra_drake.studies.topple import find_threshold, load_topple
+
+    config, topple = load_topple(SCENARIOS / "topple_paper.yaml", overrides)
+    r = find_threshold(config, topple)
+    return {
+        "spin_at_kick_rad_s": r.spin_at_kick,
+        "threshold_N": r.threshold,
+        "status": r.status,
+        "n_simulations": r.n_simulations,
+        "wall_s": r.wall_time,
+    }
+
+
+def maneuver(overrides: list[str]) -> dict:
+    from cobra_drake.config import load_scenario
+    from cobra_drake.run.runner import run_scenario
+
+    config = load_scenario(SCENARIOS / "latch_and_tumble.yaml", QUIET + overrides)
+    s = run_scenario(config).summary
+    start = {m["mode"]: m["t_start"] for m in s["mode_timeline"]}
+    return {
+        "latching_s": start.get("latching"),
+        "tumbling_s": start.get("tumbling"),
+        "spin_last_second_rad_s": s["spin_last_second"],
+        "peak_torque_Nm": s["peak_abs_torque"],
+        "curling_tracking_error_deg": s["by_mode"].get("curling", {}).get("max_tracking_error_deg"),
+    }
+
+
+def _call(job):
+    kind, overrides = job
+    return {"tumble": tumble, "threshold": threshold, "maneuver": maneuver}[kind](overrides)
+
+
+def run(quick: bool = False) -> dict:
+    def dur(seconds):
+        return [f"duration={0.3 if quick else seconds}"]
+
+    jobs = {}
+    for model, extra in (("gearmotor", []), ("clamp", CLAMP)):
+        for slope in (10, 24):
+            jobs[f"{model}/slope_{slope}"] = (
+                "tumble",
+                [f"environment.slope_deg={slope}"] + dur(10) + extra,
+            )
+        jobs[f"{model}/slope_16_lean_2_30s"] = (
+            "tumble",
+            ["environment.slope_deg=16", "initial.lateral_tilt_deg=2"] + dur(30) + extra,
+        )
+        for spin in (4.0, 10.0):
+            topple = [f"initial.spin_rate={spin}"] + (
+                ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"]
+                if quick
+                else []
+            )
+            jobs[f"{model}/threshold_spin_{spin:g}"] = ("threshold", topple + extra)
+    for name, extra in (
+        ("voltage", []),
+        ("current", ["model.actuator.drive=current"]),
+        ("clamp_ki60", CLAMP + ["controller.ki=60"]),
+    ):
+        jobs[f"maneuver/{name}"] = ("maneuver", (["duration=0.5"] if quick else []) + extra)
+    rotor, friction = 1.0e-6, 0.3  # the estimates (constants.py)
+    for rs in (0.5, 1.0, 2.0):
+        for fs in (0.0, 1.0, 2.0):
+            if (rs, fs) == (1.0, 1.0):
+                continue  # the gearmotor run above
+            jobs[f"sensitivity/rotor_x{rs:g}_friction_x{fs:g}"] = (
+                "tumble",
+                ["environment.slope_deg=16", "initial.lateral_tilt_deg=2"]
+                + dur(30)
+                + [
+                    f"model.actuator.rotor_inertia={rotor * rs}",
+                    f"model.actuator.coulomb_friction={friction * fs}",
+                ],
+            )
+    done = {key: _call(job) for key, job in jobs.items()}
+    out: dict = {
+        "settings": {
+            "scenario": "paper_tumble.yaml / topple_paper.yaml / latch_and_tumble.yaml",
+            "quick": quick,
+        }
+    }
+    for key, value in done.items():
+        group, name = key.split("/", 1)
+        out.setdefault(group, {})[name] = value
+    table = {"rotor_x1_friction_x1": done["gearmotor/slope_16_lean_2_30s"]}
+    table.update(out.pop("sensitivity"))
+    out["sensitivity_16deg_30s"] = {
+        k: {
+            f: v[f]
+            for f in (
+                "distance_m",
+                "mean_spin_rad_s",
+                "max_tilt_deg",
+                "toppled",
+                "topple_time_s",
+                "heading_last_5s_deg",
+                "max_joint_deflection_deg",
+            )
+        }
+        for k, v in sorted(table.items())
+    }
+    for model in ("gearmotor", "clamp"):
+        for v in out[model].values():
+            if isinstance(v.get("threshold_N"), float) and not math.isfinite(v["threshold_N"]):
+                v["threshold_N"] = None
+    return out
