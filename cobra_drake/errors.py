@@ -24,3 +24,13 @@ class SimulationDiverged(CobraDrakeError, RuntimeError):
     def __init__(self, message: str, time: float):
         super().__init__(message)
         self.time = time
+
+
+class OutputError(CobraDrakeError):
+    """An output location cannot be used (a file where a folder is wanted, not
+    writable, an earlier run in it): checked before any simulation starts."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, turned into an interruption: the run stops as for Ctrl-C and keeps
+    what it computed (the command exits 143)."""

@@ -39,9 +39,11 @@ def register(subparsers) -> None:
 
 def run_compare(args) -> int:
     from cobra_drake.config import load_scenario
+    from cobra_drake.run.outputs import check_out_dir
     from cobra_drake.studies.contact_comparison import LABELS, compare, write_comparison
 
     config = load_scenario(args.scenario, args.overrides)
+    check_out_dir(args.out, overwrite=args.overwrite)  # before anything is computed
     models = [m.strip() for m in args.models.split(",") if m.strip()]
     record = config.output.recording and not args.no_recording
 

@@ -1,6 +1,8 @@
 """`cobra-drake observe`: run a scenario with the contact observers and score them."""
 
-from cobra_drake.cli.common import add_scenario_arguments
+import sys
+
+from cobra_drake.cli.common import ProgressReport, add_scenario_arguments, stopped_code
 from cobra_drake.errors import SimulationDiverged
 
 
@@ -34,10 +36,12 @@ def register(subparsers) -> None:
 
 def run_observe(args) -> int:
     from cobra_drake.config import load_scenario
-    from cobra_drake.run.outputs import write_json, write_run
+    from cobra_drake.run.outputs import check_out_dir, write_run
+    from cobra_drake.station.progress import Progress
     from cobra_drake.studies.observation import observe
 
     config = load_scenario(args.scenario, args.overrides)
+    check_out_dir(args.out, overwrite=args.overwrite)  # before anything is computed
     config.output.recording = False
     config.observer.enabled = True
     o = config.observer
@@ -49,9 +53,15 @@ def run_observe(args) -> int:
         f"{', unlatched' if args.unlatched else ''})...",
         flush=True,
     )
-    result, metrics = observe(config, latched=not args.unlatched, skip=args.skip)
-    paths = write_run(result, args.out)
-    paths["observer_metrics"] = write_json(args.out / "observer_metrics.json", metrics)
+    report = ProgressReport(config.duration, "observe", args.quiet)
+    try:
+        result, metrics = observe(
+            config, latched=not args.unlatched, skip=args.skip, extra=[Progress(report)]
+        )
+    finally:
+        report.close()
+    paths = write_run(result, args.out, extra={"observer_metrics.json": metrics})
+    stopped_while_writing = paths.pop("interrupted_by")
     c = metrics["contact"]
     print(
         f"  contact force rel. RMS error {100 * c['force_rel_rms']:.1f} %; centre of "
@@ -65,6 +75,11 @@ def run_observe(args) -> int:
             f"observer's excess over the ground force {k['estimated_impulse']:.3f} N s"
         )
     print(f"  outputs in {args.out}/: " + ", ".join(p.name for p in paths.values()))
+    if result.summary.get("interrupted"):
+        print(f"cobra-drake: {result.error}; the table is kept", file=sys.stderr)
+        return stopped_code(result.summary)
+    if stopped_while_writing:
+        return stopped_code(stopped_while_writing)
     if result.error:
         raise SimulationDiverged(
             f"simulation diverged: {result.error}", result.summary["simulated_time"]

@@ -2,7 +2,7 @@
 
 import sys
 
-from cobra_drake.cli.common import add_scenario_arguments
+from cobra_drake.cli.common import ProgressReport, add_scenario_arguments, stopped_code
 from cobra_drake.errors import SimulationDiverged
 
 
@@ -10,8 +10,9 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "simulate",
         help="run a tumbling scenario headless and write its outputs",
-        description="Simulates a scenario and writes timeseries.csv, summary.json, "
-        "scenario.yaml (the resolved config), figures/ and recording.html.",
+        description="Simulates a scenario and writes timeseries.csv (Parquet for long "
+        "runs), summary.json (last, with complete: true), scenario.yaml (the resolved "
+        "config), figures/ and recording.html.",
     )
     add_scenario_arguments(p)
     p.add_argument("--no-recording", action="store_true", help="skip recording.html")
@@ -20,19 +21,34 @@ def register(subparsers) -> None:
 
 def run_simulate(args) -> int:
     from cobra_drake.config import load_scenario
-    from cobra_drake.run.outputs import write_run
+    from cobra_drake.run.outputs import check_out_dir, write_run
     from cobra_drake.run.runner import run_scenario
+    from cobra_drake.station import make_meshcat
+    from cobra_drake.station.progress import Progress
 
     config = load_scenario(args.scenario, args.overrides)
+    check_out_dir(args.out, overwrite=args.overwrite)  # before anything is computed
     if args.no_recording:
         config.output.recording = False
+    meshcat = make_meshcat(announce=True) if args.meshcat else None
     print(
         f"simulating '{config.name}' for {config.duration} s "
         f"({config.contact.model} contact, {config.integrator.scheme})...",
         flush=True,
     )
-    result = run_scenario(config)
+    report = ProgressReport(config.duration, "simulate", args.quiet)
+    try:
+        result = run_scenario(
+            config,
+            meshcat=meshcat,
+            extra=[Progress(report)],
+            record=config.output.recording or args.meshcat,
+        )
+    finally:
+        report.close()
+    print(f"  writing the outputs to {args.out}/ ...", flush=True)
     paths = write_run(result, args.out)
+    stopped_while_writing = paths.pop("interrupted_by")
     s = result.summary
     print(
         f"  {s['simulated_time']:.2f} s simulated in {s['wall_time']:.1f} s "
@@ -41,17 +57,36 @@ def run_simulate(args) -> int:
         f"{' (toppled)' if s['toppled'] else ''}; latch error {s['max_latch_error']:.1e} m"
     )
     print(f"  outputs in {args.out}/: " + ", ".join(p.name for p in paths.values()))
+    table = paths["timeseries"].name if "timeseries" in paths else "the table"
     if s.get("interrupted"):
         print(
-            f"cobra-drake: {result.error}; timeseries.csv kept up to t = "
-            f"{s['simulated_time']:.4f} s",
+            f"cobra-drake: {result.error}; {table} kept up to t = {s['simulated_time']:.4f} s",
             file=sys.stderr,
         )
-        return 130
+        return stopped_code(s)
+    if stopped_while_writing:
+        return stopped_code(stopped_while_writing)
     if result.error:
         raise SimulationDiverged(
-            f"simulation diverged: {result.error}; timeseries.csv "
-            f"kept up to t = {s['simulated_time']:.4f} s",
+            f"simulation diverged: {result.error}; {table} kept up to t = "
+            f"{s['simulated_time']:.4f} s",
             s["simulated_time"],
         )
+    if args.meshcat:
+        _serve(meshcat)
     return 0
+
+
+def _serve(meshcat) -> None:
+    """Keeps the live viewer up until Ctrl-C (the recording is published to it)."""
+    import time
+
+    print(
+        f"  live viewer at {meshcat.web_url()} (the recording plays there); Ctrl-C to quit",
+        flush=True,
+    )
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        pass

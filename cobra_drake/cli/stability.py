@@ -1,6 +1,9 @@
 """`cobra-drake stability`: lean growth against spin over slopes and gravities, beside the
 rolling-body law Omega_c (cobra_drake/studies/stability.py)."""
 
+import sys
+
+from cobra_drake.cli.common import EXIT_CASES_FAILED
 from cobra_drake.cli.sweeping import add_sweep_arguments
 
 
@@ -23,7 +26,7 @@ def run_stability_command(args) -> int:
     from cobra_drake.analysis.stability import critical_spin, rolling_body
     from cobra_drake.config import load_scenario, read_tree
     from cobra_drake.errors import ConfigError
-    from cobra_drake.run.outputs import write_json
+    from cobra_drake.run.outputs import check_out_dir, write_json
     from cobra_drake.studies import sweeps
     from cobra_drake.studies.stability import DEFAULT_GRID, run_stability
 
@@ -43,6 +46,7 @@ def run_stability_command(args) -> int:
         f"{body.rolling_radius:.3f} m",
         flush=True,
     )
+    check_out_dir(args.out, resume=True)
     table, found, failed = run_stability(
         base,
         grid,
@@ -90,7 +94,7 @@ def run_stability_command(args) -> int:
     if failed:
         print(
             f"cobra-drake: {failed} case(s) failed; their errors are in "
-            f"{args.out / 'results.jsonl'}"
+            f"{args.out / 'results.jsonl'}",
+            file=sys.stderr,
         )
-        return 1
-    return 0
+    return EXIT_CASES_FAILED if failed else 0

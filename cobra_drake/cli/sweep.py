@@ -1,7 +1,12 @@
 """`cobra-drake sweep`: run a grid of scenario fields, locally or on a Dask cluster,
 without losing results (see cobra_drake/studies/sweeps.py)."""
 
-from cobra_drake.cli.sweeping import add_sweep_arguments, sweep, write_thresholds
+from cobra_drake.cli.sweeping import (
+    add_sweep_arguments,
+    cases_exit_code,
+    sweep,
+    write_thresholds,
+)
 
 
 def register(subparsers) -> None:
@@ -27,9 +32,9 @@ def run_sweep_command(args) -> int:
     if args.kind == "topple":
         records, table = sweep(args, "topple")
         write_thresholds(table, args.out)
-        return 0
+        return cases_exit_code(records, args.out)
     records, table = sweep(args, "simulate")
     path = args.out / "summaries.csv"
     table.to_csv(path, index=False, float_format="%.9g")
     print(f"  wrote {path}")
-    return 0
+    return cases_exit_code(records, args.out)

@@ -3,6 +3,7 @@ sweep itself and the thresholds' outputs (cobra_drake/studies/sweeps.py)."""
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from cobra_drake.errors import ConfigError
@@ -56,10 +57,12 @@ def add_sweep_arguments(p: argparse.ArgumentParser, grid_required: bool) -> None
 def sweep(args, kind: str):
     """Runs the sweep the arguments describe; returns (records, table)."""
     from cobra_drake.config import read_tree
+    from cobra_drake.run.outputs import check_out_dir
     from cobra_drake.studies import sweeps
 
     if args.workers is not None and args.workers < 1:
         raise ConfigError(f"--workers: must be >= 1, got {args.workers}")
+    check_out_dir(args.out, resume=True)  # a file, or not writable: before any case
     base = read_tree(args.scenario)
     grid = sweeps.parse_grid(args.grid)
     cases = sweeps.make_cases(base, grid, kind, args.overrides)
@@ -96,6 +99,22 @@ def sweep(args, kind: str):
     failed = sum(r.get("status") == "failed" for r in records)
     print(f"  {len(records) - failed} ok, {failed} failed of {len(cases)}", flush=True)
     return records, table
+
+
+def cases_exit_code(records: list[dict], out: Path) -> int:
+    """0, or EXIT_CASES_FAILED (4) with a line saying how many failed and where their
+    errors are, when some cases of a sweep failed."""
+    from cobra_drake.cli.common import EXIT_CASES_FAILED
+
+    failed = sum(r.get("status") == "failed" for r in records)
+    if not failed:
+        return 0
+    print(
+        f"cobra-drake: {failed} of {len(records)} case(s) failed; their errors are in "
+        f'{out / "results.jsonl"} ("status": "failed")',
+        file=sys.stderr,
+    )
+    return EXIT_CASES_FAILED
 
 
 def _check_base(case: dict) -> None:

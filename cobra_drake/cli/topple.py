@@ -1,7 +1,12 @@
 """`cobra-drake topple`: the smallest kick that topples the tumbling loop, by full
 contact simulation, for one case or a grid (cobra_drake/studies/topple.py)."""
 
-from cobra_drake.cli.sweeping import add_sweep_arguments, sweep, write_thresholds
+from cobra_drake.cli.sweeping import (
+    add_sweep_arguments,
+    cases_exit_code,
+    sweep,
+    write_thresholds,
+)
 
 
 def register(subparsers) -> None:
@@ -36,4 +41,4 @@ def run_topple(args) -> int:
     if cols:
         print(table[["case_id"] + cols].to_string(index=False, float_format="%.4g"))
     write_thresholds(table, args.out)
-    return 0
+    return cases_exit_code(records, args.out)

@@ -483,6 +483,8 @@ class OutputConfig:
     recording: bool = True  # Meshcat recording.html
     recording_fps: float = 30.0  # frames per second of the recording
     figures: bool = True
+    # The time series' file: "csv", "parquet", or "auto" (Parquet above 200 000 rows).
+    table_format: str = "auto"
 
     def validate(self, prefix: str = "output.") -> None:
         finite_fields(self, prefix)
@@ -493,6 +495,10 @@ class OutputConfig:
         require(self.log_period > 0, f"{prefix}log_period: must be > 0 s, got {self.log_period}")
         require(
             self.recording_fps > 0, f"{prefix}recording_fps: must be > 0, got {self.recording_fps}"
+        )
+        require(
+            self.table_format in ("auto", "csv", "parquet"),
+            f"{prefix}table_format: unknown '{self.table_format}' (choose from auto, csv, parquet)",
         )
 
 

@@ -33,7 +33,7 @@ from pydrake.systems.framework import EventStatus
 
 from cobra_drake.config import ScenarioConfig
 from cobra_drake.config.drake import simulator_config
-from cobra_drake.errors import SimulationDiverged, first_line
+from cobra_drake.errors import SimulationDiverged, Terminated, first_line
 from cobra_drake.run.summary import summarize
 from cobra_drake.run.timeseries import logged_samples, timeseries
 from cobra_drake.station import AddOn, Station, addons_for, build_station, make_meshcat
@@ -105,6 +105,7 @@ class Run:
         ]
         self.error: str | None = None
         self.interrupted = False
+        self.terminated = False  # by SIGTERM (errors.Terminated), not Ctrl-C
         self.wall_time = 0.0
         self._initialized = False
         if self.record and _context is None:
@@ -139,9 +140,11 @@ class Run:
                 f"solver failure at t = {self.time:.4f} s: {first_line(e)}"
             )
             return DIVERGED
-        except KeyboardInterrupt:  # keep what was computed, as for a divergence
-            self.error = f"interrupted by the user at t = {self.time:.4f} s"
+        except KeyboardInterrupt as e:  # keep what was computed, as for a divergence
+            how = "terminated (SIGTERM)" if isinstance(e, Terminated) else "interrupted"
+            self.error = f"{how} at t = {self.time:.4f} s"
             self.interrupted = True
+            self.terminated = isinstance(e, Terminated)
             return INTERRUPTED
         finally:
             self.wall_time += time.perf_counter() - wall
@@ -170,7 +173,7 @@ class Run:
         if status == DIVERGED:
             raise SimulationDiverged(f"{what} diverged: {self.error}", self.time)
         if status == INTERRUPTED:
-            raise KeyboardInterrupt
+            raise Terminated if self.terminated else KeyboardInterrupt
         return status
 
     def snapshot(self):
@@ -204,6 +207,7 @@ class Run:
         summary = summarize(self.station, self.root, df, self.wall_time, self.error)
         summary["diverged"] = self.error is not None and not self.interrupted
         summary["interrupted"] = self.interrupted
+        summary["terminated"] = self.terminated
         states = self.station.log_data("state_log", self.root, len(df)).T.copy()
         return RunResult(self.config, df, summary, html, self.error, self.station, states)
 

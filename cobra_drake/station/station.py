@@ -20,6 +20,7 @@ applied forces); outputs "state", "contact_results", "joint_torques", "module_fo
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,9 +49,18 @@ from cobra_drake.systems.force_sum import ForceListSum
 from cobra_drake.systems.gearmotor import GearmotorDrive
 
 
-def make_meshcat() -> Meshcat:
-    """A Meshcat server on loopback only, on a free port; it opens no browser."""
-    return Meshcat(MeshcatParams(host="localhost", port=0))
+def make_meshcat(announce: bool = False) -> Meshcat:
+    """A Meshcat server on loopback only, on a free port; it opens no browser. Drake's
+    "Meshcat listening at ..." line is shown only with `announce` (a live viewer a user
+    asked for): a headless run's recording server is nobody's to open."""
+    drake_log = logging.getLogger("drake")
+    level = drake_log.level
+    if not announce:
+        drake_log.setLevel(logging.WARNING)
+    try:
+        return Meshcat(MeshcatParams(host="localhost", port=0))
+    finally:
+        drake_log.setLevel(level)
 
 
 def add_actuators(builder, plant, config: ScenarioConfig):
