@@ -91,8 +91,12 @@ def check_out_dir(path: str | Path, overwrite: bool = False, resume: bool = Fals
         ancestor = ancestor.parent
     if not ancestor.is_dir():
         raise OutputError(f"--out {out}: {ancestor} is a file, not a folder")
-    if not os.access(ancestor, os.W_OK | os.X_OK):
-        raise OutputError(f"--out {out}: {ancestor} is not writable")
+    try:  # a real probe: permissions alone do not tell (root, read-only mounts)
+        fd, probe = tempfile.mkstemp(prefix=".cobra-drake-probe.", dir=ancestor)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as e:
+        raise OutputError(f"--out {out}: {ancestor} is not writable ({e.strerror})") from None
     if out.is_dir() and not resume and any(out.iterdir()):
         if not any((out / marker).exists() for marker in RUN_MARKERS):
             raise OutputError(
