@@ -197,7 +197,7 @@ def _run(case: dict) -> dict:
     tree = case_tree(case)
     config = config_from_tree(tree)
     if case["kind"] == "topple":
-        result = find_threshold(config, config.topple)
+        result = find_threshold(config, config.topple, progress=_probe_printer(case))
         return _jsonable(threshold_row(result, config.topple, {}))
     config.output.recording = False
     config.output.figures = False
@@ -207,6 +207,25 @@ def _run(case: dict) -> dict:
         # A diverged run is a result (its summary says so), not a failure of the sweep.
         summary["error"] = result.error
     return _jsonable(summary)
+
+
+def _probe_printer(case: dict):
+    """Prints each probe of a threshold search to stderr, as it ends."""
+    params = ", ".join(f"{k}={v}" for k, v in case["params"].items()) or "base scenario"
+
+    def show(probe):
+        outcome = (
+            f"toppled after {probe.topple_time:.2f} s"
+            if probe.toppled
+            else f"upright (max tilt {probe.max_tilt_deg:.1f} deg)"
+        )
+        print(
+            f"[topple {case['id']} {params}] {probe.magnitude:.4g} N: {outcome}",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return show
 
 
 def failed_record(case: dict, error: BaseException) -> dict:
