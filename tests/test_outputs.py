@@ -190,9 +190,20 @@ def test_long_tables_are_written_as_parquet(tmp_path):
 
 
 def test_topple_shows_each_probe(tmp_path):
-    r = _cli("topple", str(SCENARIOS / "topple_paper.yaml"), "--out", str(tmp_path),
-             "--workers", "1", "--set", "topple.kick_time=0.2", "--set", "topple.horizon=0.3",
-             "--set", "topple.rel_tol=0.3")
+    r = _cli(
+        "topple",
+        str(SCENARIOS / "topple_paper.yaml"),
+        "--out",
+        str(tmp_path),
+        "--workers",
+        "1",
+        "--set",
+        "topple.kick_time=0.2",
+        "--set",
+        "topple.horizon=0.3",
+        "--set",
+        "topple.rel_tol=0.3",
+    )
     assert r.returncode == 0, r.stderr
     probes = [line for line in r.stderr.splitlines() if line.startswith("[topple ")]
     table = pd.read_csv(tmp_path / "thresholds.csv")

@@ -93,16 +93,31 @@ def add_ground(plant: MultibodyPlant, env: EnvironmentConfig) -> RigidTransform:
     sets gravity. Call before Finalize. Its collision geometry is the ground law's
     (`add_ground_collision` for Drake's contact). Returns X_WG."""
     X_WG = ground_frame(env.slope_deg)
-    X_GV = RigidTransform([5.0, 0, -0.005])
+    start, end = -5.0, GROUND_LANE_LENGTH - 5.0  # m along the fall line
+    X_GV = RigidTransform([(start + end) / 2, 0, -0.005])
     plant.RegisterVisualGeometry(
         plant.world_body(),
         X_WG @ X_GV,
-        Box(40.0, 8.0, 0.01),
+        Box(end - start, 8.0, 0.01),
         "ground_visual",
         np.array([0.55, 0.5, 0.42, 1.0]),
     )
+    # Distance marks across the lane every metre (every fifth wider and darker): the
+    # recording's sense of motion and scale.
+    for k, x in enumerate(np.arange(0.0, end, 1.0)):
+        wide = k % 5 == 0
+        plant.RegisterVisualGeometry(
+            plant.world_body(),
+            X_WG @ RigidTransform([x, 0.0, 0.0005]),
+            Box(0.06 if wide else 0.02, 8.0, 0.001),
+            f"ground_mark_{k}",
+            np.array([0.2, 0.2, 0.2, 1.0] if wide else [0.4, 0.38, 0.33, 1.0]),
+        )
     plant.mutable_gravity_field().set_gravity_vector([0, 0, -env.gravity])
     return X_WG
+
+
+GROUND_LANE_LENGTH = 125.0  # m of drawn ground: the fastest runs cover tens of metres
 
 
 def add_ground_collision(

@@ -11,6 +11,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from cobra_drake.run.files import atomic_path, commit  # noqa: E402
+
 
 def contact_period(df: pd.DataFrame, module: str = "L10", threshold: float = 1.0):
     """(start, end) time (s) of the contact of `module` with the largest peak normal
@@ -84,9 +86,15 @@ def rolling(df: pd.DataFrame, path: str | Path) -> Path:
 
 
 def save_figure(fig, path) -> Path:
-    """Writes `fig` as a PNG at `path` (making its folder) and closes it."""
+    """Writes `fig` as a PNG at `path` (making its folder; atomically) and closes it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    tmp = atomic_path(path)
+    try:
+        fig.savefig(tmp, dpi=110, format="png")
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    finally:
+        plt.close(fig)
+    return commit(tmp, path)

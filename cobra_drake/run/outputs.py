@@ -27,6 +27,7 @@ from pathlib import Path
 from cobra_drake.config import dump_scenario
 from cobra_drake.errors import OutputError
 from cobra_drake.run import figures
+from cobra_drake.run.files import atomic_path, commit, write_text
 from cobra_drake.run.runner import RunResult
 
 # What marks a folder as one of our runs (a run's summary, a comparison's table), so
@@ -47,30 +48,6 @@ def _clean(value):
     if isinstance(value, list):
         return [_clean(v) for v in value]
     return value
-
-
-def atomic_path(path: Path):
-    """A temporary path beside `path`; `commit(tmp, path)` renames it into place."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    return Path(tmp)
-
-
-def commit(tmp: Path, path: Path) -> Path:
-    os.replace(tmp, path)
-    return path
-
-
-def write_text(path: Path, text: str) -> Path:
-    """Writes `text` to `path` atomically (a temporary file, then a rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = atomic_path(path)
-    try:
-        tmp.write_text(text)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-    return commit(tmp, path)
 
 
 def write_json(path: Path, data: dict) -> Path:

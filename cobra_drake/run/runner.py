@@ -109,7 +109,7 @@ class Run:
         self.wall_time = 0.0
         self._initialized = False
         if self.record and _context is None:
-            aim_camera(self.meshcat, self.station, config)
+            aim_camera(self.meshcat, self.station, config, self.root)
             self.station.visualizer.StartRecording()
 
     @property
@@ -235,12 +235,18 @@ def run_or_raise(config: ScenarioConfig, **kwargs) -> RunResult:
     return result
 
 
-def aim_camera(meshcat, station: Station, config: ScenarioConfig) -> None:
-    """Looks at the middle of the expected path from the side (the loop rolls along
-    the world x axis at roughly 1.4 m/s on 10 deg)."""
+def aim_camera(meshcat, station: Station, config: ScenarioConfig, root=None) -> None:
+    """Looks at the middle of the expected path from the side the modules' dorsal
+    stripes face (so the roll shows), from above the ground (the loop rolls along the
+    world x axis at roughly 1.4 m/s on 10 deg)."""
     along = min(0.7 * config.duration, 8.0)
     target = station.X_WG @ np.array([along, 0.0, 0.4])
-    camera = target + np.array([0.0, -2.5 - along, 1.5])
+    side = -1.0
+    if root is not None:  # module x is dorsal: which way do the stripes face?
+        plant_context = station.plant.GetMyContextFromRoot(root)
+        dorsal = station.plant.EvalBodyPoseInWorld(plant_context, station.bodies[1])
+        side = 1.0 if dorsal.rotation().col(0)[1] >= 0 else -1.0
+    camera = target + np.array([0.0, side * (2.5 + along), 1.5])
     meshcat.SetCameraPose(camera, target)
     # Meshcat's horizontal grid and axes would cut through the inclined ground.
     meshcat.SetProperty("/Grid", "visible", False)
