@@ -4,7 +4,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= out/paper_tumble
 
-.PHONY: venv demo test bench clean model
+.PHONY: venv demo test bench clean model notebooks
 
 venv: $(STAMP)
 
@@ -21,6 +21,15 @@ test: $(STAMP)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/ruff format --check .
 	$(PY) -m pytest -q
+
+# Executed copies of every notebook, with their figures, as .ipynb and .html in
+# out/notebooks/ (what they write goes to out/notebooks/<name>/); `jupyter lab` to edit.
+notebooks: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[notebook]'
+	COBRA_DRAKE_OUT=$(CURDIR)/out/notebooks $(PY) -m jupyter nbconvert --to notebook \
+	  --execute --ExecutePreprocessor.timeout=1800 --output-dir out/notebooks notebooks/*.ipynb
+	$(PY) -m jupyter nbconvert --to html --output-dir out/notebooks out/notebooks/*.ipynb
+	@echo "Executed notebooks (.ipynb, .html) are in out/notebooks/"
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'

@@ -17,6 +17,8 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("COBRA_DRAKE_TEST", "1")
     monkeypatch.setenv("MPLBACKEND", "Agg")
     monkeypatch.setenv("COBRA_DRAKE_REPO", str(REPO_ROOT))
+    monkeypatch.setenv("COBRA_DRAKE_OUT", str(tmp_path / "out"))
+    before = sorted(p.name for p in (REPO_ROOT / "notebooks").iterdir())
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(
         nb, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
@@ -30,3 +32,5 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
         if o.get("output_type") == "error"
     ]
     assert not errors, errors
+    # Everything it wrote went to its OUT folder, nothing into the repository tree.
+    assert sorted(p.name for p in (REPO_ROOT / "notebooks").iterdir()) == before
