@@ -209,3 +209,34 @@ def test_topple_shows_each_probe(tmp_path):
     table = pd.read_csv(tmp_path / "thresholds.csv")
     assert len(probes) == int(table["n_simulations"].iloc[0]) - 1  # the run-up is no probe
     assert all(" N: " in line for line in probes)
+
+
+def test_meshcat_flag_serves_a_live_viewer_until_ctrl_c(tmp_path):
+    proc = subprocess.Popen(
+        [
+            *CLI,
+            "simulate",
+            PAPER,
+            "--out",
+            str(tmp_path),
+            "--meshcat",
+            "--set",
+            "duration=0.05",
+            "--set",
+            "output.figures=false",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    lines = []
+    for line in proc.stdout:
+        lines.append(line)
+        if "live viewer at" in line:
+            break
+    assert "http://localhost:" in lines[-1], lines
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert "Meshcat listening" in err  # asked for: announced
+    assert json.loads((tmp_path / "summary.json").read_text())["complete"] is True

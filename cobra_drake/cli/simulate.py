@@ -81,11 +81,11 @@ def _serve(meshcat) -> None:
     """Keeps the live viewer up until Ctrl-C (the recording is published to it)."""
     import time
 
-    print(
-        f"  live viewer at {meshcat.web_url()} (the recording plays there); Ctrl-C to quit",
-        flush=True,
-    )
-    try:
+    try:  # Ctrl-C is how one quits the viewer: not an interruption
+        print(
+            f"  live viewer at {meshcat.web_url()} (the recording plays there); Ctrl-C to quit",
+            flush=True,
+        )
         while True:
             time.sleep(0.5)
     except KeyboardInterrupt:
