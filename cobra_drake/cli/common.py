@@ -17,17 +17,22 @@ def stopped_code(summary_or_signal) -> int:
     return EXIT_TERMINATED if summary_or_signal == signal.SIGTERM else EXIT_INTERRUPTED
 
 
-def add_model_arguments(parser: argparse.ArgumentParser) -> None:
-    """--scenario and --set, for commands that use only a scenario's `model:` group."""
-    parser.add_argument("--scenario", type=Path, help="take the model group from this scenario")
+def add_overrides(parser: argparse.ArgumentParser, example: str) -> None:
+    """--set FIELD=VALUE (repeatable) into `args.overrides`."""
     parser.add_argument(
         "--set",
         dest="overrides",
         action="append",
         default=[],
         metavar="FIELD=VALUE",
-        help="override a field, e.g. --set model.body_mass=0.6",
+        help=f"override a scenario field, e.g. --set {example} (repeatable)",
     )
+
+
+def add_model_arguments(parser: argparse.ArgumentParser) -> None:
+    """--scenario and --set, for commands that use only a scenario's `model:` group."""
+    parser.add_argument("--scenario", type=Path, help="take the model group from this scenario")
+    add_overrides(parser, "model.body_mass=0.6")
 
 
 def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
@@ -48,15 +53,7 @@ def add_scenario_arguments(parser: argparse.ArgumentParser) -> None:
         help="also serve a live Meshcat viewer (its URL is printed) and "
         "wait for Ctrl-C after the run",
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="override a scenario field, e.g. --set environment.slope_deg=15 "
-        "or --set environment.gravity=moon (repeatable)",
-    )
+    add_overrides(parser, "environment.slope_deg=15 or --set environment.gravity=moon")
 
 
 class ProgressReport:

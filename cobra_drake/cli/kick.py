@@ -4,6 +4,7 @@ figure "force")."""
 from pathlib import Path
 
 from cobra_drake import constants as C
+from cobra_drake.cli.common import add_model_arguments
 
 
 def register(subparsers) -> None:
@@ -75,15 +76,7 @@ def register(subparsers) -> None:
         action="store_true",
         help="skip the forward-simulation check (the inverse-dynamics one stays)",
     )
-    p.add_argument("--scenario", type=Path, help="take the model group from this scenario")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="override a field, e.g. --set model.tail_mass=0.7",
-    )
+    add_model_arguments(p)
     p.set_defaults(run=run_kick)
 
 

@@ -6,6 +6,7 @@ import json
 import sys
 from pathlib import Path
 
+from cobra_drake.cli.common import add_overrides
 from cobra_drake.errors import ConfigError
 
 
@@ -30,14 +31,7 @@ def add_sweep_arguments(p: argparse.ArgumentParser, grid_required: bool) -> None
         "(initial.lateral_tilt_deg); for topple also duration (the pulse's), "
         "horizon, kick_time, shape, module; or any dotted field",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="FIELD=VALUE",
-        help="override a field of the base scenario (repeatable)",
-    )
+    add_overrides(p, "environment.slope_deg=15")
     p.add_argument(
         "--workers", type=int, default=None, help="local worker processes (default: one per core)"
     )
