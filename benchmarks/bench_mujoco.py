@@ -29,11 +29,10 @@ def _sweep(settings, reference, simulate):
 
 
 def run(quick: bool = False) -> dict:
-    try:
-        import mujoco
-        from mujoco_peer import simulate_mujoco
-    except ImportError:
-        return {"skipped": "mujoco not installed: pip install -e '.[bench]'"}
+    # MuJoCo is a declared dependency (the bench and test extras): missing, this fails.
+    import mujoco
+    from mujoco_peer import simulate_mujoco
+
     plan = QUICK if quick else FULL
     duration = plan["duration"]
 

@@ -181,3 +181,17 @@ def test_extreme_growth_rate_stays_finite():
     assert np.isfinite(result.table[["moment", "force"]].to_numpy()).all()
     theory = K.first_order_peak(result.loop, result.settings, 2000.0)
     assert result.summary["per_k"][0]["peak_moment"] == pytest.approx(theory, rel=0.03)
+
+
+def test_lever_arm_is_the_hexagons_geometry():
+    """The kick acts at the top of the loop standing on (L6, L7): the latched side
+    (L12 + L1) is on top, one apothem of the regular hexagon of side 2 x 19.1 cm above
+    the centre, plus the tail's 7 cm radius; the resting side's bottom is the apothem
+    plus the body's 5 cm. Worked out by hand, the CoM taken at the centre (it lies
+    within 1 mm of it)."""
+    loop = K.make_loop()
+    apothem = 2 * 0.191 * math.sqrt(3) / 2
+    assert loop.top == pytest.approx(apothem + 0.07, rel=5e-3)
+    assert loop.bottom == pytest.approx(apothem + 0.05, rel=1e-2)
+    result = K.kick_analysis(K.KickSettings(k=[5.0]))
+    assert result.summary["lever_arm"]["length_m"] == pytest.approx(apothem + 0.07, rel=5e-3)

@@ -41,7 +41,12 @@ def test_mass_and_inertias_are_the_papers():
     bodies, _ = cobra_parts(plant, instance)
     assert plant.CalcTotalMass(context) == pytest.approx(12 * 0.5, rel=1e-12)
     assert total_mass(ModelConfig()) == pytest.approx(6.0)
-    expected = [C.HEAD_INERTIA] + [C.BODY_INERTIA] * 10 + [C.TAIL_INERTIA]
+    # The paper's table ("Results and Discussion"), typed here: not constants.py, which
+    # wrote the SDF.
+    head = (9.2362e-4, 8.70128e-4, 5.79548e-4)
+    body = (8.51775e-4, 8.18543e-4, 5.89313e-4)
+    tail = (22.3399e-4, 21.8196e-4, 13.1895e-4)
+    expected = [head] + [body] * 10 + [tail]
     for body, inertia in zip(bodies, expected):
         I = body.default_rotational_inertia().CopyToFullMatrix3()
         np.testing.assert_allclose(np.diag(I), inertia, rtol=1e-9)

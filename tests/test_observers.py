@@ -285,7 +285,7 @@ def test_paper_scenario_meets_the_targets_and_controller_gains_do_not_matter(pap
         m = OM.contact_metrics(result.timeseries, n, paper_config.observer.contact_threshold)
         assert m["contact_samples"] > 500
         assert m["force_rel_rms"] < 0.10
-        assert m["cop_error_median"] < 0.02
+        assert m["cop_error_median"] < 1e-3  # m (0.10 to 0.12 mm measured; the target 2 cm)
         assert m["module_correct_single_side"] >= 0.90
         results.append(m)
     assert abs(results[0]["force_rel_rms"] - results[1]["force_rel_rms"]) < 0.05

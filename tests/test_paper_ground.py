@@ -165,6 +165,10 @@ def test_law_friction_follows_the_stribeck_curve_and_opposes_sliding():
         # Both ends of the curve: mu_s at rest, mu_c when fast.
         assert stribeck(0.0, 0.9, 0.5, 0.01) == 0.9
         assert stribeck(1.0, 0.9, 0.5, 0.01) == pytest.approx(0.5)
+        # Between them the paper's Gaussian exp(-(v / v_s)^2), worked out by hand at
+        # half and twice v_s (where an exp(-v / v_s) would give 0.703 and 0.554).
+        assert stribeck(0.005, 0.9, 0.5, 0.01) == pytest.approx(0.5 + 0.4 * 0.778801, rel=1e-6)
+        assert stribeck(0.02, 0.9, 0.5, 0.01) == pytest.approx(0.5 + 0.4 * 0.0183156, rel=1e-6)
         v = np.random.default_rng(1).normal(0, 0.5, (500, 3))
         f = ground_law(np.full(500, -1e-3), v, params)
         assert np.all(np.einsum("ij,ij->i", f[:, :2], v[:, :2]) <= 0)  # dissipative
@@ -238,8 +242,12 @@ def test_below_the_friction_angle_a_module_only_creeps():
     slope = 10.0
     t, p, v, f = run_block(slope, params, 1.0)
     creep = creep_speed_bound(slope, params)
-    assert creep < 3e-4
-    assert np.abs(v[t > 0.2, 0]).max() < 1.05 * creep  # m/s
+    # By hand: 1e-4 m/s x atanh(tan 10 deg / 0.8) = 1e-4 x atanh(0.220416) = 22.41 um/s.
+    assert creep == pytest.approx(1e-4 * math.atanh(math.tan(math.radians(10)) / 0.8), rel=1e-9)
+    assert creep == pytest.approx(2.2407e-5, rel=1e-4)
+    late = np.abs(v[t > 0.2, 0])
+    assert late.max() < 1.05 * creep  # m/s: no faster than the bound
+    assert late.min() > 0.9 * creep  # and it does creep at it: the regularized sgn
     assert np.abs(p[-1, 0] - p[0, 0]) < 1.05 * creep * t[-1]
 
 

@@ -351,3 +351,47 @@ def test_the_topple_scenario_can_be_watched(tmp_path):
         == 0
     )
     assert (tmp_path / "summary.json").exists()
+
+
+@pytest.mark.parametrize("lean, heading", [(3.0, 0.0), (-7.5, 20.0)])
+def test_initial_lean_and_heading_are_what_the_scenario_asks(paper_config, lean, heading):
+    """The start's lean (loop plane from upright) and heading (its line of travel in the
+    slope plane from the fall line), measured from the module positions of the initial
+    state, are initial.lateral_tilt_deg and initial.heading_deg."""
+    from cobra_drake.kinematics import loop_normal
+    from cobra_drake.run.runner import Run
+
+    paper_config.initial.lateral_tilt_deg = lean
+    paper_config.initial.heading_deg = heading
+    run = Run(paper_config)
+    plant, station = run.station.plant, run.station
+    context = plant.GetMyContextFromRoot(run.root)
+    p = np.array([plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies])
+    R = station.X_WG.rotation().matrix()  # ground axes: x downhill, z the normal
+    n_G = R.T @ loop_normal(p)
+    assert math.degrees(math.asin(n_G[2])) == pytest.approx(lean, abs=1e-9)
+    # The loop rolls along n x (ground normal): heading from the fall line.
+    travel = np.cross(n_G, [0.0, 0.0, 1.0])
+    assert math.degrees(math.atan2(travel[1], travel[0])) == pytest.approx(heading, abs=1e-6)
+
+
+def test_the_bare_clamp_saturates_at_vertex_impacts(paper_config):
+    """Under the bare clamp (the model before the gearmotor) the loaded joints hit the
+    10.6 N m clamp, and they do at the vertex impacts: every stretch of saturated
+    samples starts within 10 ms of a total normal force above 300 N (an impact; the
+    joints then stay at the clamp for up to about 60 ms while they recover)."""
+    paper_config.duration = 2.0
+    paper_config.observer.enabled = False
+    paper_config.model.actuator = type(paper_config.model.actuator)(
+        preset="clamp", rotor_inertia=0.0, drive="none", coulomb_friction=0.0
+    )
+    df = run_scenario(paper_config).timeseries
+    tau = np.abs(df[TAU].to_numpy())
+    at_clamp = (tau >= 10.6 - 1e-9).any(axis=1)
+    starts = np.flatnonzero(at_clamp & ~np.concatenate([[False], at_clamp[:-1]]))
+    assert len(starts) >= 3  # several impacts in 2 s
+    fn = df[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy().sum(axis=1)
+    t = df["t"].to_numpy()
+    impacts = t[fn > 300.0]
+    gap = np.abs(t[starts][:, None] - impacts[None, :]).min(axis=1)
+    assert gap.max() < 0.01
