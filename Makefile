@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	@touch $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/cobra-drake simulate scenarios/paper_tumble.yaml --out $(OUT)
+	$(VENV)/bin/cobra-drake simulate scenarios/paper_tumble.yaml --out $(OUT) --overwrite
 	@echo "Outputs of the paper's tumbling scenario are in $(OUT)/"
 
 test: $(STAMP)
