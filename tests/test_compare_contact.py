@@ -61,6 +61,12 @@ def test_compare_contact_writes_the_table_figures_and_runs(comparison_dir):
     ):
         assert table[column].notna().all(), column
     assert not table["diverged"].any()
+    # In 1 s no model has L10 on the ground yet (it first lands near 1.26 s): every
+    # model says so, while other modules carry impacts of hundreds of newtons.
+    assert (table["peak_fn_L10"] == 0).all()
+    for model in ("point", "hydroelastic", "paper"):
+        df = pd.read_csv(comparison_dir / model / "timeseries.csv")
+        assert df[[f"fn_L{i:02d}" for i in range(1, 13)]].max().max() > 200, model
     assert (comparison_dir / "figures" / "compare_J10_L10.png").stat().st_size > 10_000
     durations = pd.read_csv(comparison_dir / "contact_durations.csv", index_col="module")
     assert list(durations.columns) == ["point", "hydroelastic", "paper"]
