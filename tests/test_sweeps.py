@@ -258,3 +258,91 @@ def test_killed_sweep_resumes_with_every_case_exactly_once(tmp_path):
     table = pd.read_csv(out / "summaries.csv")
     assert sorted(table["slope"]) == [4, 6, 8, 10, 12]
     assert (table["status"] == "ok").all()
+
+
+def test_a_cluster_started_by_dask_commands_runs_a_sweep(tmp_path):
+    """A scheduler and two single-threaded workers started as separate processes by the
+    `dask scheduler` / `dask worker` commands, on loopback (as on several hosts, each
+    host running its workers): `cobra-drake sweep --scheduler` runs the cases on both."""
+    bin_dir = Path(sys.executable).parent
+    address_file = tmp_path / "scheduler.json"
+    common = {
+        "stdout": subprocess.DEVNULL,
+        "stderr": subprocess.DEVNULL,
+        "start_new_session": True,
+        "cwd": tmp_path,
+    }
+    procs = [
+        subprocess.Popen(
+            [
+                str(bin_dir / "dask"),
+                "scheduler",
+                "--host",
+                "127.0.0.1",
+                "--port",
+                "0",
+                "--no-dashboard",
+                "--scheduler-file",
+                str(address_file),
+            ],
+            **common,
+        )
+    ]
+    try:
+        deadline = time.time() + 60
+        while not address_file.exists() and time.time() < deadline:
+            time.sleep(0.2)
+        address = json.loads(address_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        for _ in range(2):
+            procs.append(
+                subprocess.Popen(
+                    [
+                        str(bin_dir / "dask"),
+                        "worker",
+                        address,
+                        "--host",
+                        "127.0.0.1",
+                        "--nthreads",
+                        "1",
+                        "--nworkers",
+                        "1",
+                        "--no-dashboard",
+                    ],
+                    **common,
+                )
+            )
+        from distributed import Client
+
+        with Client(address, timeout=60) as client:
+            client.wait_for_workers(2, timeout=60)
+        out = tmp_path / "sweep"
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "cobra_drake.cli.main",
+                "sweep",
+                str(REPO_ROOT / "scenarios" / "paper_tumble.yaml"),
+                "--grid",
+                "slope=6,8,10,12,14,16",
+                "--set",
+                "duration=0.3",
+                "--scheduler",
+                address,
+                "--out",
+                str(out),
+            ],
+            capture_output=True,
+            text=True,
+            timeout=600,
+        )
+        assert r.returncode == 0, r.stderr
+        records = [json.loads(line) for line in (out / "results.jsonl").read_text().splitlines()]
+        assert len(records) == 6 and all(rec["status"] == "ok" for rec in records)
+        assert len({rec["pid"] for rec in records}) == 2  # both worker processes ran cases
+    finally:
+        for proc in reversed(procs):
+            os.killpg(proc.pid, signal.SIGTERM)
+        for proc in procs:
+            proc.wait(timeout=30)
