@@ -2,6 +2,8 @@
 
 import argparse
 import signal
+import sys
+import time
 from pathlib import Path
 
 # Exit codes (README, "Commands").
@@ -62,9 +64,6 @@ class ProgressReport:
     time; nothing with `quiet`. Called with the simulated time (the Progress add-on)."""
 
     def __init__(self, duration: float, label: str, quiet: bool = False, every: float = 10.0):
-        import sys
-        import time
-
         self.duration, self.label, self.quiet, self.every = duration, label, quiet, every
         self._clock = time.perf_counter
         self._start = self._last = self._clock()
@@ -89,8 +88,6 @@ class ProgressReport:
             return
         now = self._clock()
         if now - self._last >= self.every:
-            import sys
-
             self._last = now
             wall = now - self._start
             rate = t / wall if wall > 0 else float("nan")

@@ -225,16 +225,6 @@ def run_scenario(
     return run.collect()
 
 
-def run_or_raise(config: ScenarioConfig, **kwargs) -> RunResult:
-    """`run_scenario`, raising SimulationDiverged (with `.result`) if the run diverged."""
-    result = run_scenario(config, **kwargs)
-    if result.error:
-        exc = SimulationDiverged(result.error, float(result.timeseries["t"].iloc[-1]))
-        exc.result = result
-        raise exc
-    return result
-
-
 def aim_camera(meshcat, station: Station, config: ScenarioConfig, root=None) -> None:
     """Looks at the middle of the expected path from the side the modules' dorsal
     stripes face (so the roll shows), from above the ground (the loop rolls along the
@@ -262,6 +252,5 @@ __all__ = [
     "RunResult",
     "logged_samples",
     "make_simulator",
-    "run_or_raise",
     "run_scenario",
 ]
