@@ -4,7 +4,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= out/paper_tumble
 
-.PHONY: venv demo test bench clean model notebooks
+.PHONY: venv demo test bench clean model notebooks mutate
 
 venv: $(STAMP)
 
@@ -34,6 +34,12 @@ notebooks: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'
 	$(PY) benchmarks/run_all.py
+
+# Mutation testing of the physics core against the fast physics tests (about an hour on
+# 2 cores): writes benchmarks/results/mutation.json with every surviving mutant.
+mutate: $(STAMP)
+	$(PY) -m pip install --quiet -e '.[mutate]'
+	$(PY) benchmarks/mutation.py
 
 # The packaged copy (package data, resolved as package://cobra_drake/...) and the user-facing copy.
 model: $(STAMP)

@@ -1,0 +1,280 @@
+"""Mutation testing of the physics core (`make mutate`): do the fast physics tests notice
+when the physics is changed?
+
+Two kinds of mutants:
+
+* code: mutmut 3 (configured in pyproject.toml, [tool.mutmut]) mutates the functions of
+  the physics-core modules and runs the tests that cover each one;
+* constants: mutmut does not mutate module-level code, so this script changes each
+  number of cobra_drake/constants.py in turn (floats x1.1, integers +1, booleans
+  negated), regenerates the SDF from it as `make model` would, and runs the same tests
+  without the one that compares the checked-in SDF with the generator (that test would
+  kill every mutant without saying whether the physics is checked).
+
+Writes benchmarks/results/mutation.json: per module the mutants, killed, survived, timed
+out and not covered, the kill rate, and every survivor with its diff, marked accepted
+(with the reason, from benchmarks/mutation_accepted.json) or not.
+
+    python benchmarks/mutation.py [--children N] [--skip-code] [--skip-constants]
+                                  [--constants NAME ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import tomllib
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parent
+RESULTS = HERE / "results"
+ACCEPTED = HERE / "mutation_accepted.json"
+SDF_TEST = "tests/test_model.py::test_checked_in_sdf_is_the_generators_default_output"
+COPIED = ("cobra_drake", "tests", "scenarios", "models", "notebooks", "benchmarks")
+
+
+def mutmut_config() -> dict:
+    return tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["mutmut"]
+
+
+def test_files() -> list[str]:
+    """The fast physics tests both kinds of mutants run against."""
+    return list(mutmut_config()["pytest_add_cli_args_test_selection"])
+
+
+# ------------------------------------------------------------------ constants
+
+
+def constant_mutants(source: str) -> list[dict]:
+    """Every numeric literal of a module-level assignment: name, position, old and new
+    text. Floats x1.1, integers +1, booleans negated."""
+    mutants = []
+    for node in ast.parse(source).body:
+        if not isinstance(node, ast.Assign | ast.AnnAssign) or node.value is None:
+            continue
+        targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+        name = ",".join(t.id for t in targets if isinstance(t, ast.Name))
+        literals = [
+            n
+            for n in ast.walk(node.value)
+            if isinstance(n, ast.Constant) and isinstance(n.value, int | float)
+        ]
+        for k, lit in enumerate(sorted(literals, key=lambda n: n.col_offset)):
+            value = lit.value
+            if isinstance(value, bool):
+                new = str(not value)
+            elif isinstance(value, int):
+                new = str(value + 1)
+            else:
+                new = repr(value * 1.1)
+            mutants.append(
+                {
+                    "name": f"{name}[{k}]" if len(literals) > 1 else name,
+                    "line": lit.lineno,
+                    "col": lit.col_offset,
+                    "end_col": lit.end_col_offset,
+                    "old": ast.get_source_segment(source, lit),
+                    "new": new,
+                }
+            )
+    return mutants
+
+
+def apply_mutant(source: str, mutant: dict) -> str:
+    lines = source.splitlines(keepends=True)
+    i = mutant["line"] - 1
+    line = lines[i]
+    assert line[mutant["col"] : mutant["end_col"]] == mutant["old"], mutant
+    lines[i] = line[: mutant["col"]] + mutant["new"] + line[mutant["end_col"] :]
+    return "".join(lines)
+
+
+def copy_repo(dest: Path) -> None:
+    """What the tests need of the repository, copied to `dest`."""
+    for name in COPIED:
+        shutil.copytree(
+            REPO / name, dest / name, ignore=shutil.ignore_patterns("__pycache__", "results")
+        )
+    shutil.copy(REPO / "pyproject.toml", dest / "pyproject.toml")
+
+
+def _run(cmd: list[str], cwd: Path, timeout: float) -> int:
+    # cwd first on sys.path (python -m), so the copy is imported, not the editable install
+    env = {**os.environ, "PYTHONPATH": str(cwd), "PYTHONDONTWRITEBYTECODE": "1"}
+    try:
+        done = subprocess.run(cmd, cwd=cwd, env=env, capture_output=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return -1
+    return done.returncode
+
+
+def run_constant_mutant(
+    workdir: Path, original: str, mutant: dict, timeout: float, tests: list[str] | None = None
+) -> dict:
+    """Applies one constant mutant in `workdir` (a copy of the repository), regenerates
+    both SDF copies, runs `tests` (default: the physics tests); restores the original."""
+    constants = workdir / "cobra_drake" / "constants.py"
+    constants.write_text(apply_mutant(original, mutant))
+    start = time.perf_counter()
+    py = sys.executable
+    status = "killed"
+    for sdf in ("cobra_drake/models/sdf/cobra.sdf", "models/sdf/cobra.sdf"):
+        if _run([py, "-m", "cobra_drake.cli.main", "model", "--out", sdf], workdir, 120) != 0:
+            status = "killed (the model no longer builds)"
+    if status == "killed":
+        code = _run(
+            [py, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--deselect", SDF_TEST]
+            + (tests or test_files()),
+            workdir,
+            timeout,
+        )
+        status = {0: "survived", 1: "killed", -1: "timeout"}.get(code, f"error (exit {code})")
+    constants.write_text(original)
+    for sdf in ("cobra_drake/models/sdf/cobra.sdf", "models/sdf/cobra.sdf"):
+        shutil.copy(REPO / sdf, workdir / sdf)
+    return {**mutant, "status": status, "seconds": round(time.perf_counter() - start, 1)}
+
+
+def mutate_constants(children: int, only: list[str] | None = None, timeout=1800.0) -> list:
+    original = (REPO / "cobra_drake" / "constants.py").read_text()
+    mutants = constant_mutants(original)
+    if only:
+        mutants = [m for m in mutants if m["name"].split("[")[0] in only]
+    with tempfile.TemporaryDirectory(prefix="cobra-mutate-") as tmp:
+        workdirs = []
+        for k in range(max(1, min(children, len(mutants)))):
+            workdirs.append(Path(tmp) / f"w{k}")
+            copy_repo(workdirs[-1])
+        free = list(workdirs)
+
+        def one(mutant):
+            workdir = free.pop()
+            try:
+                result = run_constant_mutant(workdir, original, mutant, timeout)
+            finally:
+                free.append(workdir)
+            print(f"[mutate] constants {result['name']}: {result['status']}", flush=True)
+            return result
+
+        with ThreadPoolExecutor(len(workdirs)) as pool:
+            return list(pool.map(one, mutants))
+
+
+# ------------------------------------------------------------------ code (mutmut)
+
+
+def mutate_code(children: int) -> int:
+    cmd = [str(Path(sys.executable).with_name("mutmut")), "run", "--max-children", str(children)]
+    with open(REPO / "out" / "mutmut.log", "w") as log:
+        return subprocess.run(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT).returncode
+
+
+def code_results() -> list[dict]:
+    """Every code mutant's status from mutmut's own records (out/mutants/**/*.meta)."""
+    from mutmut.stats import status_by_exit_code
+
+    mutants_dir = REPO / mutmut_config()["mutants_dir"]
+    rows = []
+    for meta in sorted(mutants_dir.glob("cobra_drake/**/*.py.meta")):
+        module = str(meta.relative_to(mutants_dir)).removesuffix(".meta")
+        for key, code in json.loads(meta.read_text())["exit_code_by_key"].items():
+            rows.append({"module": module, "name": key, "status": status_by_exit_code[code]})
+    return rows
+
+
+def mutant_diff(name: str) -> str:
+    mutmut = str(Path(sys.executable).with_name("mutmut"))
+    done = subprocess.run([mutmut, "show", name], cwd=REPO, capture_output=True, text=True)
+    lines = [
+        ln for ln in done.stdout.splitlines() if ln.startswith(("-", "+")) and ln[1:2] != ln[0]
+    ]
+    return "\n".join(lines[:6])
+
+
+# ------------------------------------------------------------------ report
+
+
+def summarize(rows: list[dict], accepted: dict) -> dict:
+    modules = {}
+    for row in rows:
+        m = modules.setdefault(row["module"], {"mutants": 0})
+        m["mutants"] += 1
+        m[row["status"]] = m.get(row["status"], 0) + 1
+        if row["status"] == "survived" and row["name"] in accepted:
+            m["accepted_equivalent"] = m.get("accepted_equivalent", 0) + 1
+    for m in modules.values():
+        checked = m["mutants"] - m.get("no tests", 0) - m.get("not checked", 0)
+        real = m.get("survived", 0) - m.get("accepted_equivalent", 0)
+        m["kill_rate"] = round((checked - real) / checked, 4) if checked else None
+    return modules
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--children", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--skip-code", action="store_true")
+    parser.add_argument("--skip-constants", action="store_true")
+    parser.add_argument("--constants", nargs="*", help="only these constants (by name)")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(HERE))
+    from run_all import machine
+
+    start = time.perf_counter()
+    accepted = json.loads(ACCEPTED.read_text()) if ACCEPTED.exists() else {}
+    rows = []
+    if not args.skip_code:
+        mutate_code(args.children)
+        rows += code_results()
+    if not args.skip_constants:
+        for r in mutate_constants(args.children, args.constants):
+            rows.append({"module": "cobra_drake/constants.py", **r})
+    survivors = [
+        {
+            "module": r["module"],
+            "name": r["name"],
+            "diff": mutant_diff(r["name"]) if "old" not in r else f"-{r['old']}\n+{r['new']}",
+            "accepted": accepted.get(r["name"]),
+        }
+        for r in rows
+        if r["status"] == "survived"
+    ]
+    modules = summarize(rows, accepted)
+    total = {
+        k: sum(m.get(k, 0) for m in modules.values())
+        for k in ("mutants", "killed", "survived", "timeout", "no tests", "accepted_equivalent")
+    }
+    checked = total["mutants"] - total["no tests"]
+    total["kill_rate"] = (
+        round((checked - total["survived"] + total["accepted_equivalent"]) / checked, 4)
+        if checked
+        else None
+    )
+    report = {
+        "benchmark": "mutation",
+        "machine": machine(),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "load_average_at_end": os.getloadavg(),
+        "elapsed_s": round(time.perf_counter() - start, 1),
+        "children": args.children,
+        "tests": test_files(),
+        "total": total,
+        "modules": modules,
+        "survivors": survivors,
+    }
+    RESULTS.mkdir(exist_ok=True)
+    (RESULTS / "mutation.json").write_text(json.dumps(report, indent=2) + "\n")
+    print(json.dumps({"total": total}, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

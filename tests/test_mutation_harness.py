@@ -1,0 +1,61 @@
+"""The mutation harness of `make mutate` (benchmarks/mutation.py) finds every number of
+constants.py, edits exactly one, and tells a killed mutant from a surviving one."""
+
+import ast
+import importlib.util
+import math
+
+import pytest
+from conftest import REPO_ROOT
+
+spec = importlib.util.spec_from_file_location("mutation", REPO_ROOT / "benchmarks/mutation.py")
+mutation = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(mutation)
+
+CONSTANTS = (REPO_ROOT / "cobra_drake/constants.py").read_text()
+
+
+def test_every_module_level_number_of_constants_py_gets_one_mutant():
+    mutants = mutation.constant_mutants(CONSTANTS)
+    names = {m["name"] for m in mutants}
+    # the paper's inertia table: three numbers per module, each its own mutant
+    assert {f"BODY_INERTIA[{k}]" for k in range(3)} <= names
+    assert "FIRST_JOINT_IS_YAW" in names and "MODULE_MASS" in names
+    for m in mutants:
+        mutated = mutation.apply_mutant(CONSTANTS, m)
+        changed = [
+            (a, b)
+            for a, b in zip(CONSTANTS.splitlines(), mutated.splitlines(), strict=True)
+            if a != b
+        ]
+        assert len(changed) == 1, m  # one line, and within it the one literal
+        old = ast.literal_eval(m["old"])
+        new = ast.literal_eval(m["new"])
+        if isinstance(old, bool):
+            assert new is (not old)
+        elif isinstance(old, int):
+            assert new == old + 1
+        else:
+            assert new == pytest.approx(1.1 * old) and not math.isclose(new, old)
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mutate")
+    mutation.copy_repo(path)
+    return path
+
+
+def test_a_changed_inertia_is_killed_and_an_unchanged_file_survives(workdir):
+    """The issue's planted bug (body module Izz +10 %, SDF regenerated) is caught by the
+    model tests against the paper's table; a mutant that changes nothing survives them."""
+    izz = next(m for m in mutation.constant_mutants(CONSTANTS) if m["name"] == "BODY_INERTIA[2]")
+    tests = ["tests/test_model.py"]
+    killed = mutation.run_constant_mutant(workdir, CONSTANTS, izz, 600, tests)
+    assert killed["status"] == "killed"
+    same = {**izz, "new": izz["old"]}
+    assert mutation.run_constant_mutant(workdir, CONSTANTS, same, 600, tests)["status"] == (
+        "survived"
+    )
+    # the copy is restored after each mutant
+    assert (workdir / "cobra_drake/constants.py").read_text() == CONSTANTS
