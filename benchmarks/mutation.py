@@ -222,6 +222,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--children", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--skip-code", action="store_true")
+    parser.add_argument(
+        "--code-report-only",
+        action="store_true",
+        help="report mutmut's recorded results (out/mutants) without running it",
+    )
     parser.add_argument("--skip-constants", action="store_true")
     parser.add_argument("--constants", nargs="*", help="only these constants (by name)")
     args = parser.parse_args(argv)
@@ -232,7 +237,8 @@ def main(argv=None) -> int:
     accepted = json.loads(ACCEPTED.read_text()) if ACCEPTED.exists() else {}
     rows = []
     if not args.skip_code:
-        mutate_code(args.children)
+        if not args.code_report_only:
+            mutate_code(args.children)
         rows += code_results()
     if not args.skip_constants:
         for r in mutate_constants(args.children, args.constants):
