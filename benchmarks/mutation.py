@@ -129,7 +129,7 @@ def run_constant_mutant(
     status = "killed"
     for sdf in ("cobra_drake/models/sdf/cobra.sdf", "models/sdf/cobra.sdf"):
         if _run([py, "-m", "cobra_drake.cli.main", "model", "--out", sdf], workdir, 120) != 0:
-            status = "killed (the model no longer builds)"
+            status = "killed"  # the generator refuses the model
     if status == "killed":
         code = _run(
             [py, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", "--deselect", SDF_TEST]
