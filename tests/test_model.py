@@ -55,6 +55,34 @@ def test_mass_and_inertias_are_the_papers():
         np.testing.assert_allclose(body.default_com(), 0, atol=1e-15)
 
 
+def test_module_lengths_and_diameters_are_the_papers():
+    """The parsed SDF's shells (Drake's collision cylinders) and joint spacing against the
+    paper's text ("Results and Discussion"), typed here: modules 19.1 cm long, the head
+    17.5 cm, the tail 26.4 cm; 10 cm in diameter, the tail 14 cm. Each joint sits at the
+    interface of its two modules, so consecutive joints are one module length apart."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    robot = make_plant(builder=DiagramBuilder())
+    plant, inspector = robot.plant, robot.scene_graph.model_inspector()
+    bodies, joints = cobra_parts(plant, robot.instance)
+    lengths = [0.175] + [0.191] * 10 + [0.264]
+    diameters = [0.10] * 11 + [0.14]
+    for body, length, diameter in zip(bodies, lengths, diameters, strict=True):
+        shape = inspector.GetShape(plant.GetCollisionGeometriesForBody(body)[0])
+        assert shape.length() == pytest.approx(length, abs=1e-12), body.name()
+        assert 2 * shape.radius() == pytest.approx(diameter, abs=1e-12), body.name()
+    # joint J_i-1 and J_i on module L_i: their frames are one module length apart
+    for i in range(1, 11):
+        inboard = joints[i - 1].frame_on_child().GetFixedPoseInBodyFrame().translation()
+        outboard = joints[i].frame_on_parent().GetFixedPoseInBodyFrame().translation()
+        assert np.linalg.norm(outboard - inboard) == pytest.approx(0.191, abs=1e-12)
+    # the head and the tail: their joint is at the end of the module facing the body
+    head_end = joints[0].frame_on_parent().GetFixedPoseInBodyFrame().translation()
+    tail_end = joints[-1].frame_on_child().GetFixedPoseInBodyFrame().translation()
+    assert np.linalg.norm(head_end) == pytest.approx(0.175 / 2, abs=1e-12)
+    assert np.linalg.norm(tail_end) == pytest.approx(0.264 / 2, abs=1e-12)
+
+
 def test_joints_alternate_yaw_and_pitch_with_limits():
     robot = make_plant()
     plant, instance = robot.plant, robot.instance
