@@ -83,6 +83,32 @@ def test_module_lengths_and_diameters_are_the_papers():
     assert np.linalg.norm(tail_end) == pytest.approx(0.264 / 2, abs=1e-12)
 
 
+@pytest.mark.parametrize("posture", ["straight", "bent"])
+def test_closure_error_is_the_plug_to_socket_distance_and_angle(posture):
+    """closure_error against the same gap computed in the world frame: the distance
+    between the plug and socket origins and the angle of R_WS^T R_WP."""
+    from cobra_drake.robot.plant import latch_frames
+
+    robot = make_plant()
+    plant, instance = robot.plant, robot.instance
+    context = plant.CreateDefaultContext()
+    _, joints = cobra_parts(plant, instance)
+    q = np.zeros(11) if posture == "straight" else np.array(hexagon_posture(ModelConfig()).q)
+    if posture == "bent":
+        q[[3, 10]] += [0.2, -0.1]  # open the loop: a pitch and a yaw joint off
+    for joint, angle in zip(joints, q):
+        joint.set_angle(context, float(angle))
+    socket, plug = latch_frames(plant, instance)
+    X_WS, X_WP = socket.CalcPoseInWorld(context), plug.CalcPoseInWorld(context)
+    distance = np.linalg.norm(X_WP.translation() - X_WS.translation())
+    R = X_WS.rotation().inverse().multiply(X_WP.rotation()).matrix()
+    angle = math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    position_error, angle_error = closure_error(plant, context, instance)
+    assert position_error == pytest.approx(distance, rel=1e-12)
+    assert angle_error == pytest.approx(angle, rel=1e-9, abs=1e-12)
+    assert distance > 0.05  # the loop really is open
+
+
 def test_joints_alternate_yaw_and_pitch_with_limits():
     robot = make_plant()
     plant, instance = robot.plant, robot.instance
