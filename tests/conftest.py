@@ -15,6 +15,19 @@ SCENARIOS = REPO_ROOT / "scenarios"
 os.environ.setdefault("COBRA_DRAKE_TEST", "1")
 
 
+@pytest.fixture(autouse=True, scope="session")
+def fresh_caches():
+    """Each session starts with the package's caches empty: mutmut forks its test runs
+    from a process that already ran the suite, and a cached result would hide a mutant."""
+    import sys
+
+    for name, module in list(sys.modules.items()):
+        if name.startswith("cobra_drake"):
+            for value in list(vars(module).values()):
+                if callable(getattr(value, "cache_clear", None)):
+                    value.cache_clear()
+
+
 @pytest.fixture
 def paper_config() -> ScenarioConfig:
     """The paper scenario without recording or figures (tests shorten `duration`)."""
