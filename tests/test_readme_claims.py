@@ -1,0 +1,207 @@
+"""README numbers that were asserted nowhere (docs/claims-audit.md), each against a basis
+the code under test does not provide: the paper's module table and the hexagon's
+geometry worked out here by hand, Euler's equations written out here, the textbook
+rolling-body law and the rimless-wheel balance typed here. Tolerances are the precision
+the README states (its last digit) unless a docstring says why not."""
+
+import math
+
+import numpy as np
+import pytest
+
+# The paper's module table ("Results and Discussion"), typed here: length (m), mass (kg),
+# principal moments (kg m^2) with x dorsal (the loop normal), y lateral, z the long axis.
+HEAD = (0.175, 0.5, (9.2362e-4, 8.70128e-4, 5.79548e-4))
+BODY = (0.191, 0.5, (8.51775e-4, 8.18543e-4, 5.89313e-4))
+TAIL = (0.264, 0.5, (22.3399e-4, 21.8196e-4, 13.1895e-4))
+BODY_RADIUS, TAIL_RADIUS = 0.05, 0.07  # m, half the paper's 10 and 14 cm diameters
+INSERTION = 0.057  # m: tail + head - insertion = two body modules (README, the latch)
+G_EARTH, G_MOON = 9.81, 1.62
+
+
+def _hexagon_by_hand():
+    """The 12 module centres, long axes and tables in the loop plane (2-D, resting side
+    (L6, L7) at the bottom, horizontal), from a regular hexagon of side 2 x 19.1 cm with
+    the yaw joints at its corners: side k (1..6) is (L2k, L2k+1), the sixth (L12 + L1),
+    run from corner J(2k-1) to J(2k+1). Returns centres (12, 2), axes (12, 2), tables."""
+    s = 2 * BODY[0]
+    apothem = s * math.sqrt(3) / 2
+    centres, axes, tables = [None] * 12, [None] * 12, [None] * 12
+    for k in range(1, 7):
+        normal_angle = math.radians(-90.0 + (k - 3) * 60.0)
+        n = np.array([math.cos(normal_angle), math.sin(normal_angle)])
+        t = np.array([-n[1], n[0]])  # along the side, counter-clockwise
+        start = apothem * n - s / 2 * t
+        if k < 6:
+            at = {2 * k - 1: BODY[0] / 2, 2 * k: 1.5 * BODY[0]}  # 0-based module: distance
+            for i, d in at.items():
+                centres[i], axes[i], tables[i] = start + d * t, t, BODY
+        else:  # from J11: the tail (L12), then the head (L1) inserted INSERTION into it
+            centres[11], axes[11], tables[11] = start + TAIL[0] / 2 * t, t, TAIL
+            centres[0], axes[0], tables[0] = start + (s - HEAD[0] / 2) * t, t, HEAD
+    return np.array(centres), np.array(axes), tables
+
+
+def _locked_inertia_by_hand():
+    """Mass, CoM (2-D) and the 3x3 inertia about the CoM (axes: in-plane u, v, normal
+    w), by the parallel-axis theorem from the paper's table."""
+    centres, axes, tables = _hexagon_by_hand()
+    mass = sum(m for _, m, _ in tables)
+    com = sum(m * c for c, (_, m, _) in zip(centres, tables)) / mass
+    inertia = np.zeros((3, 3))
+    for c, a, (_, m, (ixx, iyy, izz)) in zip(centres, axes, tables):
+        t = np.array([a[0], a[1], 0.0])
+        w = np.array([0.0, 0.0, 1.0])
+        p = np.cross(w, t)  # in-plane, across the module: its lateral y axis
+        inertia += ixx * np.outer(w, w) + iyy * np.outer(p, p) + izz * np.outer(t, t)
+        r = np.array([*(c - com), 0.0])
+        inertia += m * (r @ r * np.eye(3) - np.outer(r, r))
+    return mass, com, inertia
+
+
+def test_locked_inertia_of_the_hexagon_is_the_papers_table_by_hand():
+    """README (the kick): the rigid loop is 6 kg, its locked inertia about the CoM 0.721
+    kg m^2 about its normal and 0.357 and 0.372 in its plane. Basis: the paper's table
+    and the hexagon's geometry, parallel-axis theorem, here; against Drake's composite
+    inertia of the plant (analysis.kick.make_loop). Tolerance: the README's last digit."""
+    from cobra_drake.analysis import kick
+
+    mass, _, inertia = _locked_inertia_by_hand()
+    hand = np.linalg.eigvalsh(inertia)
+    assert mass == 6.0
+    assert hand == pytest.approx([0.357, 0.372, 0.721], abs=5e-4)  # the README's numbers
+
+    loop = kick.make_loop()
+    assert loop.mass == pytest.approx(mass, rel=1e-12)
+    assert np.linalg.eigvalsh(loop.inertia_H) == pytest.approx(hand, rel=2e-4)
+    # and the largest is about the loop normal
+    assert loop.normal_H @ loop.inertia_H @ loop.normal_H == pytest.approx(hand[2], rel=2e-4)
+
+
+def test_lateral_stability_numbers_by_hand():
+    """README (Lateral stability): A = 0.364, C = 0.721 kg m^2, m = 6 kg, a = 0.415 m;
+    Omega_c = 2.65 rad/s on Earth, 1.08 on the Moon; on the Moon sqrt(g / a) = 2.0 rad/s.
+    Basis: the inertia by hand (above), the rounded hexagon's perimeter 6 s + 2 pi r
+    (2.61 m, against 2.29 m for the bare hexagon), and the rolling-body law typed here
+    (a hoop gives g / 4a: Omega_c^2 = A m g a / (C (C + m a^2))). Against the code's
+    rolling_body and critical_spin; tolerance the README's last digit."""
+    from cobra_drake.analysis.stability import critical_spin, rolling_body
+
+    mass, _, inertia = _locked_inertia_by_hand()
+    axial = inertia[2, 2]
+    transverse = (inertia[0, 0] + inertia[1, 1]) / 2
+    perimeter = 6 * 2 * BODY[0] + 2 * math.pi * BODY_RADIUS
+    assert perimeter == pytest.approx(2.61, abs=5e-3)
+    assert 6 * 2 * BODY[0] == pytest.approx(2.29, abs=5e-3)
+    a = perimeter / (2 * math.pi)
+
+    def omega_c(g):
+        return math.sqrt(transverse * mass * g * a / (axial * (axial + mass * a * a)))
+
+    assert (transverse, axial, a) == pytest.approx((0.364, 0.721, 0.415), abs=5e-4)
+    assert omega_c(G_EARTH) == pytest.approx(2.65, abs=5e-3)
+    assert omega_c(G_MOON) == pytest.approx(1.08, abs=5e-3)
+    assert math.sqrt(G_MOON / a) == pytest.approx(2.0, abs=0.05)
+
+    body = rolling_body()
+    assert body.axial == pytest.approx(axial, rel=2e-4)
+    assert body.transverse == pytest.approx(transverse, rel=2e-4)
+    assert body.rolling_radius == pytest.approx(a, rel=1e-9)
+    assert critical_spin(body, G_EARTH) == pytest.approx(omega_c(G_EARTH), rel=1e-3)
+    assert critical_spin(body, G_MOON) == pytest.approx(omega_c(G_MOON), rel=1e-3)
+
+
+def _euler_peak_moment(inertia_body, spin, tilt, k, t0=1.0):
+    """max |dH/dt| (N m) for the README's prescribed motion, from Euler's equations
+    written out here: R(t) = Rx(theta) Ry(spin t) (loop normal along world y, the tilt
+    about the rolling direction x), theta = tilt / (1 + exp(-k (t - t0))),
+    w = theta' x + spin Rx(theta) y, M = I_W w' + w x I_W w with I_W = R I_B R^T."""
+    t = np.linspace(0.0, 2 * t0, 400001)
+    s = 1.0 / (1.0 + np.exp(-k * (t - t0)))
+    th, thd, thdd = tilt * s, tilt * k * s * (1 - s), tilt * k * k * s * (1 - s) * (1 - 2 * s)
+    c, sn = np.cos(th), np.sin(th)
+    n = np.stack([np.zeros_like(t), c, sn], axis=1)  # Rx(theta) y
+    ex = np.array([1.0, 0.0, 0.0])
+    w = thd[:, None] * ex + spin * n
+    wd = thdd[:, None] * ex + spin * thd[:, None] * np.cross(ex, n)
+    phi = spin * t
+    Rx = np.zeros((t.size, 3, 3))
+    Rx[:, 0, 0] = 1
+    Rx[:, 1, 1], Rx[:, 1, 2], Rx[:, 2, 1], Rx[:, 2, 2] = c, -sn, sn, c
+    Ry = np.zeros((t.size, 3, 3))
+    Ry[:, 1, 1] = 1
+    Ry[:, 0, 0], Ry[:, 0, 2], Ry[:, 2, 0], Ry[:, 2, 2] = (
+        np.cos(phi),
+        np.sin(phi),
+        -np.sin(phi),
+        np.cos(phi),
+    )
+    R = Rx @ Ry
+    I_W = R @ inertia_body @ np.transpose(R, (0, 2, 1))
+    M = np.einsum("nij,nj->ni", I_W, wd) + np.cross(w, np.einsum("nij,nj->ni", I_W, w))
+    return float(np.linalg.norm(M, axis=1).max())
+
+
+def test_kick_peak_moments_and_forces_are_eulers_equations():
+    """README (the kick): at 10 rad/s and 1 deg, peak moment 0.0321, 0.0642, 0.160, 0.320,
+    0.641 N m and peak force 0.080, 0.160, 0.399, 0.798, 1.595 N for k = 1, 2, 5, 10, 20,
+    about the CoM with the lever 0.402 m (apothem + the tail's radius). Basis: Euler's
+    equations written out here with the inertia by hand (the loop standing on its
+    resting side: the normal along y, the resting side's normal along -z), the lever
+    from the hexagon by hand. Moments: the README's last digit. Forces: 0.5 %, because
+    the code's "up" (CoM to the resting side's middle) is 0.6 deg off the resting side's
+    normal, which lifts the top by 0.8 mm (0.4016 against 0.4008 m, 0.2 %)."""
+    from cobra_drake.analysis import kick
+
+    _, com, inertia_plane = _locked_inertia_by_hand()
+    # plane axes (u across, v up, w normal; the chain runs counter-clockwise about w)
+    # -> kick frame (x travel, y the loop normal, z up): a rotation, u -> -x
+    P = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    inertia_body = P @ inertia_plane @ P.T
+    s = 2 * BODY[0]
+    apothem = s * math.sqrt(3) / 2
+    lever = apothem - com[1] + TAIL_RADIUS  # the tail's top shell line above the CoM
+    assert lever == pytest.approx(0.402, abs=1.5e-3)
+
+    readme_moment = {1.0: 0.0321, 2.0: 0.0642, 5.0: 0.160, 10.0: 0.320, 20.0: 0.641}
+    readme_force = {1.0: 0.080, 2.0: 0.160, 5.0: 0.399, 10.0: 0.798, 20.0: 1.595}
+    result = kick.kick_analysis(kick.KickSettings())
+    rows = {r["k"]: r for r in result.summary["per_k"]}
+    assert sorted(rows) == sorted(readme_moment)
+    for k, stated in readme_moment.items():
+        euler = _euler_peak_moment(inertia_body, 10.0, math.radians(1.0), k)
+        digit = 5e-5 if stated < 0.1 else 5e-4
+        assert euler == pytest.approx(stated, abs=digit), k
+        assert rows[k]["peak_moment"] == pytest.approx(euler, rel=1e-3), k
+        assert euler / lever == pytest.approx(readme_force[k], rel=5e-3), k
+        assert rows[k]["peak_force"] == pytest.approx(euler / lever, rel=5e-3), k
+
+
+def test_rimless_wheel_estimate_and_the_steady_tumble(paper_config):
+    """README (Defaults and why): a rimless-wheel estimate for a hexagon with its mass
+    on the perimeter (post-impact ratio of angular velocity 0.73, energy balance per
+    60 deg step) gives 3.2 rad/s; the loop settles to about 3.0 rad/s on 10 deg. Basis:
+    the rimless wheel worked out here (impact about the next corner conserves the
+    angular momentum about it: ratio (I + m l^2 cos 60) / (I + m l^2), I = m (a^2 + s^2
+    / 12) for mass spread on the sides, l = s the corner's distance from the centre;
+    steady when the fall's 2 m g l sin 30 sin(slope) replaces the impact's loss). The
+    simulated mean spin of a rimless wheel lies between its post- and pre-impact
+    speeds: asserted on 3 s of the paper scenario (after 1 s)."""
+    from cobra_drake.run.runner import run_scenario
+
+    m, s = 6.0, 2 * BODY[0]
+    apothem = s * math.sqrt(3) / 2
+    inertia = m * (apothem**2 + s**2 / 12)
+    pivot = inertia + m * s**2
+    ratio = (inertia + m * s**2 * math.cos(math.radians(60))) / pivot
+    gain = 2 * m * G_EARTH * s * math.sin(math.radians(30)) * math.sin(math.radians(10))
+    before = math.sqrt(2 * gain / (pivot * (1 - ratio**2)))
+    assert ratio == pytest.approx(0.73, abs=5e-3)
+    assert before == pytest.approx(3.2, abs=0.05)
+
+    paper_config.duration = 3.0
+    paper_config.observer.enabled = False
+    paper_config.output.log_period = 5e-3
+    df = run_scenario(paper_config).timeseries
+    steady = df[df.t > 1.0]["spin"].mean()
+    assert ratio * before < steady < before
