@@ -170,4 +170,32 @@ def run(quick: bool = False) -> dict:
         for v in out[model].values():
             if isinstance(v.get("threshold_N"), float) and not math.isfinite(v["threshold_N"]):
                 v["threshold_N"] = None
+    if not quick:
+        check(out)
     return out
+
+
+def check(out: dict) -> None:
+    """What the README concludes from this study (Actuators), asserted in full mode:
+    every run completes; the gearmotor keeps the joints' deflection at impacts below the
+    clamp's and its torque within stall + gear friction; on 16 deg from a 2 deg lean the
+    gearmotor stays upright and on the fall line (within 1 deg over the last 5 s) while
+    the clamp topples; every rotor x friction combination of the sensitivity table stays
+    upright; the manoeuvre latches and starts rolling under both drives and the clamp."""
+    from cobra_drake import constants as C
+
+    g, c = out["gearmotor"], out["clamp"]
+    for model in (g, c):
+        for name, run in model.items():
+            if "distance_m" in run:
+                assert run["error"] is None, (name, run["error"])
+    for slope in ("slope_10", "slope_24"):
+        assert g[slope]["max_joint_deflection_deg"] < c[slope]["max_joint_deflection_deg"]
+        assert g[slope]["peak_torque_Nm"] <= C.ACTUATOR_EFFORT_LIMIT + C.ACTUATOR_COULOMB_FRICTION
+    lean = "slope_16_lean_2_30s"
+    assert not g[lean]["toppled"] and abs(g[lean]["heading_last_5s_deg"]) < 1.0, g[lean]
+    assert c[lean]["toppled"], c[lean]
+    upright = {k: not v["toppled"] for k, v in out["sensitivity_16deg_30s"].items()}
+    assert all(upright.values()), upright
+    for name, m in out["maneuver"].items():
+        assert m["latching_s"] is not None and m["tumbling_s"] is not None, (name, m)

@@ -68,4 +68,19 @@ def run(quick: bool = False) -> dict:
                 }
             ),
         }
+    if not quick:
+        check(results)
     return results
+
+
+def check(results: dict) -> None:
+    """The benchmark's target (README, Benchmarks): SAP at 1 ms, the default, is the
+    fastest point-contact setting with every output within 2 % of the 0.1 ms reference."""
+    point = results["models"]["point"]
+    best = point["fastest_within_tolerance"]
+    assert best is not None, "no point-contact setting within 2 %"
+    assert (best["scheme"], best["setting"]) == ("discrete", 1e-3), best
+    default = next(
+        r for r in point["settings"] if (r["scheme"], r["setting"]) == ("discrete", 1e-3)
+    )
+    assert max(default["relative_error"].values()) <= results["tolerance"], default

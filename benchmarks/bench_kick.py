@@ -38,7 +38,7 @@ def run(quick: bool = False) -> dict:
             "tracking_error_fraction": sim["max_tracking_error_fraction_of_tilt"],
             "passed": sim["passed"],
         }
-    return {
+    out = {
         "settings": {
             "spin_rad_s": settings.spin,
             "tilt_deg": settings.tilt_deg,
@@ -58,6 +58,16 @@ def run(quick: bool = False) -> dict:
         },
         "simulation": sims,
     }
+    check(out)
+    return out
+
+
+def check(out: dict) -> None:
+    """Physics the benchmark must reproduce in any mode (README, the kick): Drake's
+    inverse dynamics needs the same moment (to 1e-9 of the peak), and the welded loop
+    given the moment tilts by the prescribed amount (the simulation check passes)."""
+    assert out["inverse_dynamics"]["worst_error_rel_peak"] < 1e-9, out["inverse_dynamics"]
+    assert all(s["passed"] for s in out["simulation"].values()), out["simulation"]
 
 
 if __name__ == "__main__":

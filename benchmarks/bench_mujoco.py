@@ -62,4 +62,20 @@ def run(quick: bool = False) -> dict:
     }
     if d_best and m_best:
         result["drake_over_mujoco_wall_time"] = d_best["wall_time"] / m_best["wall_time"]
+    if not quick:
+        check(result)
     return result
+
+
+PEER_AGREEMENT = 0.05  # relative: the two converged answers (README: 3.2, 3.3, 4.4 %)
+
+
+def check(result: dict) -> None:
+    """Targets in full mode: each simulator has a step within 2 % of its own finest
+    (the criterion of the comparison), and the two converged answers, a second
+    computation of the same model, agree within 5 % on every output. (The speed target,
+    "at least as fast as MuJoCo", is a software timing and is reported, not asserted.)"""
+    assert result["drake_fastest_within_2pct"], "no Drake step within 2 %"
+    assert result["mujoco_fastest_within_2pct"], "no MuJoCo step within 2 %"
+    diff = result["converged_outputs_difference"]
+    assert all(v is not None and abs(v) < PEER_AGREEMENT for v in diff.values()), diff

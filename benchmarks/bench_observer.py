@@ -140,4 +140,21 @@ def run(quick: bool = False) -> dict:
         run_scenario(config, record=False)
         cost[f"cpu_s_per_sim_s_{name}"] = (time.process_time() - t) / sweep_t
     out["cost"] = cost
+    if not quick:
+        check(out)
     return out
+
+
+def check(out: dict) -> None:
+    """The benchmark's targets (README, Contact estimation): at the default gain, force
+    relative RMS error < 10 %, median centre-of-pressure error < 2 cm, module right in
+    >= 90 % of single-side contact samples; the untold kick recovered (impulse and peak
+    within 1 %), the told one left out (< 1 % of its impulse)."""
+    d = out["default"]
+    assert d["force_rel_rms"] < 0.10, d
+    assert d["cop_error_median"] < 0.02, d
+    assert d["module_correct_single_side"] >= 0.90, d
+    assert out["targets_met"]
+    untold, told = out["kick"]["untold"], out["kick"]["told"]
+    assert untold["impulse_rel_error"] < 0.01 and untold["peak_rel_error"] < 0.01, untold
+    assert abs(told["estimated_impulse"]) < 0.01 * told["applied_impulse"], told

@@ -23,7 +23,7 @@ def run(quick: bool = False) -> dict:
         (p.topple_time if p.toppled and p.topple_time == p.topple_time else topple.horizon)
         for p in r.probes
     )
-    return {
+    out = {
         "settings": {
             "kick_time_s": topple.kick_time,
             "pulse_s": topple.duration,
@@ -39,3 +39,8 @@ def run(quick: bool = False) -> dict:
         "wall_s": r.wall_time,
         "wall_per_simulated_s": r.wall_time / simulated,
     }
+    if not quick:
+        # A threshold found within the search's 2 % (README, How strong a kick topples it).
+        assert r.status == "ok", r.status
+        assert r.threshold - r.below <= topple.rel_tol * r.threshold
+    return out
