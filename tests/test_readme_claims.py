@@ -205,3 +205,71 @@ def test_rimless_wheel_estimate_and_the_steady_tumble(paper_config):
     df = run_scenario(paper_config).timeseries
     steady = df[df.t > 1.0]["spin"].mean()
     assert ratio * before < steady < before
+
+
+@pytest.mark.parametrize("k", [5.0, 20.0])
+def test_kick_simulation_tilts_by_the_sigmoids_share(k):
+    """README (the kick): the welded loop given the computed moment as a pure moment at
+    the CoM tilts by 0.9951 deg over t0 +- 6/k, the prescribed 99.5 % of 1 deg, tracking
+    it within 4e-7 of Delta, the CoM drifting < 1e-5 m; with 10 % less moment it falls
+    10 % short. Basis: the sigmoid's share over +-6/k, 1 - 2 / (1 + e^6), typed here
+    (the moment is linear in the tilt's derivatives, so 0.9 of it gives 0.9 of the tilt
+    to first order); a forward simulation by Drake of the welded plant. Tolerances: the
+    README's last digit (0.9951 deg), its 4e-7 and 1e-5 m; 0.5 % for the weak kick."""
+    from cobra_drake.analysis import kick, kick_checks
+
+    share = 1 - 2 / (1 + math.exp(6.0))
+    assert share == pytest.approx(0.995, abs=5e-4)
+    result = kick.kick_analysis(kick.KickSettings(k=[k]))
+    good = kick_checks.simulate_kick(result, k)
+    assert good["measured_tilt_change_deg"] == pytest.approx(share * 1.0, abs=5e-5)
+    assert good["measured_tilt_change_deg"] == pytest.approx(0.9951, abs=5e-5)
+    assert good["max_tracking_error_fraction_of_tilt"] < 4e-7
+    assert good["com_drift_m"] < 1e-5
+    weak = kick_checks.simulate_kick(result, k, scale=0.9)
+    assert weak["measured_tilt_change_deg"] == pytest.approx(0.9 * share, rel=5e-3)
+
+
+def test_hexagon_with_a_4_cm_insertion_is_the_nearest_closed_polygon():
+    """README (the latch and the closed hexagon): with a 4 cm insertion the solver finds
+    (60.74, 60.00, 59.27, 59.27, 60.00, 60.74) deg. Basis: the planar hexagon worked out
+    here with scipy, independent of the solver in the code: sides J1->J3 ... J9->J11 of
+    two body modules, J11->J1 the tail plus the head less the insertion, bends at the yaw
+    joints, the bends nearest 60 deg (least squares) that close the polygon (both
+    coordinates and a full turn). Tolerance: the README's last digit."""
+    from scipy.optimize import minimize
+
+    from cobra_drake.config import ModelConfig
+    from cobra_drake.robot.model import YAW_JOINTS
+    from cobra_drake.robot.posture import hexagon_posture
+
+    insertion = 0.04
+    sides = [2 * BODY[0]] * 5 + [TAIL[0] + HEAD[0] - insertion]
+
+    def closure(bends):
+        heading = np.cumsum(bends)
+        return np.array(
+            [
+                np.sum(sides * np.cos(heading)),
+                np.sum(sides * np.sin(heading)),
+                heading[-1] - 2 * math.pi,
+            ]
+        )
+
+    start = np.full(6, math.radians(60.0))
+    solved = minimize(
+        lambda b: np.sum((b - start) ** 2),
+        start,
+        constraints={"type": "eq", "fun": closure},
+        method="SLSQP",
+        options={"ftol": 1e-15, "maxiter": 500},
+    )
+    assert solved.success and np.abs(closure(solved.x)).max() < 1e-12
+    by_hand = np.degrees(solved.x)
+    readme = [60.74, 60.00, 59.27, 59.27, 60.00, 60.74]
+    assert by_hand == pytest.approx(readme, abs=5e-3)
+
+    posture = hexagon_posture(ModelConfig(latch_insertion=insertion))
+    assert posture.position_error < 1e-9
+    code = np.degrees(np.asarray(posture.q))[YAW_JOINTS]
+    assert code == pytest.approx(by_hand, abs=5e-3)
