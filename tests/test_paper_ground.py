@@ -178,9 +178,12 @@ def test_paper_ground_config_presets_and_errors():
     config = load_scenario(
         data="contact: {model: paper, paper: {preset: paper}}\nintegrator: {scheme: cenic}\n"
     )
-    assert config.contact.paper.k1 == C.PAPER_GROUND_STIFFNESS
-    assert config.contact.paper.k2 == C.PAPER_GROUND_DAMPING
-    assert config.contact.paper.transition_width == C.PAPER_TRANSITION_WIDTH
+    # The paper's printed values, typed here ("100 Nm", "1e-3 N/(m/s)", transition
+    # region width 1e-4 m), not the constants that fill the preset.
+    assert config.contact.paper.k1 == 100.0
+    assert config.contact.paper.k2 == 1e-3
+    assert config.contact.paper.transition_width == 1e-4
+    assert config.contact.paper.friction_axes == "per_axis"  # the equation as printed
     # Given fields win over the preset.
     config = load_scenario(
         data="contact: {model: paper, paper: {preset: paper, k1: 500}}\n"
