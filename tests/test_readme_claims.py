@@ -273,3 +273,36 @@ def test_hexagon_with_a_4_cm_insertion_is_the_nearest_closed_polygon():
     assert posture.position_error < 1e-9
     code = np.degrees(np.asarray(posture.q))[YAW_JOINTS]
     assert code == pytest.approx(by_hand, abs=5e-3)
+
+
+def test_joints_holding_the_spinning_loop_carry_the_centrifugal_moment():
+    """README (the kick): in Drake's inverse dynamics of the articulated loop with the
+    motion imposed (joints held) the joints carry up to 23 N m at 10 rad/s, more than
+    the 10.6 N m servos. Basis: the centrifugal moment about each yaw joint of the
+    modules outboard of it (towards the tail, the head being the floating base),
+    m w^2 (r_j - p) x r_j summed, with the hexagon by hand (the 1 deg tilt adds nothing
+    at this precision). Tolerance: the README's 23 to its digit; the code's value to
+    0.1 %."""
+    from cobra_drake.analysis import kick, kick_checks
+
+    centres, _, tables = _hexagon_by_hand()
+    _, com, _ = _locked_inertia_by_hand()
+    s = 2 * BODY[0]
+    apothem = s * math.sqrt(3) / 2
+    spin = 10.0
+    by_hand = []
+    for k in range(1, 7):  # yaw joint J(2k-1) at the start corner of side k
+        angle = math.radians(-90.0 + (k - 3) * 60.0)
+        n = np.array([math.cos(angle), math.sin(angle)])
+        corner = apothem * n - s / 2 * np.array([-n[1], n[0]]) - com
+        moment = 0.0
+        for j in range(2 * k - 1, 12):  # modules L(2k) .. L12, outboard of the joint
+            r = centres[j] - com
+            d = r - corner
+            moment += tables[j][1] * spin**2 * (d[0] * r[1] - d[1] * r[0])
+        by_hand.append(abs(moment))
+    assert max(by_hand) == pytest.approx(23.0, abs=0.5)
+
+    result = kick.kick_analysis(kick.KickSettings(k=[5.0]))
+    check = kick_checks.inverse_dynamics_check(result, 5.0, samples=40)
+    assert check["max_joint_torque_to_hold_posture_Nm"] == pytest.approx(max(by_hand), rel=1e-3)
