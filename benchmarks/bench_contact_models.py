@@ -37,7 +37,7 @@ def run(quick: bool = False) -> dict:
     paper = load_scenario(SCENARIOS / "paper_ground.yaml", [f"duration={duration}"])
     paper.output.figures = False
     sunk = run_scenario(paper, record=False).summary
-    return {
+    out = {
         "duration_s": duration,
         "models": models,
         "downhill_spread": comparison.downhill_spread(),
@@ -52,3 +52,18 @@ def run(quick: bool = False) -> dict:
             )
         },
     }
+    if not quick:
+        check(out)
+    return out
+
+
+def check(out: dict) -> None:
+    """What the README concludes from this comparison (The paper's ground model), in full
+    mode: every model completes 10 s; hydroelastic contact, softer at the vertex impacts,
+    rolls further and spins faster than point contact; the paper's stiffness as printed
+    sinks the loop by decimetres (> 0.3 m), the measured preset keeps it within 5 mm."""
+    m = out["models"]
+    assert m["hydroelastic"]["downhill_distance"] > m["point"]["downhill_distance"], m
+    assert m["hydroelastic"]["mean_spin_rate"] > m["point"]["mean_spin_rate"], m
+    assert m["paper"]["max_penetration"] < 5e-3, m["paper"]
+    assert out["paper_preset"]["max_penetration"] > 0.3, out["paper_preset"]
