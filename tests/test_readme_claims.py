@@ -306,3 +306,51 @@ def test_joints_holding_the_spinning_loop_carry_the_centrifugal_moment():
     result = kick.kick_analysis(kick.KickSettings(k=[5.0]))
     check = kick_checks.inverse_dynamics_check(result, 5.0, samples=40)
     assert check["max_joint_torque_to_hold_posture_Nm"] == pytest.approx(max(by_hand), rel=1e-3)
+
+
+def _free_open_chain_com_drift(accuracy):
+    """Largest |v_cm| (m/s) over 1 s of the open chain (no latch, no ground, no gravity)
+    spinning at 10 rad/s with its joints swinging, on a continuous plant under Drake's
+    error-controlled RK3, started with the CoM at rest."""
+    from pydrake.systems.analysis import ResetIntegratorFromFlags, Simulator
+
+    from cobra_drake.config import ModelConfig
+    from cobra_drake.robot.plant import make_plant
+    from cobra_drake.robot.posture import hexagon_posture
+
+    robot = make_plant(ModelConfig())
+    plant = robot.plant
+    simulator = Simulator(plant)
+    context = simulator.get_mutable_context()
+    _, joints = robot.parts()
+    for joint, angle in zip(joints, hexagon_posture(ModelConfig()).q):
+        joint.set_angle(context, float(angle))
+    v = np.zeros(plant.num_velocities())
+    v[:3] = [10.0, 1.0, 0.5]  # rad/s, the head's angular velocity
+    v[6:] = np.random.default_rng(1).normal(0.0, 1.0, v.size - 6)  # joints swinging
+    plant.SetVelocities(context, v)
+    v[3:6] -= plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
+    plant.SetVelocities(context, v)
+    ResetIntegratorFromFlags(simulator, "runge_kutta3", 1e-3)
+    simulator.get_mutable_integrator().set_target_accuracy(accuracy)
+    simulator.Initialize()
+    worst = 0.0
+    for t in np.linspace(0.0, 1.0, 51)[1:]:
+        simulator.AdvanceTo(t)
+        v_cm = plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
+        worst = max(worst, float(np.linalg.norm(v_cm)))
+    return worst
+
+
+def test_continuous_plant_keeps_the_free_chains_com_at_rest():
+    """README (what these taught us): the CoM drift of the free-flying loop under SAP
+    and CENIC is the integrator's, not the model's: the same open chain on a continuous
+    RK3 plant holds the CoM (to 1e-9 m/s). Basis: with no external force the CoM
+    velocity is constant (Newton); an integration error shrinks with the accuracy. The
+    README's 1e-9 m/s holds at an accuracy near 1e-9 (measured: 3e-7 m/s at accuracy
+    1e-6, 6e-9 at 1e-8, 6e-11 at 1e-10): asserted as the drift below 1e-8 m/s at 1e-8
+    (3e-9 of the 3.8 m/s rim speed) and falling at least 30x for 100x the accuracy."""
+    coarse = _free_open_chain_com_drift(1e-6)
+    fine = _free_open_chain_com_drift(1e-8)
+    assert fine < 1e-8
+    assert fine < coarse / 30
