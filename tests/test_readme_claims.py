@@ -116,7 +116,7 @@ def _euler_peak_moment(inertia_body, spin, tilt, k, t0=1.0):
     written out here: R(t) = Rx(theta) Ry(spin t) (loop normal along world y, the tilt
     about the rolling direction x), theta = tilt / (1 + exp(-k (t - t0))),
     w = theta' x + spin Rx(theta) y, M = I_W w' + w x I_W w with I_W = R I_B R^T."""
-    t = np.linspace(0.0, 2 * t0, 400001)
+    t = np.linspace(0.0, 2 * t0, 40001)
     s = 1.0 / (1.0 + np.exp(-k * (t - t0)))
     th, thd, thdd = tilt * s, tilt * k * s * (1 - s), tilt * k * k * s * (1 - s) * (1 - 2 * s)
     c, sn = np.cos(th), np.sin(th)
