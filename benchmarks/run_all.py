@@ -136,5 +136,6 @@ if __name__ == "__main__":
     parser.add_argument("names", nargs="*")
     parser.add_argument("--quick", action="store_true")
     args = parser.parse_args()
-    run(args.names, quick=args.quick)
+    # quick settings only check that the code runs: they never replace measured results
+    run(args.names, quick=args.quick, write=not args.quick)
     sys.exit(0)

@@ -232,7 +232,7 @@ def test_resting_module_settles_at_the_predicted_penetration(scheme):
 
 
 def test_paper_stiffness_sinks_a_module_by_mg_over_k1():
-    """The paper's k1 = 100 N/m: one 0.5 kg module sinks 4.8 cm into the ground."""
+    """The paper's k1 = 100 N/m: one 0.5 kg module sinks m g / k1 = 4.9 cm into flat ground."""
     params = load_scenario(data="contact: {paper: {preset: paper}}\n").contact.paper
     t, p, v, f = run_block(0.0, params, 3.0, depth0=0.0, accuracy=1e-5)
     assert RADIUS - p[-1, 2] == pytest.approx(MASS * G / 100.0, rel=2e-3)  # 0.049 m
@@ -240,7 +240,7 @@ def test_paper_stiffness_sinks_a_module_by_mg_over_k1():
 
 def test_below_the_friction_angle_a_module_only_creeps():
     """10 deg < atan(mu_s) = 38.7 deg: static friction holds it, up to the creep of the
-    regularized sgn, sign_velocity * atanh(tan(slope) / mu_s) = 0.22 mm/s."""
+    regularized sgn, sign_velocity * atanh(tan(slope) / mu_s) = 0.022 mm/s."""
     params = PaperGroundConfig()
     slope = 10.0
     t, p, v, f = run_block(slope, params, 1.0)

@@ -16,7 +16,12 @@ from cobra_drake.config import load_scenario, read_tree
 from cobra_drake.run.runner import run_scenario
 from cobra_drake.run.summary import lean_growth
 from cobra_drake.studies import sweeps
-from cobra_drake.studies.stability import boundaries, stability_cases, stability_table
+from cobra_drake.studies.stability import (
+    boundaries,
+    stability_cases,
+    stability_figure,
+    stability_table,
+)
 
 G = 9.81
 
@@ -122,3 +127,19 @@ def test_stability_command_writes_its_table_figure_and_boundaries(tmp_path):
     )
     for name in ("stability.csv", "stability.json", "results.jsonl", "figures/lean_growth.png"):
         assert (out / name).exists(), name
+
+
+def test_figure_is_drawn_when_no_case_has_a_growth_rate(tmp_path):
+    """A study too short to fit any growth rate still gets its figure (Omega_c alone)."""
+    import pandas as pd
+
+    table = pd.DataFrame(
+        {
+            "gravity_m_s2": [9.81, 9.81],
+            "slope_deg": [4.0, 8.0],
+            "spin_in_lean_window": [None, None],
+            "lean_growth_rate": [None, None],
+            "omega_c": [2.65, 2.65],
+        }
+    )
+    assert stability_figure(table, tmp_path / "lean.png").stat().st_size > 0

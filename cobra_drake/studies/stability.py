@@ -91,6 +91,11 @@ def stability_figure(table: pd.DataFrame, path) -> Path:
 
     fig, ax = plt.subplots(figsize=(8, 5))
     for i, (g, rows) in enumerate(table.groupby("gravity_m_s2")):
+        omega_c = float(rows["omega_c"].max())
+        # a case too short or too upright to fit a growth rate has none: not plotted
+        for column in ("spin_in_lean_window", "lean_growth_rate"):
+            rows = rows.assign(**{column: pd.to_numeric(rows[column], errors="coerce")})
+        rows = rows.dropna(subset=["spin_in_lean_window", "lean_growth_rate"])
         rows = rows.sort_values("spin_in_lean_window")
         color = f"C{i}"
         ax.plot(
@@ -109,7 +114,7 @@ def stability_figure(table: pd.DataFrame, path) -> Path:
                 textcoords="offset points",
             )
         ax.axvline(
-            float(rows["omega_c"].max()),
+            omega_c,
             color=color,
             ls="--",
             lw=1,
