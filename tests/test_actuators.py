@@ -37,6 +37,18 @@ def test_reflected_inertia_is_on_the_joint_diagonal_of_the_mass_matrix():
     np.testing.assert_allclose(difference, expected, rtol=1e-12, atol=1e-15)
 
 
+def test_default_gearmotor_reflects_the_estimated_rotor_through_the_published_ratio():
+    """The default model (XH540-W270): the estimated 1e-6 kg m^2 rotor seen through the
+    published 272.5:1 gear, J N^2 = 0.0743 kg m^2 on each joint's diagonal (both numbers
+    typed here, with their sources in constants.py)."""
+    default = make_plant(ModelConfig())
+    bare = make_plant(ModelConfig(actuator=ActuatorConfig(rotor_inertia=0.0)))
+    M = [r.plant.CalcMassMatrix(r.plant.CreateDefaultContext()) for r in (default, bare)]
+    reflected = np.diag(M[0] - M[1])[6:]
+    np.testing.assert_allclose(reflected, 1.0e-6 * 272.5**2, rtol=1e-12)
+    assert reflected[0] == pytest.approx(0.0743, abs=5e-5)
+
+
 def _one_joint(
     actuator: ActuatorConfig,
     command: float,
