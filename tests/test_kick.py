@@ -195,3 +195,28 @@ def test_lever_arm_is_the_hexagons_geometry():
     assert loop.bottom == pytest.approx(apothem + 0.05, rel=1e-2)
     result = K.kick_analysis(K.KickSettings(k=[5.0]))
     assert result.summary["lever_arm"]["length_m"] == pytest.approx(apothem + 0.07, rel=5e-3)
+
+
+def test_kick_follows_the_model_a_robot_twice_as_heavy_needs_twice_the_moment():
+    """The moment is d sigma/dt with sigma = I w: doubling every module's mass and
+    inertia (same geometry) doubles it exactly, and the lever arm, set by the geometry
+    alone, is unchanged."""
+    from cobra_drake.config import ModelConfig
+
+    base = ModelConfig()
+    heavy = ModelConfig(
+        head_mass=2 * base.head_mass,
+        body_mass=2 * base.body_mass,
+        tail_mass=2 * base.tail_mass,
+        head_inertia=[2 * x for x in base.head_inertia],
+        body_inertia=[2 * x for x in base.body_inertia],
+        tail_inertia=[2 * x for x in base.tail_inertia],
+    )
+    settings = K.KickSettings(k=[5.0])
+    one = K.kick_analysis(settings).summary
+    two = K.kick_analysis(settings, heavy).summary
+    assert two["per_k"][0]["peak_moment"] == pytest.approx(
+        2 * one["per_k"][0]["peak_moment"], rel=1e-9
+    )
+    assert two["lever_arm"]["length_m"] == pytest.approx(one["lever_arm"]["length_m"], rel=1e-12)
+    assert two["inertia"]["mass_kg"] == pytest.approx(12.0)
