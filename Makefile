@@ -4,7 +4,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 OUT    ?= out/paper_tumble
 
-.PHONY: venv demo test bench clean model notebooks
+.PHONY: venv demo test bench clean model notebooks docs docs-serve
 
 venv: $(STAMP)
 
@@ -30,6 +30,31 @@ notebooks: $(STAMP)
 	  --execute --ExecutePreprocessor.timeout=1800 --output-dir out/notebooks notebooks/*.ipynb
 	$(PY) -m jupyter nbconvert --to html --output-dir out/notebooks out/notebooks/*.ipynb
 	@echo "Executed notebooks (.ipynb, .html) are in out/notebooks/"
+
+# The documentation site (mkdocs.yml) in out/site/, built --strict, then checked in headless
+# Chromium (tests/test_site.py). It renders the executed notebooks that `make test` or
+# `make notebooks` left in out/ (executing, on short settings, any without a current copy)
+# and embeds the paper scenario's recording (run here if `make demo` has not).
+DOCS_STAMP := $(VENV)/.installed-docs
+DOCS_RECORDING := out/paper_tumble/recording.html
+
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,dask,docs]'
+	@touch $(DOCS_STAMP)
+
+$(DOCS_RECORDING): | $(STAMP)
+	$(VENV)/bin/cobra-drake simulate scenarios/paper_tumble.yaml --out out/paper_tumble \
+	  --overwrite --quiet
+
+docs: $(DOCS_STAMP) $(DOCS_RECORDING)
+	$(PY) tools/notebook_copies.py
+	$(PY) -m mkdocs build --strict
+	$(PY) -m pytest -q -m site tests/test_site.py
+	@echo "The site is in out/site/ (make docs-serve to browse it)"
+
+docs-serve: $(DOCS_STAMP) $(DOCS_RECORDING)
+	$(PY) tools/notebook_copies.py
+	$(PY) -m mkdocs serve
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'

@@ -97,7 +97,7 @@ def apply_override(tree: dict, item: str) -> None:
 
 
 def set_field(tree: dict, dotted: str, value, what: str | None = None) -> None:
-    """tree[a][b][c] = value for the dotted name "a.b.c", creating groups on the way."""
+    """`tree[a][b][c] = value` for the dotted name "a.b.c", creating groups on the way."""
     parts = dotted.split(".")
     node = tree
     for part in parts[:-1]:

@@ -81,8 +81,8 @@ class ActuatorConfig:
     "clamp" (a bare torque source clamped at the effort limit, nothing behind it: the
     model before issue 13)."""
 
-    preset: str = "xh540"
-    gear_ratio: float = C.ACTUATOR_GEAR_RATIO  # published
+    preset: str = "xh540"  # fills every field not given: "xh540" or "clamp"
+    gear_ratio: float = C.ACTUATOR_GEAR_RATIO  # motor turns per joint turn (published)
     rotor_inertia: float = C.ACTUATOR_ROTOR_INERTIA  # kg m^2 (estimate); 0: none
     no_load_speed: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s at the output (published)
     # "voltage": Position Control Mode, the PID sets the motor's voltage (clamped at the
@@ -131,22 +131,24 @@ ACTUATOR_PRESETS = {
 class ModelConfig:
     """Geometry, mass and actuation of the 12-module robot (defaults: the paper's)."""
 
-    head_length: float = C.HEAD_LENGTH  # m
-    body_length: float = C.BODY_LENGTH  # m
-    tail_length: float = C.TAIL_LENGTH  # m
-    head_diameter: float = C.HEAD_DIAMETER  # m
-    body_diameter: float = C.BODY_DIAMETER  # m
-    tail_diameter: float = C.TAIL_DIAMETER  # m
-    head_mass: float = C.MODULE_MASS  # kg
-    body_mass: float = C.MODULE_MASS  # kg
-    tail_mass: float = C.MODULE_MASS  # kg
+    head_length: float = C.HEAD_LENGTH  # m, the head module's length (L01)
+    body_length: float = C.BODY_LENGTH  # m, each body module's length (L02..L11)
+    tail_length: float = C.TAIL_LENGTH  # m, the tail (payload) module's length (L12)
+    head_diameter: float = C.HEAD_DIAMETER  # m, of the head's cylinder (fits in the tail)
+    body_diameter: float = C.BODY_DIAMETER  # m, of each body module's cylinder
+    tail_diameter: float = C.TAIL_DIAMETER  # m, of the tail's cylinder
+    head_mass: float = C.MODULE_MASS  # kg, of the head module
+    body_mass: float = C.MODULE_MASS  # kg, of each body module
+    tail_mass: float = C.MODULE_MASS  # kg, of the tail module
     # (Ixx, Iyy, Izz) about the module CoM, kg m^2; z is the module's long axis.
     head_inertia: list[float] = dc.field(default_factory=lambda: list(C.HEAD_INERTIA))
+    # (Ixx, Iyy, Izz) of each body module, kg m^2, same frame as the head's.
     body_inertia: list[float] = dc.field(default_factory=lambda: list(C.BODY_INERTIA))
+    # (Ixx, Iyy, Izz) of the tail module, kg m^2, same frame as the head's.
     tail_inertia: list[float] = dc.field(default_factory=lambda: list(C.TAIL_INERTIA))
     latch_insertion: float = C.LATCH_INSERTION  # m the head sits inside the tail
     joint_limit_deg: float = math.degrees(C.JOINT_LIMIT)  # symmetric, deg
-    effort_limit: float = C.ACTUATOR_EFFORT_LIMIT  # N m
+    effort_limit: float = C.ACTUATOR_EFFORT_LIMIT  # N m, the actuators' stall torque
     velocity_limit: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s (not enforced in simulation)
     joint_damping: float = 0.0  # N m s/rad, viscous friction in each joint
     actuator: ActuatorConfig = dc.field(default_factory=ActuatorConfig)
@@ -233,7 +235,7 @@ class PaperGroundConfig:
     velocity: both presets use ours.
     """
 
-    preset: str = "measured"
+    preset: str = "measured"  # fills every field not given: "measured" or "paper"
     k1: float = 2.0e5  # N/m, ground stiffness
     k2: float = 400.0  # N s/m, ground damping (= k1 x SAP's 2 ms relaxation time)
     mu_s: float = 0.8  # static friction coefficient (the Stribeck curve at rest)
@@ -296,11 +298,11 @@ class ContactConfig:
     """
 
     model: str = "point"  # "point", "hydroelastic" or "paper"
-    mu_static: float = 0.8
-    mu_dynamic: float = 0.6
+    mu_static: float = 0.8  # static friction coefficient, robot on ground
+    mu_dynamic: float = 0.6  # dynamic friction coefficient (the discrete solvers' only one)
     point_stiffness: float = 2.0e5  # N/m, per contact point
     hunt_crossley_dissipation: float = 5.0  # s/m (TAMSI, CENIC)
-    relaxation_time: float = 2.0e-3  # s (SAP)
+    relaxation_time: float = 2.0e-3  # s, SAP's contact dissipation time scale
     hydroelastic_modulus: float = 5.0e6  # Pa, of the compliant ground
     ground_slab_thickness: float = 0.5  # m, depth of the compliant ground layer
     mesh_resolution_hint: float = 0.02  # m, tessellation of the rigid robot cylinders
@@ -395,9 +397,9 @@ class PostureConfig:
 class ControllerConfig:
     """PID posture controller on all 11 joints (Drake's PidController)."""
 
-    kp: float = 60.0  # N m/rad
-    ki: float = 0.0  # N m/(rad s)
-    kd: float = 1.5  # N m s/rad
+    kp: float = 60.0  # N m/rad, proportional gain
+    ki: float = 0.0  # N m/(rad s), integral gain (0: no integrator state)
+    kd: float = 1.5  # N m s/rad, derivative gain
 
     def validate(self, prefix: str = "controller.") -> None:
         finite_fields(self, prefix)
@@ -439,9 +441,9 @@ class KickConfig:
     """A force pulse on one module. Direction "lateral" is the loop normal at the
     moment of the kick; otherwise three world components."""
 
-    start: float = 1.0  # s
-    duration: float = 0.05  # s
-    magnitude: float = 0.0  # N, peak
+    start: float = 1.0  # s, time the pulse starts
+    duration: float = 0.05  # s, length of the pulse
+    magnitude: float = 0.0  # N, the pulse's peak force
     shape: str = "half_sine"  # "half_sine" or "constant"
     direction: list[float] = dc.field(default_factory=list)  # [] means lateral
     module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
@@ -482,7 +484,7 @@ class OutputConfig:
     log_period: float = 1.0e-3  # s between rows of timeseries.csv
     recording: bool = True  # Meshcat recording.html
     recording_fps: float = 30.0  # frames per second of the recording
-    figures: bool = True
+    figures: bool = True  # write the figures/ folder
     # The time series' file: "csv", "parquet", or "auto" (Parquet above 200 000 rows).
     table_format: str = "auto"
 
@@ -573,8 +575,8 @@ class ManeuverCommand:
     """Start `mode` at `at` s, or as soon after as the supervisor is in a mode it can
     come from (initiating and unlatching wait for the latch)."""
 
-    mode: str = "curling"
-    at: float = 0.0  # s
+    mode: str = "curling"  # the mode to start: curling, initiating or unlatching
+    at: float = 0.0  # s, earliest time of the command
 
 
 @dc.dataclass
@@ -596,10 +598,10 @@ class ManeuverConfig:
     # joints (J05, J07) then lift a compact half; then lift to the approach posture with
     # the plug `approach_offset` outside the socket on its axis; then insert.
     fold_deg: float = 80.0  # bend of the outer yaw joints after the fold
-    fold_duration: float = 1.0  # s
-    lift_duration: float = 2.0  # s
+    fold_duration: float = 1.0  # s, of the fold
+    lift_duration: float = 2.0  # s, of the lift to the approach posture
     approach_offset: float = 0.08  # m, > latch_insertion: the head's tip is outside
-    insert_duration: float = 0.6  # s
+    insert_duration: float = 0.6  # s, of the insertion along the socket's axis
     # Latch: the fins engage only with the plug within these of the socket pose.
     latch_tolerance: float = 0.01  # m, plug position in the socket frame
     latch_angle_tolerance_deg: float = 5.0  # deg, plug axis-angle from the socket's
@@ -610,13 +612,13 @@ class ManeuverConfig:
     # then back to the hexagon once the spin passes `return_spin`.
     shift_vertex_deg: float = 30.0  # deg (hexagon: 60)
     shift_opposite_deg: float = 85.0  # deg (hexagon: 60)
-    shift_duration: float = 0.6  # s
+    shift_duration: float = 0.6  # s, of the lean downhill
     return_spin: float = 1.0  # rad/s, rolling downhill
-    return_duration: float = 0.3  # s
+    return_duration: float = 0.3  # s, of the return to the hexagon
     # Unlatch: the fins retract (`engagement_time`), then the loop opens to
     # `open_yaw_deg` on every yaw joint.
     open_yaw_deg: float = 40.0  # deg
-    open_duration: float = 1.0  # s
+    open_duration: float = 1.0  # s, of the opening after unlatching
 
     def validate(self, joint_limit_deg: float, prefix: str = "maneuver.") -> None:
         """Raises ConfigError for a bad manoeuvre: tolerances, durations, set-points
@@ -749,7 +751,7 @@ class ToppleConfig:
 class ScenarioConfig:
     """A whole tumbling scenario: robot, ground, control, start, kicks and outputs."""
 
-    name: str = "scenario"
+    name: str = "scenario"  # shown in progress lines and summaries
     duration: float = 10.0  # s of simulated time
     model: ModelConfig = dc.field(default_factory=ModelConfig)
     environment: EnvironmentConfig = dc.field(default_factory=EnvironmentConfig)
