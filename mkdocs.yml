@@ -9,6 +9,8 @@ site_name: cobra_drake
 site_description: Drake model-and-control workbench for COBRA, the tumbling snake robot
 docs_dir: docs
 site_dir: out/site
+# Plain .html pages, so out/site/index.html browses from the disk (file://) too.
+use_directory_urls: false
 
 theme:
   name: material

@@ -266,11 +266,14 @@ def command_reference(page) -> str:
 
 
 def paper_recording(page) -> str:
-    url = get_relative_url(RECORDING_URI, page.file.src_uri)
+    # The iframe is raw HTML (relative to the page's URL); the link is Markdown, which
+    # MkDocs checks and rewrites (relative to the page's source).
+    url = get_relative_url(RECORDING_URI, page.url)
+    link = get_relative_url(RECORDING_URI, page.file.src_uri)
     return (
         f'<iframe src="{url}" title="Meshcat recording of the paper scenario" '
         'style="width:100%; height:520px; border:1px solid #ccc"></iframe>\n\n'
-        f"[Open the recording on its own page]({url}) (a self-contained file: it plays "
+        f"[Open the recording on its own page]({link}) (a self-contained file: it plays "
         "offline).\n"
     )
 
