@@ -1,4 +1,5 @@
 # Fresh machine: `make demo` or `make test`. Both create .venv with Python >= 3.12.
+# `make docs` builds the documentation site into out/site/ (CI runs `make test docs`).
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
@@ -48,13 +49,13 @@ $(DOCS_RECORDING): | $(STAMP)
 
 docs: $(DOCS_STAMP) $(DOCS_RECORDING)
 	$(PY) tools/notebook_copies.py
-	$(PY) -m mkdocs build --strict
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict
 	$(PY) -m pytest -q -m site tests/test_site.py
 	@echo "The site is in out/site/ (make docs-serve to browse it)"
 
 docs-serve: $(DOCS_STAMP) $(DOCS_RECORDING)
 	$(PY) tools/notebook_copies.py
-	$(PY) -m mkdocs serve
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs serve
 
 bench: $(STAMP)
 	$(PY) -m pip install --quiet -e '.[bench]'

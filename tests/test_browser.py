@@ -24,8 +24,9 @@ needs_chromium = pytest.mark.skipif(
 )
 
 
-def screenshot(page, path, budget_ms: int) -> np.ndarray:
-    """The page after `budget_ms` of virtual time, as an RGB array in [0, 1]."""
+def screenshot(page, path, budget_ms: int, size: str = "800,600") -> np.ndarray:
+    """The page after `budget_ms` of virtual time, as an RGB array in [0, 1] (a window of
+    `size` pixels, "width,height")."""
     import matplotlib.image
 
     assert CHROMIUM, "chromium is not installed"
@@ -45,7 +46,7 @@ def screenshot(page, path, budget_ms: int) -> np.ndarray:
                         "--disable-sync",
                         "--disable-dev-shm-usage",
                         f"--user-data-dir={profile}",
-                        "--window-size=800,600",
+                        f"--window-size={size}",
                         f"--virtual-time-budget={budget_ms}",
                         f"--screenshot={path}",
                         page.as_uri(),

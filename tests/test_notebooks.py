@@ -1,4 +1,6 @@
-"""Every notebook in notebooks/ runs top to bottom (short settings: COBRA_DRAKE_TEST=1)."""
+"""Every notebook in notebooks/ runs top to bottom (short settings: COBRA_DRAKE_TEST=1).
+Each executed copy is kept in out/notebooks-test/, where `make docs` renders it from
+(tools/notebook_copies.py), so the site need not execute the notebooks again."""
 
 from pathlib import Path
 
@@ -7,6 +9,7 @@ import pytest
 from nbclient import NotebookClient
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
+EXECUTED = REPO_ROOT / "out" / "notebooks-test"  # tools/notebook_copies.py's SHORT
 
 
 NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.ipynb"))
@@ -32,5 +35,7 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
         if o.get("output_type") == "error"
     ]
     assert not errors, errors
+    EXECUTED.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, EXECUTED / path.name)
     # Everything it wrote went to its OUT folder, nothing into the repository tree.
     assert sorted(p.name for p in (REPO_ROOT / "notebooks").iterdir()) == before
