@@ -1,4 +1,4 @@
-"""What the gearmotor model changes (issue 13; README, "Actuators"), against the bare
+"""What the gearmotor model changes (issue 13; docs/actuators.md), against the bare
 clamp (`model.actuator.preset: clamp`, the model before it):
 
 - the paper's tumble on 10 and 24 deg, 10 s: distance, mean spin, joint deflection at

@@ -65,7 +65,7 @@ HEXAGON_YAW_ANGLE = math.radians(60.0)  # rad, each of the six yaw joints
 PAPER_SLOPE_DEG = 10.0
 # "ground stiffness of 100 Nm" and "damping of 1e-3 N/(m/s)": read as N/m and N s/m.
 # With these a 6 kg robot would sink ~0.6 m, so they are kept as a preset only
-# (see README, "The paper's ground numbers").
+# (see docs/ground-models.md).
 PAPER_GROUND_STIFFNESS = 100.0  # N/m, as printed ("100 Nm")
 PAPER_GROUND_DAMPING = 1e-3  # N s/m
 PAPER_TRANSITION_WIDTH = 1e-4  # m, the "transition region width"

@@ -3,10 +3,10 @@
 Stated tolerances, on the first second of the paper scenario (10 deg, 4 rad/s start):
 the paper's law with its measured defaults (same stiffness and damping as Drake's
 point contact) and Drake point contact roll the same distance within 10 % (the law's
-run at accuracy 1e-3 moves by 6 % when its step bound is halved: README); Drake
+run at accuracy 1e-3 moves by 6 % when its step bound is halved: docs/ground-models.md); Drake
 hydroelastic contact (a compliant 5 MPa ground under rigid shells: a contact patch,
 not points) loses less energy at each vertex impact and rolls further, within 20 %
-of the others (README, "The paper's ground model", has the 10 s numbers).
+of the others (docs/ground-models.md has the 10 s numbers).
 """
 
 import json

@@ -1,6 +1,6 @@
-"""From snake to wheel: latching, starting the tumble, unlatching (README, "From snake to
-wheel"). Two simulations are shared by the tests: the full manoeuvre on 10 deg, and on
-flat ground curl, latch and unlatch without the CoM shift."""
+"""From snake to wheel: latching, starting the tumble, unlatching (docs/snake-to-wheel.md).
+Two simulations are shared by the tests: the full manoeuvre on 10 deg, and on flat ground
+curl, latch and unlatch without the CoM shift."""
 
 import numpy as np
 import pytest

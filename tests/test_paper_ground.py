@@ -349,7 +349,7 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     config.duration = 0.3
     config.controller.kp = config.controller.kd = config.controller.ki = 0.0
     # The bare clamp: under CENIC the voltage drive's joint damping shows energy rises
-    # of about a quarter of what is lost here, not yet understood (README, "Actuators").
+    # of about a quarter of what is lost here, not yet understood (docs/actuators.md).
     config.model.actuator = ActuatorConfig(
         preset="clamp", rotor_inertia=0.0, drive="none", coulomb_friction=0.0
     )

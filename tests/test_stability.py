@@ -89,7 +89,7 @@ def test_simulated_boundary_lies_within_a_factor_of_omega_c():
     """The hexagon needs more spin than the disk of the law: between vertex impacts its
     spin varies about the mean measured here, and every impact kicks the lean. On Earth,
     2 deg of lean, 6 s: the boundary lies between 1.0 and 1.6 Omega_c (1.37 measured in
-    the README's study)."""
+    the study in docs/actuators.md)."""
     base = read_tree(SCENARIOS / "paper_tumble.yaml")
     cases = stability_cases(base, {"slope": [10, 12, 14, 16]}, duration=6.0)
     table = stability_table([sweeps.run_case(c) for c in cases], base)

@@ -14,7 +14,7 @@ from cobra_drake.run.runner import run_scenario
 TAU = [f"tau_{j}" for j in JOINT_NAMES]
 Q = [f"q_{j}" for j in JOINT_NAMES]
 
-# Stated tolerances (README, "Physics checks").
+# Stated tolerances (docs/physics-checks.md).
 CLOSURE_TOL = 1e-3  # m
 POSTURE_MAX_DEG = 15.0  # at any instant, including vertex impacts
 POSTURE_P95_DEG = 8.0
@@ -117,7 +117,7 @@ def _free_flight(config, scheme, **integrator):
 # Tolerances: time-stepping error, which shrinks with the step or accuracy. The
 # first-order discrete step (and CENIC's) does not conserve momentum exactly for a fast
 # spinning articulated body; a continuous RK3 plant without the latch holds the CoM to
-# 1e-9 m/s (README, "Physics checks").
+# 1e-9 m/s (docs/physics-checks.md).
 @pytest.mark.parametrize(
     "scheme, settings, energy_tol, com_tol",
     [

@@ -16,7 +16,7 @@ import pandas as pd
 from cobra_drake.robot.model import MODULE_NAMES
 
 XYZ = "xyz"
-# The hexagon's sides, as 1-based module numbers (README, "The latch and the closed hexagon").
+# The hexagon's sides, as 1-based module numbers (docs/model.md).
 HEXAGON_SIDES = [(2, 3), (4, 5), (6, 7), (8, 9), (10, 11), (12, 1)]
 SIDE_OF_MODULE = {m: s for s, side in enumerate(HEXAGON_SIDES) for m in side}
 

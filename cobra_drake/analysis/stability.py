@@ -7,7 +7,7 @@ stable lean for
 g_n = g cos(slope) the gravity normal to the plane (a thin hoop: g_n / (4 a); a disk:
 g_n / (3 a)). The hexagon is not a disk: it rolls from side to side with an impact at
 each vertex, so its spin varies over a sixth of a turn; `cobra-drake stability`
-measures where its boundary really lies (README, "Lateral stability").
+measures where its boundary really lies (docs/actuators.md).
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@ import sys
 import time
 from pathlib import Path
 
-# Exit codes (README, "Commands").
+# Exit codes (docs/commands.md).
 EXIT_USAGE, EXIT_DIVERGED, EXIT_CASES_FAILED = 2, 3, 4
 EXIT_INTERRUPTED, EXIT_TERMINATED = 130, 143
 

@@ -10,8 +10,8 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "observe",
         help="run a scenario and measure how well the momentum observers estimate the contact",
-        description="Simulates a scenario with the momentum observers on (see README, "
-        "'Contact estimation') and writes observer_metrics.json (force and "
+        description="Simulates a scenario with the momentum observers on (see "
+        "docs/contact-estimation.md) and writes observer_metrics.json (force and "
         "moment errors, centre-of-pressure errors, contacting-module rate, "
         "kicks; joint-space observer), timeseries.csv, summary.json and "
         "scenario.yaml. Set observer fields with --set, e.g. "

@@ -75,7 +75,7 @@ ACTUATOR_DRIVES = ("voltage", "current")
 
 @dc.dataclass
 class ActuatorConfig:
-    """The joints' gearmotors (README, "Actuators"). The stall torque is
+    """The joints' gearmotors (docs/actuators.md). The stall torque is
     `model.effort_limit`. `preset` fills every field not given: "xh540" (these defaults:
     the Dynamixel XH540-W270 at 12 V, published numbers and documented estimates) or
     "clamp" (a bare torque source clamped at the effort limit, nothing behind it: the
@@ -231,7 +231,7 @@ class PaperGroundConfig:
     contact's stiffness and SAP damping, so the models compare like for like; isotropic
     friction) or "paper" (the paper's k1 = 100 N/m, k2 = 1e-3 N s/m, transition width
     1e-4 m and per-axis friction, which let the robot sink tens of centimetres; see
-    README, "The paper's ground model"). The paper gives no friction values or Stribeck
+    docs/ground-models.md). The paper gives no friction values or Stribeck
     velocity: both presets use ours.
     """
 
@@ -242,8 +242,8 @@ class PaperGroundConfig:
     mu_c: float = 0.6  # Coulomb (dynamic) friction coefficient
     mu_v: float = 0.0  # N s/m, viscous friction
     v_s: float = 0.01  # m/s, Stribeck velocity
-    # m/s, sgn(v) is taken as tanh(v / sign_velocity). 1e-3 lets a module creep
-    # sideways enough that the rolling loop capsizes within 5 s (README); 1e-4 does not.
+    # m/s, sgn(v) is taken as tanh(v / sign_velocity). 1e-3 lets a module creep sideways
+    # enough that the rolling loop capsizes within 5 s; 1e-4 does not (docs/ground-models.md).
     sign_velocity: float = 1.0e-4
     transition_width: float = 0.0  # m, normal force ramps in over this depth (0: bare law)
     # "isotropic" (the law on the tangential velocity vector) or "per_axis" (the paper's
@@ -506,9 +506,10 @@ class OutputConfig:
 
 @dc.dataclass
 class ObserverConfig:
-    """Momentum observers of the contact (systems/observers.py; README, "Contact
-    estimation"): a centroidal one (contact wrench, centre of pressure, contacting
-    module; works latched) and a joint-space one (generalised forces, open chain)."""
+    """Momentum observers of the contact (systems/centroidal_observer.py,
+    generalized_observer.py; docs/contact-estimation.md): a centroidal one (contact
+    wrench, centre of pressure, contacting module; works latched) and a joint-space one
+    (generalised forces, open chain)."""
 
     enabled: bool = True  # add the observers and their log columns
     generalized: bool = True  # also the joint-space (De Luca) observer
@@ -554,7 +555,7 @@ class ObserverConfig:
         return self.rate
 
 
-# --- From snake to wheel (cobra_drake/maneuver.py; README, "From snake to wheel") ---
+# --- From snake to wheel (station/maneuver.py; docs/snake-to-wheel.md) ---
 
 MANEUVER_MODES = (
     "open_chain",
@@ -699,8 +700,8 @@ class ToppleConfig:
     shape: str = "half_sine"  # "half_sine" or "constant"
     direction: list[float] = dc.field(default_factory=list)  # [] = loop normal at the kick
     module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
-    # s after the kick's start within which the tilt must pass tilt_deg (README, "Topple
-    # thresholds": why the horizon is finite).
+    # s after the kick's start within which the tilt must pass tilt_deg (docs/topple.md:
+    # why the horizon is finite).
     horizon: float = 1.5
     tilt_deg: float = 60.0  # loop plane's tilt from upright that counts as toppled
     rel_tol: float = 0.02  # bisection stops when (upper - lower) <= rel_tol * upper

@@ -14,7 +14,7 @@ from cobra_drake.kinematics import loop_normal, lowest_point_height
 from cobra_drake.robot.model import modules
 from cobra_drake.robot.plant import cobra_parts
 
-# The hexagon's sides, as 0-based module indices (README, "The latch and the closed hexagon").
+# The hexagon's sides, as 0-based module indices (docs/model.md).
 _SIDE_MEMBERS = {side: [2 * side - 1, 2 * side] for side in range(1, 6)} | {6: [0, 11]}
 
 

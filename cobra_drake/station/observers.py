@@ -1,6 +1,7 @@
-"""The momentum observers of the contact as an add-on (`observer:`; README, "Contact
-estimation"): the centroidal observer (systems/centroidal_observer.py), the joint-space
-one (systems/generalized_observer.py) and, with noise, the sensor they see through."""
+"""The momentum observers of the contact as an add-on (`observer:`;
+docs/contact-estimation.md): the centroidal observer (systems/centroidal_observer.py), the
+joint-space one (systems/generalized_observer.py) and, with noise, the sensor they see
+through."""
 
 from __future__ import annotations
 

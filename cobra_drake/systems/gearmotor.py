@@ -1,5 +1,5 @@
 """The joints' gearmotor drive: what the servo's electronics and gearbox make of the
-posture controller's command (README, "Actuators").
+posture controller's command (docs/actuators.md).
 
 The rest of the gearmotor is in the plant, by Drake's own means: the rotor's inertia
 reflected through the gear (J N^2 on the joint's diagonal of the mass matrix) and,
