@@ -94,3 +94,22 @@ def test_every_group_and_list_of_groups_is_walked():
     for expected in ("model.actuator.drive", "contact.paper.k1", "kicks[].magnitude"):
         assert expected in paths
     assert "maneuver.commands[].at" in paths
+
+
+def test_optional_groups_and_new_fields_are_picked_up():
+    # What the other branches add (e.g. environment.terrain) appears without any change
+    # to the generator: nested groups, optional groups and lists of groups.
+    @dc.dataclass
+    class Inner:
+        height: float = 0.1  # m, the bump's height above the plane
+
+    @dc.dataclass
+    class Outer:
+        terrain: Inner | None = None  # the bumps, or none
+        inner: Inner = dc.field(default_factory=Inner)
+
+    fields = {f.path: f for f in scenario_fields(Outer)}
+    assert fields["terrain"].type_name == "Inner | None"
+    assert fields["terrain"].default == "None"
+    assert fields["terrain.height"].doc == "m, the bump's height above the plane"
+    assert fields["inner.height"].default == "0.1"

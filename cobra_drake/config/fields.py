@@ -9,6 +9,7 @@ import inspect
 import io
 import textwrap
 import tokenize
+import types
 import typing
 from functools import cache
 
@@ -69,8 +70,11 @@ def field_docs(cls: type) -> dict[str, str]:
 
 
 def type_name(t) -> str:
-    """`float`, `list[float]`, `KickConfig`: a field's type as written."""
+    """`float`, `list[float]`, `KickConfig`, `TerrainConfig | None`: a field's type as
+    written."""
     args = typing.get_args(t)
+    if isinstance(t, types.UnionType) or typing.get_origin(t) is typing.Union:
+        return " | ".join("None" if a is type(None) else type_name(a) for a in args)
     if args:
         return f"{typing.get_origin(t).__name__}[{', '.join(type_name(a) for a in args)}]"
     return getattr(t, "__name__", str(t))
@@ -101,6 +105,14 @@ def _element_dataclass(t) -> type | None:
     return None
 
 
+def _optional_dataclass(t) -> type | None:
+    """The dataclass of `SomeConfig | None`, else None."""
+    if isinstance(t, types.UnionType) or typing.get_origin(t) is typing.Union:
+        found = [a for a in typing.get_args(t) if dc.is_dataclass(a)]
+        return found[0] if len(found) == 1 else None
+    return None
+
+
 def class_doc(cls: type) -> str:
     """A dataclass's own docstring, cleaned ("" when it has none: dataclasses otherwise
     get a generated signature as __doc__)."""
@@ -116,12 +128,18 @@ def scenario_fields(root: type = ScenarioConfig, prefix: str = "") -> list[Field
     docs = field_docs(root)
     for f in dc.fields(root):
         path = f"{prefix}{f.name}"
-        group = f.type if dc.is_dataclass(f.type) else _element_dataclass(f.type)
+        group = (
+            f.type
+            if dc.is_dataclass(f.type)
+            else _element_dataclass(f.type) or _optional_dataclass(f.type)
+        )
         default = _default(f)
         if group is not None:
             shown = "[]" if isinstance(default, list) and not default else f"({group.__name__})"
             if isinstance(default, list) and default:
                 shown = f"{len(default)} x {group.__name__}"
+            if default is None:
+                shown = "None"
         else:
             shown = show(default)
         doc = docs.get(f.name, "") or (class_doc(group) if group is not None else "")
