@@ -306,11 +306,16 @@ def convergence_table(results: dict) -> list[str]:
     lines = []
     for model, data in results.get("models", {}).items():
         ref = data["reference"]
+        fastest = data.get("fastest_within_tolerance") or {}
+        fastest = (
+            f"{fastest['scheme']} {number(fastest['setting'])} ({number(fastest['wall_time'])} s)"
+            if fastest
+            else "none"
+        )
         lines += [
             "",
             f"**{model}** (reference: {ref.get('scheme', '')} {number(ref.get('setting'))}; "
-            f"fastest within {percent(results.get('tolerance'))}: "
-            f"{number(data.get('fastest_within_tolerance'))})",
+            f"fastest within {percent(results.get('tolerance'))}: {fastest})",
             "",
             "| scheme | setting | distance | spin | 5 ms impact | wall (s) |",
             "|---|---|---|---|---|---|",
@@ -329,7 +334,28 @@ def convergence_table(results: dict) -> list[str]:
     return lines
 
 
-CURATED = {"convergence": convergence_table}
+def speed_table(results: dict) -> list[str]:
+    """Wall time of 10 s and where a step's time goes."""
+    lines = [
+        "",
+        "| diagram | wall (s) | realtime factor |",
+        "|---|---|---|",
+        f"| full | {number(results.get('full_diagram_wall_s'))} | "
+        f"{number(results.get('full_diagram_realtime_factor'))} |",
+        f"| without the observers | {number(results.get('without_observers', {}).get('wall_s'))}"
+        f" | {number(results.get('without_observers', {}).get('realtime_factor'))} |",
+        f"| bare plant with the posture controller | {number(results.get('bare_plant_wall_s'))}"
+        f" | {number(results.get('bare_plant_realtime_factor'))} |",
+        "",
+        "| part | us/step |",
+        "|---|---|",
+    ]
+    for part, us in results.get("us_per_step", {}).items():
+        lines.append(f"| {part.replace('_', ' ')} | {number(us)} |")
+    return lines
+
+
+CURATED = {"convergence": convergence_table, "speed": speed_table}
 
 
 def benchmark_results(page) -> str:
