@@ -54,6 +54,8 @@ plugins:
           options:
             docstring_style: google
             show_source: false
+            show_signature_annotations: true
+            separate_signature: true
             show_root_heading: true
             show_submodules: false
             members_order: source

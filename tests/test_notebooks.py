@@ -10,6 +10,7 @@ from nbclient import NotebookClient
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 EXECUTED = REPO_ROOT / "out" / "notebooks-test"  # tools/notebook_copies.py's SHORT
+INLINE = "module://matplotlib_inline.backend_inline"
 
 
 NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.ipynb"))
@@ -18,7 +19,9 @@ NOTEBOOKS = sorted((REPO_ROOT / "notebooks").glob("*.ipynb"))
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_runs(path, tmp_path, monkeypatch):
     monkeypatch.setenv("COBRA_DRAKE_TEST", "1")
-    monkeypatch.setenv("MPLBACKEND", "Agg")
+    # The kernel's inline backend (headless): the figures are in the outputs, so the
+    # copy kept for the site shows them (Agg would draw them nowhere).
+    monkeypatch.setenv("MPLBACKEND", INLINE)
     monkeypatch.setenv("COBRA_DRAKE_REPO", str(REPO_ROOT))
     monkeypatch.setenv("COBRA_DRAKE_OUT", str(tmp_path / "out"))
     before = sorted(p.name for p in (REPO_ROOT / "notebooks").iterdir())

@@ -95,9 +95,10 @@ def test_every_notebook_is_rendered_executed():
         html = text(f"notebooks/{source.stem}.html")
         assert "jp-OutputArea" in html or "output_area" in html, source.name
         nb = json.loads(source.read_text())
-        # A notebook whose source draws figures shows them (inline PNGs).
+        # A notebook whose source draws figures shows them (images in its output cells;
+        # the stylesheet names the class too, without `class="`).
         if any("plt." in "".join(c["source"]) for c in nb["cells"] if c["cell_type"] == "code"):
-            assert "data:image/png;base64" in html, f"{source.name}: no figures"
+            assert 'class="jp-RenderedImage' in html, f"{source.name}: no figures"
 
 
 def test_benchmarks_page_has_every_result():

@@ -50,7 +50,7 @@ def execute_short(source: Path) -> Path:
     with tempfile.TemporaryDirectory() as work:
         os.environ.update(
             COBRA_DRAKE_TEST="1",
-            MPLBACKEND="Agg",
+            MPLBACKEND="module://matplotlib_inline.backend_inline",  # figures in the outputs
             COBRA_DRAKE_REPO=str(ROOT),
             COBRA_DRAKE_OUT=str(Path(work) / "out"),
         )
