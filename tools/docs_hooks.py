@@ -115,7 +115,9 @@ def first_line(module: str) -> str:
         path = ROOT.joinpath(*parts, "__init__.py")
     doc = ast.get_docstring(ast.parse(path.read_text())) or ""
     text = " ".join(doc.split())
-    sentence = re.split(r"(?<=[.:;])\s", text, maxsplit=1)[0]
+    sentence = re.split(r"(?<=\.)\s", text, maxsplit=1)[0]
+    if len(sentence) > 160:
+        sentence = sentence[:157].rsplit(" ", 1)[0] + " ..."
     return sentence.replace("|", "\\|")
 
 
