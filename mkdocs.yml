@@ -83,6 +83,7 @@ nav:
   #   - Performance: performance.md
   - Benchmarks: benchmarks.md
   - Physics checks: physics-checks.md
+  - Claims audit: claims-audit.md
   # Filled by tools/docs_hooks.py: every notebooks/*.ipynb, executed, and one page per
   # public module of cobra_drake (new notebooks and modules appear by themselves).
   - Notebooks: notebooks/
