@@ -264,17 +264,20 @@ def main(argv=None) -> int:
         if checked
         else None
     )
-    report = {
+    report = {  # the layout of run_all.py's results files
         "benchmark": "mutation",
+        "quick": False,
         "machine": machine(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "load_average_at_end": os.getloadavg(),
         "elapsed_s": round(time.perf_counter() - start, 1),
-        "children": args.children,
-        "tests": test_files(),
-        "total": total,
-        "modules": modules,
-        "survivors": survivors,
+        "results": {
+            "load_average_at_end": list(os.getloadavg()),
+            "children": args.children,
+            "tests": test_files(),
+            "total": total,
+            "modules": modules,
+            "survivors": survivors,
+        },
     }
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "mutation.json").write_text(json.dumps(report, indent=2) + "\n")
