@@ -15,6 +15,8 @@ def test_paper_scenario_loads_with_paper_values():
     assert config.environment.gravity == pytest.approx(9.81)
     assert config.duration == 10.0
     assert config.posture.shape == "hexagon"
+    # a scenario that names no slope is on the paper's 10 deg one
+    assert load_scenario(data="duration: 1.0\n").environment.slope_deg == 10.0
 
 
 def test_overrides_and_presets():
