@@ -745,6 +745,110 @@ class ToppleConfig:
         )
 
 
+# --- Steering and balancing by posture (station/steering.py; docs/steering.md) ---
+
+STEERING_FAMILIES = ("lateral_shift", "closed_bend", "fold")
+
+
+@dc.dataclass
+class ImuConfig:
+    """The IMU on one module (systems/robot_sensors.py, NoisyImu): attitude and gyro."""
+
+    module: str = "L01"  # the module carrying it
+    rate: float = 200.0  # Hz, a new noise sample each 1/rate s
+    orientation_noise_deg: float = 0.5  # std per axis of the attitude's error
+    rate_noise: float = 0.02  # rad/s, std per axis of the gyro's noise
+    orientation_bias_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rate_bias: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
+    seed: int = 0
+
+    def validate(self, prefix: str = "steering.imu.") -> None:
+        finite_fields(self, prefix)
+        require(
+            self.module in MODULES,
+            f"{prefix}module: unknown '{self.module}' (choose L01..L12)",
+        )
+        require(self.rate > 0, f"{prefix}rate: must be > 0 Hz, got {self.rate}")
+        for name in ("orientation_noise_deg", "rate_noise"):
+            value = getattr(self, name)
+            require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        for name in ("orientation_bias_deg", "rate_bias"):
+            value = getattr(self, name)
+            require(len(value) == 3, f"{prefix}{name}: expected 3 values, got {value}")
+        require(self.seed >= 0, f"{prefix}seed: must be >= 0, got {self.seed}")
+
+
+@dc.dataclass
+class HeadingStep:
+    """Command `heading_deg` (from the fall line, about the slope normal) from `at` s on."""
+
+    at: float = 0.0  # s
+    heading_deg: float = 0.0
+
+
+@dc.dataclass
+class SteeringConfig:
+    """The tumbling controller (systems/tumble_controller.py): a heading or a path of
+    waypoints, lean regulation inside, posture set-points of one bend family solved for
+    closure, fed to the posture PID. Sees only the IMU, the encoders (and what it
+    estimates from them)."""
+
+    enabled: bool = False  # off: the constant posture (or the manoeuvre's)
+    family: str = "lateral_shift"  # the bend it commands (robot/posture.py, BEND_FAMILIES)
+    period: float = 0.01  # s between its updates
+    start: float = 0.0  # s; before, it holds the rolling posture (u = 0)
+    # u = -K . [lean rad, lean rate rad/s, heading error rad, heading rate rad/s,
+    # integral of the heading error rad s] (u: the bend amplitude, rad).
+    gains: list[float] = dc.field(default_factory=lambda: [-8.0, -1.5, 0.0, 0.0, 0.0])
+    u_max_deg: float = 40.0  # largest bend amplitude
+    u_rate_max_deg: float = 200.0  # deg/s, the bend's fastest change
+    integral_limit: float = 1.0  # rad s, the heading integral's clamp
+    torque_margin: float = 0.8  # the predicted PID command is kept under this x effort limit
+    table_knots: int = 17  # closed postures solved across [-u_max, u_max]
+    heading_deg: float = 0.0  # the commanded heading (when no steps, no waypoints)
+    heading_steps: list[HeadingStep] = dc.field(default_factory=list)
+    # Waypoints [x, y] m on the slope plane from the start (x downhill, y across); when
+    # given, they replace the heading command.
+    waypoints: list[list[float]] = dc.field(default_factory=list)
+    waypoint_radius: float = 1.0  # m
+    encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
+    encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
+    imu: ImuConfig = dc.field(default_factory=ImuConfig)
+
+    def validate(self, joint_limit_deg: float, prefix: str = "steering.") -> None:
+        finite_fields(self, prefix)
+        require(
+            self.family in STEERING_FAMILIES,
+            f"{prefix}family: unknown '{self.family}' (choose from {', '.join(STEERING_FAMILIES)})",
+        )
+        require(self.period > 0, f"{prefix}period: must be > 0 s, got {self.period}")
+        require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
+        require(len(self.gains) == 5, f"{prefix}gains: expected 5 values, got {self.gains}")
+        require(
+            0 < self.u_max_deg < joint_limit_deg,
+            f"{prefix}u_max_deg: must be in (0, {joint_limit_deg}) deg, got {self.u_max_deg}",
+        )
+        for name in ("u_rate_max_deg", "integral_limit", "waypoint_radius"):
+            value = getattr(self, name)
+            require(value > 0, f"{prefix}{name}: must be > 0, got {value}")
+        require(
+            0 < self.torque_margin <= 1,
+            f"{prefix}torque_margin: must be in (0, 1], got {self.torque_margin}",
+        )
+        require(
+            self.table_knots >= 3 and self.table_knots % 2 == 1,
+            f"{prefix}table_knots: must be odd and >= 3 (0 is a knot), got {self.table_knots}",
+        )
+        for name in ("encoder_resolution_deg", "encoder_velocity_resolution"):
+            value = getattr(self, name)
+            require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        for k, step in enumerate(self.heading_steps):
+            require(step.at >= 0, f"{prefix}heading_steps[{k}].at: must be >= 0 s, got {step.at}")
+        for k, w in enumerate(self.waypoints):
+            require(len(w) == 2, f"{prefix}waypoints[{k}]: expected [x, y] m, got {w}")
+        self.imu.validate(f"{prefix}imu.")
+
+
 @dc.dataclass
 class ScenarioConfig:
     """A whole tumbling scenario: robot, ground, control, start, kicks and outputs."""
@@ -764,6 +868,7 @@ class ScenarioConfig:
     observer: ObserverConfig = dc.field(default_factory=ObserverConfig)
     maneuver: ManeuverConfig = dc.field(default_factory=ManeuverConfig)
     topple: ToppleConfig = dc.field(default_factory=ToppleConfig)
+    steering: SteeringConfig = dc.field(default_factory=SteeringConfig)
 
     def validate(self) -> None:
         """Raises ConfigError naming the first field whose value is impossible."""
@@ -793,3 +898,9 @@ class ScenarioConfig:
         self.observer.validate(self.integrator)
         self.maneuver.validate(self.model.joint_limit_deg)
         self.topple.validate()
+        self.steering.validate(self.model.joint_limit_deg)
+        require(
+            not (self.steering.enabled and self.maneuver.enabled),
+            "steering.enabled: the controller steers the latched loop; it cannot run with "
+            "maneuver.enabled (both would set the posture)",
+        )

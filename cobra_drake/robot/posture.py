@@ -136,3 +136,47 @@ def posture_angles(posture: PostureConfig, model: ModelConfig) -> ClosedPosture:
         joint.set_angle(context, q[j])
     pos, ang = closure_error(plant, context, instance)
     return ClosedPosture(tuple(q), pos, ang)
+
+
+# Posture families that steer (docs/steering.md): the pitch joints' bend per unit
+# amplitude. "lateral_shift": J02, J06, J10 bend alike; the loop stays planar (the yaw
+# joints close it) and its CoM moves off the plane of its corners, about 4 mm per
+# 10 deg, to the side opposite the loop normal for a positive bend. "closed_bend": every
+# pitch joint, in the proportions of the closed posture nearest "all pitch +d" (every
+# joint free): a non-planar loop. "fold": J02 and J08 only.
+BEND_FAMILIES = {
+    "lateral_shift": {1: 1.0, 5: 1.0, 9: 1.0},
+    "closed_bend": {1: 1.25, 3: 0.75, 5: 0.5, 7: 0.75, 9: 1.25},
+    "fold": {1: 1.0, 7: 1.0},
+}
+
+
+def bend_target(base: np.ndarray, family: str, amplitude: float) -> np.ndarray:
+    """`base` joint angles with the pitch bend of `family` at `amplitude` rad added."""
+    q = np.array(base, dtype=float)
+    for j, weight in BEND_FAMILIES[family].items():
+        q[j] += weight * amplitude
+    return q
+
+
+def closed_bend_table(
+    model: ModelConfig, base: np.ndarray, family: str, amplitudes: np.ndarray
+) -> np.ndarray:
+    """Closed postures (len(amplitudes), 11) of `family` at each amplitude (rad): the
+    pitch joints as the family says, the yaw joints (every joint for "closed_bend")
+    solved for closure nearest `base`. Raises ConfigError where a posture cannot close
+    within the joint limit."""
+    if family not in BEND_FAMILIES:
+        raise ConfigError(
+            f"steering.family: unknown '{family}' (choose from {', '.join(BEND_FAMILIES)})"
+        )
+    free = None if family != "closed_bend" else list(range(len(base)))
+    table = []
+    for a in amplitudes:
+        try:
+            table.append(solve_closed_posture(model, bend_target(base, family, a), free=free).q)
+        except ConfigError as e:
+            raise ConfigError(
+                f"steering: the {family} bend of {math.degrees(a):.1f} deg does not close ({e})"
+            ) from None
+    return np.array(table)

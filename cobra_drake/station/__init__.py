@@ -10,6 +10,7 @@ from cobra_drake.station.kicks import Kicks
 from cobra_drake.station.maneuver import Maneuver
 from cobra_drake.station.observers import Observers
 from cobra_drake.station.station import Station, build_station, make_meshcat
+from cobra_drake.station.steering import Steering
 
 # Each entry: (does the scenario want it?, how to make it). Order matters: an add-on may
 # use the ports of those before it (the observers use the kicks' "kick_force").
@@ -19,6 +20,7 @@ REGISTRY = [
     (lambda c: c.contact.model == "paper", lambda c: PaperGroundLaw()),
     (lambda c: c.maneuver.enabled, Maneuver),
     (lambda c: c.observer.enabled, lambda c: Observers()),
+    (lambda c: c.steering.enabled, Steering),
 ]
 
 

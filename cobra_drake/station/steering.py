@@ -1,0 +1,257 @@
+"""Steering and balancing the tumble by posture, as an add-on (`steering:`;
+docs/steering.md): the robot's own sensors (an IMU on one module, the joints'
+encoders), the estimator of lean, heading and spin built only from them, and the
+tumbling controller whose set-points (closed postures of one bend family) replace the
+constant posture at the posture PID's input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.primitives import LogVectorOutput
+
+from cobra_drake.config import ScenarioConfig
+from cobra_drake.kinematics import loop_normals
+from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES, YAW_JOINTS, modules
+from cobra_drake.robot.posture import closed_bend_table
+from cobra_drake.station.addon import AddOn
+from cobra_drake.systems import tumble_controller as TC
+from cobra_drake.systems import tumble_estimator as TE
+from cobra_drake.systems.heading_marker import HeadingMarker
+from cobra_drake.systems.robot_sensors import JointEncoders, NoisyImu
+from cobra_drake.systems.tumble_controller import PostureTable, TumbleController
+from cobra_drake.systems.tumble_estimator import TumbleEstimator, heading_of, rolling_radius
+
+
+def posture_table(config: ScenarioConfig, base) -> PostureTable:
+    """The controller's closed postures of `steering.family` across +-u_max, around the
+    rolling posture `base` (rad)."""
+    s = config.steering
+    u = np.linspace(-1.0, 1.0, s.table_knots) * math.radians(s.u_max_deg)
+    return PostureTable(u, closed_bend_table(config.model, np.asarray(base), s.family, u))
+
+
+def true_headings(positions: np.ndarray, R_WG) -> np.ndarray:
+    """Heading (rad, unwrapped) of the loop through module centres (samples, 12, 3)."""
+    R = np.asarray(R_WG.matrix())
+    normals = loop_normals(positions)
+    return np.unwrap([heading_of(n, R)[0] for n in normals])
+
+
+class Steering(AddOn):
+    """Adds "imu", "encoders", "tumble_estimator", "tumble_controller" (its
+    `desired_state` fills the station's set-point slot) and the loggers
+    "steering_estimate_log", "steering_command_log"; with Meshcat, the
+    "heading_marker" (an arrow of the commanded heading over the loop). Columns and
+    summary: `steering_columns`, `steering_summary`."""
+
+    name = "steering"
+
+    def __init__(self, config: ScenarioConfig):
+        self.config = config
+
+    def add_to(self, builder, station) -> None:
+        config, plant = station.config, station.plant
+        s = config.steering
+        imu_body = station.bodies[MODULE_NAMES.index(s.imu.module)]
+        imu = builder.AddNamedSystem(
+            "imu",
+            NoisyImu(
+                plant,
+                imu_body,
+                math.radians(s.imu.orientation_noise_deg),
+                s.imu.rate_noise,
+                s.imu.rate,
+                s.imu.seed,
+                np.radians(s.imu.orientation_bias_deg),
+                s.imu.rate_bias,
+            ),
+        )
+        builder.Connect(station.ports["body_poses"], imu.GetInputPort("body_poses"))
+        builder.Connect(
+            station.ports["body_spatial_velocities"], imu.GetInputPort("body_spatial_velocities")
+        )
+        encoders = builder.AddNamedSystem(
+            "encoders",
+            JointEncoders(
+                plant,
+                station.joints,
+                math.radians(s.encoder_resolution_deg),
+                s.encoder_velocity_resolution,
+            ),
+        )
+        builder.Connect(station.ports["state"], encoders.GetInputPort("state"))
+        base = np.array(station.posture.q)
+        radius = rolling_radius(
+            plant, station.joints, base, YAW_JOINTS, modules(config.model)[1].diameter / 2
+        )
+        estimator = builder.AddNamedSystem(
+            "tumble_estimator",
+            TumbleEstimator(
+                plant,
+                station.bodies,
+                station.joints,
+                imu_body,
+                station.X_WG.rotation(),
+                radius,
+                s.period,
+            ),
+        )
+        builder.Connect(imu.GetOutputPort("orientation"), estimator.GetInputPort("imu_orientation"))
+        builder.Connect(
+            imu.GetOutputPort("angular_rate"), estimator.GetInputPort("imu_angular_rate")
+        )
+        builder.Connect(
+            encoders.GetOutputPort("position"), estimator.GetInputPort("joint_position")
+        )
+        controller = builder.AddNamedSystem(
+            "tumble_controller",
+            TumbleController(
+                posture_table(config, base),
+                s.gains,
+                s.period,
+                math.radians(s.u_max_deg),
+                math.radians(s.u_rate_max_deg),
+                heading_steps=[(h.at, math.radians(h.heading_deg)) for h in s.heading_steps]
+                or [(0.0, math.radians(s.heading_deg))],
+                waypoints=s.waypoints,
+                waypoint_radius=s.waypoint_radius,
+                pid=(config.controller.kp, config.controller.kd),
+                effort_limit=config.model.effort_limit,
+                torque_margin=s.torque_margin,
+                integral_limit=s.integral_limit,
+                start=s.start,
+            ),
+        )
+        builder.Connect(estimator.GetOutputPort("estimate"), controller.GetInputPort("estimate"))
+        builder.Connect(
+            encoders.GetOutputPort("position"), controller.GetInputPort("joint_position")
+        )
+        builder.Connect(
+            encoders.GetOutputPort("velocity"), controller.GetInputPort("joint_velocity")
+        )
+        station.desired_state = controller.GetOutputPort("desired_state")
+        station.ports.update(
+            steering_estimate=estimator.GetOutputPort("estimate"),
+            steering_command=controller.GetOutputPort("command"),
+        )
+        dt = config.output.log_period
+        LogVectorOutput(estimator.GetOutputPort("estimate"), builder, dt).set_name(
+            "steering_estimate_log"
+        )
+        LogVectorOutput(controller.GetOutputPort("command"), builder, dt).set_name(
+            "steering_command_log"
+        )
+        if station.meshcat is not None:
+            marker = builder.AddNamedSystem(
+                "heading_marker",
+                HeadingMarker(
+                    station.meshcat, plant, station.X_WG, 1.0 / config.output.recording_fps
+                ),
+            )
+            builder.Connect(controller.GetOutputPort("command"), marker.GetInputPort("command"))
+            builder.Connect(station.ports["state"], marker.GetInputPort("plant_state"))
+
+    def columns(self, station, root_context, n, columns, kinematics) -> dict:
+        return steering_columns(station, root_context, n, columns, kinematics)
+
+    def summary(self, station, root_context, df) -> dict:
+        return steering_summary(station.config, df)
+
+
+def steering_columns(station, root, n: int, columns: dict, kinematics) -> dict:
+    """The controller's columns: heading_deg (true, unwrapped, from the fall line),
+    lean_deg (true: the tilt), turn_rate (deg/s) and turn_per_metre (deg/m, per metre
+    rolled), path_x, path_y (m, the CoM on the slope plane from its start: x downhill,
+    y across); heading_command_deg, bend_deg (u), bend_rate_deg (du/dt, deg/s),
+    waypoint (index being steered to), predicted_torque (N m, the largest joint
+    command the controller predicted); est_lean_deg, est_lean_rate (rad/s),
+    est_heading_deg, est_heading_rate (rad/s), est_spin (rad/s), est_x, est_y (m): the
+    controller's estimates; commanded_torque (N m, the largest |kp (q_d - q) + kd (v_d
+    - v)| of the posture PID, before the effort limit)."""
+    config = station.config
+    est = station.log_data("steering_estimate_log", root, n)
+    cmd = station.log_data("steering_command_log", root, n)
+    R = station.X_WG.rotation().matrix()
+    t = columns["t"]
+    heading = true_headings(kinematics.positions, station.X_WG.rotation())
+    travelled = np.concatenate(
+        [[0.0], np.cumsum(np.linalg.norm(np.diff(kinematics.com, axis=0), axis=1))]
+    )
+    rate = np.gradient(np.degrees(heading), t) if n > 1 else np.zeros(n)
+    speed = np.gradient(travelled, t) if n > 1 else np.zeros(n)
+    path = (kinematics.com - kinematics.com[0]) @ R[:, :2]
+    out = {
+        "heading_deg": np.degrees(heading),
+        "lean_deg": np.asarray(columns["tilt_deg"]),
+        "turn_rate": rate,
+        "turn_per_metre": np.divide(rate, speed, out=np.zeros(n), where=speed > 0.05),
+        "path_x": path[:, 0],
+        "path_y": path[:, 1],
+        "heading_command_deg": np.degrees(cmd[TC.HEADING_COMMAND]),
+        "bend_deg": np.degrees(cmd[TC.U]),
+        "bend_rate_deg": np.degrees(cmd[TC.U_RATE]),
+        "waypoint": np.rint(cmd[TC.WAYPOINT]).astype(int),
+        "predicted_torque": cmd[TC.PREDICTED_TORQUE],
+        "est_lean_deg": np.degrees(est[TE.LEAN]),
+        "est_lean_rate": est[TE.LEAN_RATE],
+        "est_heading_deg": np.degrees(est[TE.HEADING]),
+        "est_heading_rate": est[TE.HEADING_RATE],
+        "est_spin": est[TE.SPIN],
+        "est_x": est[TE.X],
+        "est_y": est[TE.Y],
+    }
+    x = station.log_data("state_log", root, n)
+    desired = station.log_data("setpoint_log", root, n)
+    nq, nj = station.plant.num_positions(), len(JOINT_NAMES)
+    q = np.array([x[j.position_start()] for j in station.joints])
+    v = np.array([x[nq + j.velocity_start()] for j in station.joints])
+    kp, kd = config.controller.kp, config.controller.kd
+    tau = kp * (desired[:nj] - q) + kd * (desired[nj:] - v)
+    out["commanded_torque"] = np.abs(tau).max(axis=0)
+    return out
+
+
+def settle_time(t: np.ndarray, error: np.ndarray, band: float, after: float = 0.0) -> float:
+    """The first time (s, from `after`) from which |error| stays within `band`; NaN if
+    it never does."""
+    rows = t >= after
+    t, outside = t[rows], np.abs(error[rows]) > band
+    if not len(t) or outside[-1]:
+        return math.nan
+    last = np.flatnonzero(outside)
+    return float(t[last[-1] + 1] - after) if len(last) else 0.0
+
+
+def steering_summary(config: ScenarioConfig, df) -> dict:
+    """The controller's numbers: peak |lean| (deg) and the lean's settling time into
+    1 deg; heading error against the command (final 2 s mean |error|, peak), peak
+    predicted and commanded PID torque against the effort limit (N m), the latch's
+    closure error (m), distance rolled (m), and for waypoints each one's closest
+    approach (m)."""
+    t = df["t"].to_numpy()
+    lean = df["lean_deg"].to_numpy()
+    error = df["heading_deg"].to_numpy() - df["heading_command_deg"].to_numpy()
+    error = (error + 180.0) % 360.0 - 180.0
+    last = t >= t[-1] - 2.0
+    out = {
+        "peak_abs_lean_deg": float(np.abs(lean).max()),
+        "lean_settle_1deg_s": settle_time(t, lean, 1.0),
+        "final_heading_error_deg": float(np.abs(error[last]).mean()),
+        "peak_abs_heading_error_deg": float(np.abs(error).max()),
+        "peak_predicted_torque": float(df["predicted_torque"].max()),
+        "peak_commanded_torque": float(df["commanded_torque"].max()),
+        "effort_limit": config.model.effort_limit,
+        "max_closure_error": float(df["latch_error"].max()),
+        "peak_abs_bend_deg": float(df["bend_deg"].abs().max()),
+        "final_spin": float(df["spin"].to_numpy()[last].mean()),
+        "path_end": [float(df["path_x"].iloc[-1]), float(df["path_y"].iloc[-1])],
+    }
+    waypoints = config.steering.waypoints
+    if waypoints:
+        p = df[["path_x", "path_y"]].to_numpy()
+        out["waypoint_miss_m"] = [
+            float(np.linalg.norm(p - np.asarray(w), axis=1).min()) for w in waypoints
+        ]
+    return out

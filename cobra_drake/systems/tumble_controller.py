@@ -1,0 +1,162 @@
+"""The tumbling controller: heading (or a path of waypoints) and lean by posture.
+
+Every `period` s it reads the estimate (systems/tumble_estimator.py) and the encoders,
+and chooses the bend amplitude u (rad) of one posture family (robot/posture.py,
+BEND_FAMILIES) by linear state feedback
+
+    u = -K . [lean, lean rate, heading error, heading rate, integral of heading error]
+
+(heading error = heading - commanded heading, wrapped; rad, rad/s, rad s), limited to
+|u| <= u_max and |du/dt| <= u_rate_max. The set-points are the closed posture at u,
+interpolated in a table of postures each solved for closure, with the table's slope
+times du/dt as the desired joint speeds. Before it commits a new u it predicts the
+posture PID's command kp (q_d - q) + kd (v_d - v) from the encoders and, where that
+would pass `torque_margin` x the effort limit, steps u only as far toward the wanted
+value as keeps it within (never asking more than the drive can give).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from cobra_drake.systems.tumble_estimator import (
+    HEADING,
+    HEADING_RATE,
+    LEAN,
+    LEAN_RATE,
+    X,
+    Y,
+    wrap_angle,
+)
+
+# Discrete state and the "command" output: u (rad), du/dt (rad/s), integral of the
+# heading error (rad s), the index of the waypoint being steered to, the commanded
+# heading (rad), the torque the PID was predicted to command (N m, largest joint).
+U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE = range(6)
+COMMAND_NAMES = ("u", "u_rate", "heading_integral", "waypoint", "heading_command", "torque")
+
+
+class PostureTable:
+    """Closed postures `q` (k, 11) at increasing bend amplitudes `u` (k,, rad);
+    piecewise-linear in between."""
+
+    def __init__(self, u: np.ndarray, q: np.ndarray):
+        self.u, self.q = np.asarray(u, dtype=float), np.asarray(q, dtype=float)
+
+    def at(self, u: float) -> tuple[np.ndarray, np.ndarray]:
+        """(posture rad, its slope dq/du) at amplitude u (clipped to the table)."""
+        u = float(np.clip(u, self.u[0], self.u[-1]))
+        k = int(np.clip(np.searchsorted(self.u, u) - 1, 0, len(self.u) - 2))
+        s = (u - self.u[k]) / (self.u[k + 1] - self.u[k])
+        slope = (self.q[k + 1] - self.q[k]) / (self.u[k + 1] - self.u[k])
+        return self.q[k] + s * (self.q[k + 1] - self.q[k]), slope
+
+
+class TumbleController(LeafSystem):
+    """Inputs "estimate" (the estimator's), "joint_position" and "joint_velocity" (the
+    encoders'). Outputs "desired_state" ([q_d; v_d] of the 11 joints, for the posture
+    PID) and "command" (COMMAND_NAMES). `gains` K (5), `table` a PostureTable,
+    `heading_steps` [(t s, heading rad)] (the command from t on; the first from 0) or
+    `waypoints` [(x, y) m on the slope plane, from the start] with `waypoint_radius` m
+    (a waypoint counts as passed within it, or once the estimate is past it along the
+    path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
+    `start` s it asks for u = 0."""
+
+    def __init__(
+        self,
+        table: PostureTable,
+        gains,
+        period: float,
+        u_max: float,
+        u_rate_max: float,
+        heading_steps=(),
+        waypoints=(),
+        waypoint_radius: float = 1.0,
+        pid=(60.0, 1.5),
+        effort_limit: float = 10.6,
+        torque_margin: float = 0.8,
+        integral_limit: float = 1.0,
+        start: float = 0.0,
+    ):
+        super().__init__()
+        self._table = table
+        self._K = np.asarray(gains, dtype=float)
+        self._period = float(period)
+        self._u_max, self._u_rate_max = float(u_max), float(u_rate_max)
+        self._steps = sorted((float(t), float(h)) for t, h in heading_steps) or [(0.0, 0.0)]
+        self._waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
+        self._radius = float(waypoint_radius)
+        self._kp, self._kd = (float(g) for g in pid)
+        self._tau_max = torque_margin * float(effort_limit)
+        self._integral_limit = float(integral_limit)
+        self._start = float(start)
+        n = table.q.shape[1]
+        self._estimate = self.DeclareVectorInputPort("estimate", 7)
+        self._q = self.DeclareVectorInputPort("joint_position", n)
+        self._v = self.DeclareVectorInputPort("joint_velocity", n)
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(COMMAND_NAMES))))
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareVectorOutputPort("desired_state", 2 * n, self._calc_desired)
+        self.DeclareStateOutputPort("command", self._state)
+
+    def heading_command(self, t: float, x: float, y: float, waypoint: int) -> tuple[float, int]:
+        """(commanded heading rad, waypoint index) at time t and estimated position."""
+        if len(self._waypoints) == 0:
+            return next(h for s, h in reversed(self._steps) if t >= s - 1e-9), 0
+        p = np.array([x, y])
+        while waypoint < len(self._waypoints):
+            w = self._waypoints[waypoint]
+            before = self._waypoints[waypoint - 1] if waypoint > 0 else np.zeros(2)
+            along = w - before
+            passed = (p - w) @ along > 0 if along @ along > 0 else False
+            if np.linalg.norm(p - w) > self._radius and not passed:
+                break
+            waypoint += 1
+        if waypoint >= len(self._waypoints):  # the course is done: hold the last leg's heading
+            last = self._waypoints[-1] - (self._waypoints[-2] if len(self._waypoints) > 1 else 0)
+            return math.atan2(last[1], last[0]), waypoint
+        d = self._waypoints[waypoint] - p
+        return math.atan2(d[1], d[0]), waypoint
+
+    def _update(self, context, state):
+        s = context.get_discrete_state_vector().value().copy()
+        e = self._estimate.Eval(context)
+        heading_c, s[WAYPOINT] = self.heading_command(
+            context.get_time(), e[X], e[Y], int(round(s[WAYPOINT]))
+        )
+        error = float(wrap_angle(e[HEADING] - heading_c))
+        s[INTEGRAL] = np.clip(
+            s[INTEGRAL] + error * self._period, -self._integral_limit, self._integral_limit
+        )
+        features = np.array([e[LEAN], e[LEAN_RATE], error, e[HEADING_RATE], s[INTEGRAL]])
+        wanted = float(np.clip(-self._K @ features, -self._u_max, self._u_max))
+        if context.get_time() < self._start - 1e-9:  # not yet: hold the rolling posture
+            wanted, s[INTEGRAL] = 0.0, 0.0
+        u_old = s[U]
+        step = float(
+            np.clip(
+                wanted - u_old, -self._u_rate_max * self._period, self._u_rate_max * self._period
+            )
+        )
+        q, v = self._q.Eval(context), self._v.Eval(context)
+        # Shrink the step until the PID's predicted command is within the margin (or no
+        # step: the holding torque alone is then what it is, not of our asking).
+        for _ in range(8):
+            q_d, slope = self._table.at(u_old + step)
+            rate = step / self._period
+            tau = self._kp * (q_d - q) + self._kd * (slope * rate - v)
+            peak = float(np.max(np.abs(tau)))
+            if peak <= self._tau_max or abs(step) < 1e-6:
+                break
+            step *= 0.5
+        s[U], s[U_RATE] = u_old + step, step / self._period
+        s[HEADING_COMMAND], s[PREDICTED_TORQUE] = heading_c, peak
+        state.get_mutable_vector().SetFromVector(s)
+
+    def _calc_desired(self, context, output):
+        s = context.get_discrete_state_vector().value()
+        q_d, slope = self._table.at(s[U])
+        output.SetFromVector(np.concatenate([q_d, slope * s[U_RATE]]))

@@ -1,0 +1,122 @@
+"""The tumbling loop's lean, heading and spin as the robot itself can know them: from the
+IMU on one module and the joints' encoders only (systems/robot_sensors.py).
+
+The encoders give the loop's shape, so the loop normal in the IMU module's frame is
+known (forward kinematics on a private context); the IMU's attitude carries it into the
+world. With n the loop normal (oriented by the loop's circulation, as the station's
+`tilt_deg` column) and z the slope's normal:
+  lean phi = asin(n . z) (the `tilt_deg` column's angle, rad);
+  travel direction d = n x z / |n x z| (positive spin rolls along d);
+  heading psi = the angle of d from the fall line (slope x) about z;
+  lean rate = omega . d, spin = omega . n, heading rate = the turning of n's projection
+  onto the slope plane, from the gyro's omega in world.
+Position on the slope plane (x downhill, y across, m, from the start) is dead reckoned:
+d spin r_roll integrated, r_roll the rolling radius (perimeter / 2 pi of the loop
+offset by the modules' radius).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from cobra_drake.kinematics import cross, loop_normal
+from cobra_drake.systems.robot_sensors import quaternion_to_matrix
+
+# The "estimate" output's layout.
+LEAN, LEAN_RATE, HEADING, HEADING_RATE, SPIN, X, Y = range(7)
+ESTIMATE_NAMES = ("lean", "lean_rate", "heading", "heading_rate", "spin", "x", "y")
+
+
+def wrap_angle(a):
+    """a (rad) wrapped to [-pi, pi)."""
+    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
+
+
+def heading_of(normal: np.ndarray, R_WG: np.ndarray) -> tuple[float, np.ndarray]:
+    """(heading rad, travel direction in world) of a loop with unit `normal` (world) on
+    the slope whose frame's rotation is `R_WG` (x downhill, z the normal)."""
+    d = cross(normal, R_WG[:, 2])
+    d = d / max(math.sqrt(d @ d), 1e-12)
+    return math.atan2(d @ R_WG[:, 1], d @ R_WG[:, 0]), d
+
+
+class TumbleEstimator(LeafSystem):
+    """Inputs "imu_orientation" (4, w x y z), "imu_angular_rate" (3, rad/s, module
+    frame), "joint_position" (11, rad). Output "estimate" (ESTIMATE_NAMES: rad, rad/s,
+    m), updated every `period` s (its discrete state). `plant`, `bodies` and `joints`
+    are used only for the loop's shape from the encoders (a private context);
+    `imu_body` is the module carrying the IMU, `R_WG` the slope frame's rotation and
+    `rolling_radius` (m) scales the dead reckoning."""
+
+    def __init__(self, plant, bodies, joints, imu_body, R_WG, rolling_radius: float, period):
+        super().__init__()
+        self._plant = plant
+        self._context = plant.CreateDefaultContext()
+        self._bodies, self._joints = list(bodies), list(joints)
+        self._imu = imu_body
+        self._R_WG = np.asarray(R_WG.matrix() if hasattr(R_WG, "matrix") else R_WG)
+        self._radius = float(rolling_radius)
+        self._period = float(period)
+        self._orientation = self.DeclareVectorInputPort("imu_orientation", 4)
+        self._rate = self.DeclareVectorInputPort("imu_angular_rate", 3)
+        self._q = self.DeclareVectorInputPort("joint_position", len(self._joints))
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(ESTIMATE_NAMES))))
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
+        self.DeclareStateOutputPort("estimate", self._state)
+
+    def normal_in_imu_frame(self, q_joints) -> np.ndarray:
+        """The loop normal in the IMU module's frame at joint angles `q_joints` (rad)."""
+        for joint, q in zip(self._joints, q_joints):
+            joint.set_angle(self._context, q)
+        X_IW = self._plant.EvalBodyPoseInWorld(self._context, self._imu).inverse()
+        p = np.array(
+            [
+                (X_IW @ self._plant.EvalBodyPoseInWorld(self._context, b)).translation()
+                for b in self._bodies
+            ]
+        )
+        return loop_normal(p)
+
+    def _measure(self, context) -> np.ndarray:
+        R_WI = quaternion_to_matrix(self._orientation.Eval(context))
+        n = R_WI @ self.normal_in_imu_frame(self._q.Eval(context))
+        w = R_WI @ self._rate.Eval(context)
+        z = self._R_WG[:, 2]
+        heading, d = heading_of(n, self._R_WG)
+        # The turning rate of n's projection onto the slope plane about z.
+        n_h = n - (n @ z) * z
+        dn_h = cross(w, n)
+        dn_h = dn_h - (dn_h @ z) * z
+        heading_rate = float(cross(n_h, dn_h) @ z / max(n_h @ n_h, 1e-12))
+        lean = math.asin(float(np.clip(n @ z, -1.0, 1.0)))
+        return np.array([lean, w @ d, heading, heading_rate, w @ n, 0.0, 0.0])
+
+    def _initialize(self, context, state):
+        state.get_mutable_vector().SetFromVector(self._measure(context))
+
+    def _update(self, context, state):
+        old = context.get_discrete_state_vector().value()
+        new = self._measure(context)
+        # Dead reckoning: the last estimate's travel direction and spin over one period.
+        c, s = math.cos(old[HEADING]), math.sin(old[HEADING])
+        step = old[SPIN] * self._radius * self._period
+        new[X], new[Y] = old[X] + c * step, old[Y] + s * step
+        state.get_mutable_vector().SetFromVector(new)
+
+
+def rolling_radius(plant, joints, q_joints, yaw_joints, module_radius: float) -> float:
+    """The distance (m) the loop rolls per radian of spin: the perimeter of the polygon
+    through its yaw joints (its corners), offset outward by `module_radius` (the shell
+    rolls, not the axis), over 2 pi."""
+    context = plant.CreateDefaultContext()
+    for joint, q in zip(joints, q_joints):
+        joint.set_angle(context, q)
+    corners = np.array(
+        [joints[k].frame_on_child().CalcPoseInWorld(context).translation() for k in yaw_joints]
+    )
+    perimeter = float(np.linalg.norm(corners - np.roll(corners, -1, axis=0), axis=1).sum())
+    return perimeter / (2 * math.pi) + module_radius
