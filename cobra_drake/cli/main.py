@@ -31,6 +31,7 @@ SUBCOMMANDS = [
     "cobra_drake.cli.sweep",
     "cobra_drake.cli.observe",
     "cobra_drake.cli.stability",
+    "cobra_drake.cli.steer_map",
 ]
 
 

@@ -797,6 +797,10 @@ class SteeringConfig:
     family: str = "lateral_shift"  # the bend it commands (robot/posture.py, BEND_FAMILIES)
     period: float = 0.01  # s between its updates
     start: float = 0.0  # s; before, it holds the rolling posture (u = 0)
+    # "closed_loop" (the feedback below) or "open_loop": the fixed bend `bend_deg` from
+    # `start` on (ramped at u_rate_max_deg), no feedback (`cobra-drake steer-map`).
+    mode: str = "closed_loop"
+    bend_deg: float = 0.0
     # u = -K . [lean rad, lean rate rad/s, heading error rad, heading rate rad/s,
     # integral of the heading error rad s] (u: the bend amplitude, rad).
     gains: list[float] = dc.field(default_factory=lambda: [-8.0, -1.5, 0.0, 0.0, 0.0])
@@ -822,6 +826,14 @@ class SteeringConfig:
             f"{prefix}family: unknown '{self.family}' (choose from {', '.join(STEERING_FAMILIES)})",
         )
         require(self.period > 0, f"{prefix}period: must be > 0 s, got {self.period}")
+        require(
+            self.mode in ("closed_loop", "open_loop"),
+            f"{prefix}mode: unknown '{self.mode}' (choose closed_loop or open_loop)",
+        )
+        require(
+            abs(self.bend_deg) <= self.u_max_deg,
+            f"{prefix}bend_deg: {self.bend_deg} deg is beyond u_max_deg = {self.u_max_deg}",
+        )
         require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
         require(len(self.gains) == 5, f"{prefix}gains: expected 5 values, got {self.gains}")
         require(

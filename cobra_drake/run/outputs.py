@@ -170,6 +170,23 @@ def write_run(result: RunResult, out_dir: str | Path, extra: dict | None = None)
                 lambda: figures.rolling(result.timeseries, out / "figures" / "rolling.png"),
             )
         )
+    if config.output.figures and "heading_deg" in result.timeseries:  # the steering add-on's
+        steps.append(
+            (
+                "figure_path",
+                lambda: figures.steering_path(
+                    result.timeseries, out / "figures" / "path.png", config.steering.waypoints
+                ),
+            )
+        )
+        steps.append(
+            (
+                "figure_heading_lean",
+                lambda: figures.heading_and_lean(
+                    result.timeseries, out / "figures" / "heading_and_lean.png"
+                ),
+            )
+        )
     if result.recording_html is not None:
         steps.append(
             ("recording", lambda: write_text(out / "recording.html", result.recording_html))

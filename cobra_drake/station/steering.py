@@ -122,6 +122,7 @@ class Steering(AddOn):
                 torque_margin=s.torque_margin,
                 integral_limit=s.integral_limit,
                 start=s.start,
+                open_loop_bend=math.radians(s.bend_deg) if s.mode == "open_loop" else None,
             ),
         )
         builder.Connect(estimator.GetOutputPort("estimate"), controller.GetInputPort("estimate"))
@@ -248,6 +249,7 @@ def steering_summary(config: ScenarioConfig, df) -> dict:
         "final_spin": float(df["spin"].to_numpy()[last].mean()),
         "path_end": [float(df["path_x"].iloc[-1]), float(df["path_y"].iloc[-1])],
     }
+    out.update(settled_motion(config, df))
     waypoints = config.steering.waypoints
     if waypoints:
         p = df[["path_x", "path_y"]].to_numpy()
@@ -255,3 +257,42 @@ def steering_summary(config: ScenarioConfig, df) -> dict:
             float(np.linalg.norm(p - np.asarray(w), axis=1).min()) for w in waypoints
         ]
     return out
+
+
+def settled_motion(config: ScenarioConfig, df, topple_deg: float = 45.0) -> dict:
+    """The motion once the bend is in (the steer map's numbers), over the second half of
+    the time after `steering.start` (up to a topple: |lean| past `topple_deg`):
+    turn_rate_deg_s (mean), turn_deg_per_m (heading change over distance rolled),
+    settled_lean_deg (mean lean), speed (m/s, CoM path over time), peak_joint_torque
+    (N m, largest |tau| of any joint, after the effort limit), toppled and
+    topple_time (s, NaN if not)."""
+    t = df["t"].to_numpy()
+    lean = df["lean_deg"].to_numpy()
+    over = np.flatnonzero(np.abs(lean) > topple_deg)
+    end = over[0] if len(over) else len(t)
+    start = config.steering.start
+    rows = np.flatnonzero((t >= start + 0.5 * (t[end - 1] - start)) & (np.arange(len(t)) < end))
+    tau = df[[f"tau_{j}" for j in JOINT_NAMES]].abs().to_numpy()
+    out = {
+        "toppled": bool(len(over)),
+        "topple_time": float(t[over[0]]) if len(over) else math.nan,
+        "peak_joint_torque": float(tau[:end].max()),
+    }
+    if len(rows) < 2:
+        return out | {
+            "turn_rate_deg_s": math.nan,
+            "turn_deg_per_m": math.nan,
+            "settled_lean_deg": math.nan,
+            "speed": math.nan,
+        }
+    a, b = rows[0], rows[-1]
+    heading = df["heading_deg"].to_numpy()
+    path = df[["path_x", "path_y"]].to_numpy()
+    distance = float(np.linalg.norm(np.diff(path[a : b + 1], axis=0), axis=1).sum())
+    turned = float(heading[b] - heading[a])
+    return out | {
+        "turn_rate_deg_s": turned / (t[b] - t[a]),
+        "turn_deg_per_m": turned / distance if distance > 0 else math.nan,
+        "settled_lean_deg": float(lean[rows].mean()),
+        "speed": distance / (t[b] - t[a]),
+    }

@@ -63,7 +63,8 @@ class TumbleController(LeafSystem):
     `waypoints` [(x, y) m on the slope plane, from the start] with `waypoint_radius` m
     (a waypoint counts as passed within it, or once the estimate is past it along the
     path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
-    `start` s it asks for u = 0."""
+    `start` s it asks for u = 0; with `open_loop_bend` (rad) it asks for that bend
+    from `start` on, with no feedback (the steer map)."""
 
     def __init__(
         self,
@@ -80,6 +81,7 @@ class TumbleController(LeafSystem):
         torque_margin: float = 0.8,
         integral_limit: float = 1.0,
         start: float = 0.0,
+        open_loop_bend: float | None = None,
     ):
         super().__init__()
         self._table = table
@@ -93,6 +95,7 @@ class TumbleController(LeafSystem):
         self._tau_max = torque_margin * float(effort_limit)
         self._integral_limit = float(integral_limit)
         self._start = float(start)
+        self._open_loop = open_loop_bend
         n = table.q.shape[1]
         self._estimate = self.DeclareVectorInputPort("estimate", 7)
         self._q = self.DeclareVectorInputPort("joint_position", n)
@@ -133,6 +136,8 @@ class TumbleController(LeafSystem):
         )
         features = np.array([e[LEAN], e[LEAN_RATE], error, e[HEADING_RATE], s[INTEGRAL]])
         wanted = float(np.clip(-self._K @ features, -self._u_max, self._u_max))
+        if self._open_loop is not None:  # the steer map's fixed bend, no feedback
+            wanted = float(np.clip(self._open_loop, -self._u_max, self._u_max))
         if context.get_time() < self._start - 1e-9:  # not yet: hold the rolling posture
             wanted, s[INTEGRAL] = 0.0, 0.0
         u_old = s[U]

@@ -8,8 +8,8 @@ world. With n the loop normal (oriented by the loop's circulation, as the statio
   lean phi = asin(n . z) (the `tilt_deg` column's angle, rad);
   travel direction d = n x z / |n x z| (positive spin rolls along d);
   heading psi = the angle of d from the fall line (slope x) about z;
-  lean rate = omega . d, spin = omega . n, heading rate = the turning of n's projection
-  onto the slope plane, from the gyro's omega in world.
+  lean rate and heading rate from dn/dt = omega x n + (n's turning in the IMU frame, from
+  the encoders), omega the gyro's rate in world; spin = omega . n.
 Position on the slope plane (x downhill, y across, m, from the start) is dead reckoned:
 d spin r_roll integrated, r_roll the rolling radius (perimeter / 2 pi of the loop
 offset by the modules' radius).
@@ -63,10 +63,16 @@ class TumbleEstimator(LeafSystem):
         self._orientation = self.DeclareVectorInputPort("imu_orientation", 4)
         self._rate = self.DeclareVectorInputPort("imu_angular_rate", 3)
         self._q = self.DeclareVectorInputPort("joint_position", len(self._joints))
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(ESTIMATE_NAMES))))
+        # State: the estimate, then the loop normal in the IMU frame (for its rate).
+        n = len(ESTIMATE_NAMES)
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(n + 3)))
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareStateOutputPort("estimate", self._state)
+        self.DeclareVectorOutputPort(
+            "estimate",
+            n,
+            lambda c, out: out.SetFromVector(c.get_discrete_state_vector().value()[:n]),
+        )
 
     def normal_in_imu_frame(self, q_joints) -> np.ndarray:
         """The loop normal in the IMU module's frame at joint angles `q_joints` (rad)."""
@@ -81,31 +87,42 @@ class TumbleEstimator(LeafSystem):
         )
         return loop_normal(p)
 
-    def _measure(self, context) -> np.ndarray:
+    def _measure(self, context, n_I_before=None) -> tuple[np.ndarray, np.ndarray]:
+        """(estimate, loop normal in the IMU frame); with the normal of one period
+        before, the rates include the normal's turning in the IMU frame (the bend
+        moves the IMU module against the loop: the gyro alone would see that too)."""
         R_WI = quaternion_to_matrix(self._orientation.Eval(context))
-        n = R_WI @ self.normal_in_imu_frame(self._q.Eval(context))
+        n_I = self.normal_in_imu_frame(self._q.Eval(context))
+        n = R_WI @ n_I
         w = R_WI @ self._rate.Eval(context)
         z = self._R_WG[:, 2]
         heading, d = heading_of(n, self._R_WG)
-        # The turning rate of n's projection onto the slope plane about z.
+        dn = cross(w, n)  # dn/dt in world
+        if n_I_before is not None:
+            dn = dn + R_WI @ (n_I - n_I_before) / self._period
+        # lean: d(n . z)/dt = cos(lean) lean_rate; heading: the turning of n's
+        # projection onto the slope plane, about z.
+        cos_lean = max(math.sqrt(max(1.0 - (n @ z) ** 2, 0.0)), 1e-6)
         n_h = n - (n @ z) * z
-        dn_h = cross(w, n)
-        dn_h = dn_h - (dn_h @ z) * z
+        dn_h = dn - (dn @ z) * z
         heading_rate = float(cross(n_h, dn_h) @ z / max(n_h @ n_h, 1e-12))
         lean = math.asin(float(np.clip(n @ z, -1.0, 1.0)))
-        return np.array([lean, w @ d, heading, heading_rate, w @ n, 0.0, 0.0])
+        # The loop's own spin: the gyro's rate about n (joint rates about n are small).
+        estimate = np.array([lean, (dn @ z) / cos_lean, heading, heading_rate, w @ n, 0.0, 0.0])
+        return estimate, n_I
 
     def _initialize(self, context, state):
-        state.get_mutable_vector().SetFromVector(self._measure(context))
+        estimate, n_I = self._measure(context)
+        state.get_mutable_vector().SetFromVector(np.concatenate([estimate, n_I]))
 
     def _update(self, context, state):
         old = context.get_discrete_state_vector().value()
-        new = self._measure(context)
+        new, n_I = self._measure(context, old[len(ESTIMATE_NAMES) :])
         # Dead reckoning: the last estimate's travel direction and spin over one period.
         c, s = math.cos(old[HEADING]), math.sin(old[HEADING])
         step = old[SPIN] * self._radius * self._period
         new[X], new[Y] = old[X] + c * step, old[Y] + s * step
-        state.get_mutable_vector().SetFromVector(new)
+        state.get_mutable_vector().SetFromVector(np.concatenate([new, n_I]))
 
 
 def rolling_radius(plant, joints, q_joints, yaw_joints, module_radius: float) -> float:
