@@ -80,7 +80,9 @@ def identify_lean_model(runs, max_lean_deg: float = 25.0, window: int = 15) -> L
     cl, *_ = np.linalg.lstsq(X, yl, rcond=None)
     ct, *_ = np.linalg.lstsq(X, yt, rcond=None)
     r2 = lambda y, c: 1.0 - np.sum((y - X @ c) ** 2) / np.sum((y - y.mean()) ** 2)  # noqa: E731
-    return LeanModel(*cl, *ct, r2_lean=float(r2(yl, cl)), r2_turn=float(r2(yt, ct)), samples=len(yl))
+    return LeanModel(
+        *cl, *ct, r2_lean=float(r2(yl, cl)), r2_turn=float(r2(yt, ct)), samples=len(yl)
+    )
 
 
 def lqr_gains(model: LeanModel, Q, R: float) -> np.ndarray:

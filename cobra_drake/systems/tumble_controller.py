@@ -8,7 +8,7 @@ BEND_FAMILIES) by linear state feedback
 
 (heading error = heading - commanded heading, wrapped; rad, rad/s, rad s), limited to
 |u| <= u_max and |du/dt| <= u_rate_max. The set-points are the closed posture at u,
-interpolated in a table of postures each solved for closure, with the table's slope
+a cubic spline through a table of postures each solved for closure, with the table's slope
 times du/dt as the desired joint speeds. Before it commits a new u it predicts the
 posture PID's command kp (q_d - q) + kd (v_d - v) from the encoders and, where that
 would pass `torque_margin` x the effort limit, steps u only as far toward the wanted
@@ -21,6 +21,7 @@ import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
+from scipy.interpolate import CubicSpline
 
 from cobra_drake.systems.tumble_estimator import (
     HEADING,
@@ -40,19 +41,20 @@ COMMAND_NAMES = ("u", "u_rate", "heading_integral", "waypoint", "heading_command
 
 
 class PostureTable:
-    """Closed postures `q` (k, 11) at increasing bend amplitudes `u` (k,, rad);
-    piecewise-linear in between."""
+    """Closed postures `q` (k, 11) at increasing bend amplitudes `u` (k,, rad); a cubic
+    spline in between (the latch residual of a straight line between knots grows as
+    the knots' spacing squared: about 1 mm at 7.5 deg near 60 deg, against 0.01 mm for
+    the spline, tests/test_steering.py)."""
 
     def __init__(self, u: np.ndarray, q: np.ndarray):
         self.u, self.q = np.asarray(u, dtype=float), np.asarray(q, dtype=float)
+        self._spline = CubicSpline(self.u, self.q, axis=0)
+        self._slope = self._spline.derivative()
 
     def at(self, u: float) -> tuple[np.ndarray, np.ndarray]:
         """(posture rad, its slope dq/du) at amplitude u (clipped to the table)."""
         u = float(np.clip(u, self.u[0], self.u[-1]))
-        k = int(np.clip(np.searchsorted(self.u, u) - 1, 0, len(self.u) - 2))
-        s = (u - self.u[k]) / (self.u[k + 1] - self.u[k])
-        slope = (self.q[k + 1] - self.q[k]) / (self.u[k + 1] - self.u[k])
-        return self.q[k] + s * (self.q[k + 1] - self.q[k]), slope
+        return self._spline(u), self._slope(u)
 
 
 class TumbleController(LeafSystem):
