@@ -8,11 +8,14 @@ import pytest
 
 from cobra_drake.config import ModelConfig, load_scenario
 from cobra_drake.errors import ConfigError
+from cobra_drake.kinematics import loop_normal
 from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
 from cobra_drake.robot.posture import closed_bend_table, hexagon_posture
 from cobra_drake.run.runner import Run, run_scenario
+from cobra_drake.systems import tumble_estimator as TE
 from cobra_drake.systems.robot_sensors import rotation_from_vector
 from cobra_drake.systems.tumble_controller import PostureTable
+from cobra_drake.systems.tumble_estimator import heading_of
 
 BALANCE = "scenarios/balance_tumble.yaml"
 QUIET = ["output.recording=false", "output.figures=false", "kicks=[]"]
@@ -76,48 +79,69 @@ def test_config_errors_name_the_field():
             load_scenario(BALANCE, [item])
 
 
+EXACT = [
+    "steering.imu.orientation_noise_deg=0",
+    "steering.imu.rate_noise=0",
+    "steering.encoder_resolution_deg=0",
+    "steering.encoder_velocity_resolution=0",
+]
+
+
 @pytest.fixture(scope="module")
-def exact_sensors():
-    """2 s with noiseless sensors and exact encoders: the estimate against the truth."""
-    c = config(
-        2.0,
-        "steering.imu.orientation_noise_deg=0",
-        "steering.imu.rate_noise=0",
-        "steering.encoder_resolution_deg=0",
-        "steering.encoder_velocity_resolution=0",
+def exact_run():
+    """1 s of the balance scenario with noiseless sensors and exact encoders, stopped
+    mid-weave (the bend moving)."""
+    run = Run(config(1.0, *EXACT))
+    run.advance(1.0)
+    return run
+
+
+def truth_from_plant(run):
+    """Lean, heading (rad) and lean rate (rad/s) from the plant's own state: every
+    module's centre and velocity, the loop normal's derivative by a finite step along
+    them (no sensor, no encoder)."""
+    station = run.station
+    plant = station.plant
+    context = plant.GetMyContextFromRoot(run.root)
+    p = np.array([plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies])
+    v = np.array(
+        [plant.EvalBodySpatialVelocityInWorld(context, b).translational() for b in station.bodies]
     )
-    return run_scenario(c).timeseries
+    R = station.X_WG.rotation().matrix()
+    n = loop_normal(p)
+    h = 1e-6
+    dn = (loop_normal(p + h * v) - loop_normal(p - h * v)) / (2 * h)
+    lean = math.asin(n @ R[:, 2])
+    return lean, heading_of(n, R)[0], (dn @ R[:, 2]) / math.cos(lean)
 
 
-def test_estimated_lean_and_heading_equal_the_truth_with_exact_sensors(exact_sensors):
-    """Two computations: the estimator's (IMU attitude of L01 and forward kinematics
-    from the encoders) and the table's (every module's pose from the plant's state)."""
-    df = exact_sensors.iloc[1:]
-    assert np.abs(df.est_lean_deg - df.lean_deg).max() < 1e-6
-    error = (df.est_heading_deg - df.heading_deg + 180) % 360 - 180
-    assert np.abs(error).max() < 1e-6
+def test_estimated_lean_heading_and_lean_rate_match_the_plants_own(exact_run):
+    """Two computations at one instant: the estimator's (IMU attitude of L01 and forward
+    kinematics from the encoders; the lean rate from the gyro plus the normal's turning
+    in the IMU frame at the encoders' speeds) and the plant's (every module's pose and
+    velocity). All agree to round-off and finite-difference error."""
+    estimator = exact_run.station.diagram.GetSubsystemByName("tumble_estimator")
+    context = estimator.GetMyContextFromRoot(exact_run.root)
+    est = estimator.measure(context)
+    lean, heading, lean_rate = truth_from_plant(exact_run)
+    assert abs(lean) > math.radians(2)  # it leans: the test sees something
+    assert est[TE.LEAN] == pytest.approx(lean, abs=1e-9)
+    assert est[TE.HEADING] == pytest.approx(heading, abs=1e-9)
+    assert abs(lean_rate) > 0.2
+    assert est[TE.LEAN_RATE] == pytest.approx(lean_rate, abs=1e-5)
 
 
-def test_estimated_lean_rate_matches_the_derivative_of_the_lean(exact_sensors):
-    """The gyro plus the normal's turning in the IMU frame against the central
-    difference of the true lean (10 ms log): within 0.05 rad/s where the lean rate
-    swings by about 1 rad/s."""
-    df = exact_sensors
-    t, lean = df.t.to_numpy(), np.radians(df.lean_deg.to_numpy())
-    rate = np.gradient(lean, t)
-    est = df.est_lean_rate.to_numpy()
-    assert np.abs(rate).max() > 0.3  # the test sees motion
-    assert np.abs(est[5:-5] - rate[5:-5]).max() < 0.05
-
-
-def test_dead_reckoned_position_follows_the_com(exact_sensors):
-    """Spin x rolling radius along the estimated heading against the CoM's path: within
-    5 % of the distance rolled (the radius is the loop's perimeter over 2 pi)."""
-    df = exact_sensors
-    rolled = np.hypot(df.path_x.iloc[-1], df.path_y.iloc[-1])
-    miss = np.hypot(df.est_x.iloc[-1] - df.path_x.iloc[-1], df.est_y.iloc[-1] - df.path_y.iloc[-1])
+def test_dead_reckoned_distance_follows_the_com():
+    """Spin x rolling radius (the loop's perimeter over 2 pi) against the CoM's path
+    length: within 2 %; the end point within 10 % of the distance (the CoM weaves about
+    the travel direction)."""
+    df = run_scenario(config(2.0, *EXACT)).timeseries
+    rolled = np.hypot(np.diff(df.path_x), np.diff(df.path_y)).sum()
+    reckoned = np.hypot(np.diff(df.est_x), np.diff(df.est_y)).sum()
     assert rolled > 1.0
-    assert miss < 0.05 * rolled
+    assert reckoned == pytest.approx(rolled, rel=0.02)
+    miss = np.hypot(df.est_x.iloc[-1] - df.path_x.iloc[-1], df.est_y.iloc[-1] - df.path_y.iloc[-1])
+    assert miss < 0.1 * rolled
 
 
 def test_the_controller_is_wired_only_to_the_robots_sensors():
@@ -131,8 +155,10 @@ def test_the_controller_is_wired_only_to_the_robots_sensors():
 
 def test_the_controllers_output_changes_when_the_imu_noise_is_raised():
     """If it read the truth, the IMU's noise would not reach its bend."""
-    quiet = run_scenario(config(0.6, "steering.imu.orientation_noise_deg=0.5")).timeseries
-    noisy = run_scenario(config(0.6, "steering.imu.orientation_noise_deg=3.0")).timeseries
+    upright = "initial.lateral_tilt_deg=0"  # small bends: not at the rate or amplitude limit
+    quiet = run_scenario(config(0.6, upright, "steering.imu.orientation_noise_deg=0.5"))
+    noisy = run_scenario(config(0.6, upright, "steering.imu.orientation_noise_deg=3.0"))
+    quiet, noisy = quiet.timeseries, noisy.timeseries
     assert np.abs(quiet.bend_deg - noisy.bend_deg).max() > 1.0
 
 

@@ -105,6 +105,9 @@ class Steering(AddOn):
         builder.Connect(
             encoders.GetOutputPort("position"), estimator.GetInputPort("joint_position")
         )
+        builder.Connect(
+            encoders.GetOutputPort("velocity"), estimator.GetInputPort("joint_velocity")
+        )
         controller = builder.AddNamedSystem(
             "tumble_controller",
             TumbleController(

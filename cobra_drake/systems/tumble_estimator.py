@@ -8,8 +8,9 @@ world. With n the loop normal (oriented by the loop's circulation, as the statio
   lean phi = asin(n . z) (the `tilt_deg` column's angle, rad);
   travel direction d = n x z / |n x z| (positive spin rolls along d);
   heading psi = the angle of d from the fall line (slope x) about z;
-  lean rate and heading rate from dn/dt = omega x n + (n's turning in the IMU frame, from
-  the encoders), omega the gyro's rate in world; spin = omega . n.
+  lean rate and heading rate from dn/dt = omega x n + R (dn_I/dq) qdot (n's turning in
+  the IMU frame as the joints move, from the encoders), omega the gyro's rate in world;
+  spin = omega . n.
 Position on the slope plane (x downhill, y across, m, from the start) is dead reckoned:
 d spin r_roll integrated, r_roll the rolling radius (perimeter / 2 pi of the loop
 offset by the modules' radius).
@@ -45,11 +46,11 @@ def heading_of(normal: np.ndarray, R_WG: np.ndarray) -> tuple[float, np.ndarray]
 
 class TumbleEstimator(LeafSystem):
     """Inputs "imu_orientation" (4, w x y z), "imu_angular_rate" (3, rad/s, module
-    frame), "joint_position" (11, rad). Output "estimate" (ESTIMATE_NAMES: rad, rad/s,
-    m), updated every `period` s (its discrete state). `plant`, `bodies` and `joints`
-    are used only for the loop's shape from the encoders (a private context);
-    `imu_body` is the module carrying the IMU, `R_WG` the slope frame's rotation and
-    `rolling_radius` (m) scales the dead reckoning."""
+    frame), "joint_position" (11, rad), "joint_velocity" (11, rad/s). Output
+    "estimate" (ESTIMATE_NAMES: rad, rad/s, m), updated every `period` s (its discrete
+    state). `plant`, `bodies` and `joints` are used only for the loop's shape from the
+    encoders (a private context); `imu_body` is the module carrying the IMU, `R_WG`
+    the slope frame's rotation and `rolling_radius` (m) scales the dead reckoning."""
 
     def __init__(self, plant, bodies, joints, imu_body, R_WG, rolling_radius: float, period):
         super().__init__()
@@ -63,16 +64,11 @@ class TumbleEstimator(LeafSystem):
         self._orientation = self.DeclareVectorInputPort("imu_orientation", 4)
         self._rate = self.DeclareVectorInputPort("imu_angular_rate", 3)
         self._q = self.DeclareVectorInputPort("joint_position", len(self._joints))
-        # State: the estimate, then the loop normal in the IMU frame (for its rate).
-        n = len(ESTIMATE_NAMES)
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(n + 3)))
+        self._qdot = self.DeclareVectorInputPort("joint_velocity", len(self._joints))
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(ESTIMATE_NAMES))))
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
-        self.DeclareVectorOutputPort(
-            "estimate",
-            n,
-            lambda c, out: out.SetFromVector(c.get_discrete_state_vector().value()[:n]),
-        )
+        self.DeclareStateOutputPort("estimate", self._state)
 
     def normal_in_imu_frame(self, q_joints) -> np.ndarray:
         """The loop normal in the IMU module's frame at joint angles `q_joints` (rad)."""
@@ -87,19 +83,23 @@ class TumbleEstimator(LeafSystem):
         )
         return loop_normal(p)
 
-    def _measure(self, context, n_I_before=None) -> tuple[np.ndarray, np.ndarray]:
-        """(estimate, loop normal in the IMU frame); with the normal of one period
-        before, the rates include the normal's turning in the IMU frame (the bend
-        moves the IMU module against the loop: the gyro alone would see that too)."""
+    def measure(self, context) -> np.ndarray:
+        """The estimate from the inputs now (dead reckoning aside: X, Y are 0)."""
         R_WI = quaternion_to_matrix(self._orientation.Eval(context))
-        n_I = self.normal_in_imu_frame(self._q.Eval(context))
+        q, qdot = self._q.Eval(context), self._qdot.Eval(context)
+        n_I = self.normal_in_imu_frame(q)
         n = R_WI @ n_I
         w = R_WI @ self._rate.Eval(context)
         z = self._R_WG[:, 2]
         heading, d = heading_of(n, self._R_WG)
-        dn = cross(w, n)  # dn/dt in world
-        if n_I_before is not None:
-            dn = dn + R_WI @ (n_I - n_I_before) / self._period
+        # dn/dt: the IMU module's turning (gyro) plus the normal's turning in the IMU
+        # frame as the joints move (a bend moves the IMU module against the loop),
+        # dn_I/dq qdot by a central difference along the encoders' speeds.
+        h = 1e-4
+        dn_I = (self.normal_in_imu_frame(q + h * qdot) - self.normal_in_imu_frame(q - h * qdot)) / (
+            2 * h
+        )
+        dn = cross(w, n) + R_WI @ dn_I
         # lean: d(n . z)/dt = cos(lean) lean_rate; heading: the turning of n's
         # projection onto the slope plane, about z.
         cos_lean = max(math.sqrt(max(1.0 - (n @ z) ** 2, 0.0)), 1e-6)
@@ -108,21 +108,19 @@ class TumbleEstimator(LeafSystem):
         heading_rate = float(cross(n_h, dn_h) @ z / max(n_h @ n_h, 1e-12))
         lean = math.asin(float(np.clip(n @ z, -1.0, 1.0)))
         # The loop's own spin: the gyro's rate about n (joint rates about n are small).
-        estimate = np.array([lean, (dn @ z) / cos_lean, heading, heading_rate, w @ n, 0.0, 0.0])
-        return estimate, n_I
+        return np.array([lean, (dn @ z) / cos_lean, heading, heading_rate, w @ n, 0.0, 0.0])
 
     def _initialize(self, context, state):
-        estimate, n_I = self._measure(context)
-        state.get_mutable_vector().SetFromVector(np.concatenate([estimate, n_I]))
+        state.get_mutable_vector().SetFromVector(self.measure(context))
 
     def _update(self, context, state):
         old = context.get_discrete_state_vector().value()
-        new, n_I = self._measure(context, old[len(ESTIMATE_NAMES) :])
+        new = self.measure(context)
         # Dead reckoning: the last estimate's travel direction and spin over one period.
         c, s = math.cos(old[HEADING]), math.sin(old[HEADING])
         step = old[SPIN] * self._radius * self._period
         new[X], new[Y] = old[X] + c * step, old[Y] + s * step
-        state.get_mutable_vector().SetFromVector(np.concatenate([new, n_I]))
+        state.get_mutable_vector().SetFromVector(new)
 
 
 def rolling_radius(plant, joints, q_joints, yaw_joints, module_radius: float) -> float:
