@@ -15,7 +15,8 @@ J02/J06/J10 lateral-shift family) seeing an IMU on L01 with 0.5 deg attitude noi
 
 Targets are recorded with `met` flags, not asserted: where one is not met the number
 says how close it came. What is asserted (also in quick mode) are the invariants: the
-commanded torque within the effort limit, the closure error under 1 mm."""
+commanded torque within the effort limit, the closure error under 1 mm. "Never" (never
+settled, never toppled) is null."""
 
 from __future__ import annotations
 
@@ -25,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from cobra_drake.config import load_scenario
-from cobra_drake.run.runner import run_scenario
+from cobra_drake.kinematics import loop_normal
+from cobra_drake.run.runner import Run
 from cobra_drake.station.steering import settle_time
 from cobra_drake.studies.topple import find_threshold, load_topple
 
@@ -35,11 +37,31 @@ QUIET = ["output.recording=false", "output.figures=false"]
 LIMIT = 10.6
 
 
-def _run(name: str, overrides=()):
+def _tilt_deg(run) -> float:
+    station = run.station
+    context = station.plant.GetMyContextFromRoot(run.root)
+    p = np.array(
+        [station.plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies]
+    )
+    return math.degrees(math.asin(loop_normal(p) @ station.X_WG.rotation().col(2)))
+
+
+def _run(name: str, overrides=(), stop_deg: float = 60.0):
+    """The scenario, stopped 0.5 s after |lean| passes `stop_deg` (a fallen loop lying
+    on the slope tells nothing more)."""
     config = load_scenario(SCENARIOS / name, [*QUIET, *overrides])
-    result = run_scenario(config)
+    run = Run(config)
+    t = 0.0
+    while t < config.duration - 1e-9:
+        t = min(t + 0.5, config.duration)
+        run.advance(t)
+        if abs(_tilt_deg(run)) > stop_deg:
+            run.advance(min(t + 0.5, config.duration))
+            break
+    result = run.collect()
     df = result.timeseries
-    assert df.commanded_torque.max() <= config.model.effort_limit + 1e-9
+    if "commanded_torque" in df:
+        assert df.commanded_torque.max() <= config.model.effort_limit + 1e-9
     assert df.latch_error.max() < 1e-3
     return df, result
 
@@ -53,18 +75,46 @@ def _invariants(df) -> dict:
 
 
 def _toppled(df, deg=45.0):
-    over = np.flatnonzero(np.abs(df.lean_deg.to_numpy()) > deg)
+    over = np.flatnonzero(np.abs(df.tilt_deg.to_numpy()) > deg)
     return (True, float(df.t.iloc[over[0]])) if len(over) else (False, math.nan)
 
 
 def balance(quick: bool) -> dict:
     T = 1.0 if quick else 35.0
-    df, _ = _run("balance_tumble.yaml", [f"duration={T}", "kicks=[]"])
+    out = {"from_5deg": {}, "from_2deg": {}}
+    for lean0, key in ((5.0, "from_5deg"), (2.0, "from_2deg")):
+        for seed in (1,) if quick else (1, 2, 3):
+            out[key][f"seed_{seed}"] = _balance_one(T, lean0, seed)
+        passive, _ = _run(
+            "balance_tumble.yaml",
+            [
+                f"duration={min(T, 10.0)}",
+                "kicks=[]",
+                "steering.enabled=false",
+                f"initial.lateral_tilt_deg={lean0}",
+            ],
+        )
+        out[key]["passive_toppled"], out[key]["passive_topple_time_s"] = _toppled(passive)
+    runs = list(out["from_5deg"].values())
+    out["target_met"] = bool(all(r["target_met"] for r in runs if isinstance(r, dict)))
+    return out
+
+
+def _balance_one(T: float, lean0: float, seed: int) -> dict:
+    df, _ = _run(
+        "balance_tumble.yaml",
+        [
+            f"duration={T}",
+            "kicks=[]",
+            f"initial.lateral_tilt_deg={lean0}",
+            f"steering.imu.seed={seed}",
+        ],
+    )
     t, lean = df.t.to_numpy(), df.lean_deg.to_numpy()
     toppled, when = _toppled(df)
-    later = np.abs(lean[t >= 5.0]) if T > 5 else np.abs(lean)
+    later = np.abs(lean[t >= 5.0]) if t[-1] > 5 else np.abs(lean)
     out = {
-        "duration_s": T,
+        "simulated_s": float(t[-1]),
         "settle_below_1deg_s": settle_time(t, lean, 1.0),
         "first_below_1deg_s": float(t[np.argmax(np.abs(lean) < 1.0)])
         if (np.abs(lean) < 1.0).any()
@@ -76,12 +126,11 @@ def balance(quick: bool) -> dict:
         **_invariants(df),
     }
     out["target_met"] = bool(
-        not toppled and out["first_below_1deg_s"] <= 5.0 and out["max_abs_lean_after_5s_deg"] < 2.0
+        not toppled
+        and t[-1] >= 34.9
+        and out["first_below_1deg_s"] <= 5.0
+        and out["max_abs_lean_after_5s_deg"] < 2.0
     )
-    passive, _ = _run(
-        "balance_tumble.yaml", [f"duration={min(T, 6.0)}", "kicks=[]", "steering.enabled=false"]
-    )
-    out["passive_toppled"], out["passive_topple_time_s"] = _toppled(passive)
     return out
 
 
@@ -96,7 +145,7 @@ def heading(quick: bool) -> dict:
     last = t >= t[-1] - 2.0
     toppled, when = _toppled(df)
     out = {
-        "duration_s": T,
+        "simulated_s": float(t[-1]),
         "reach_within_3deg_s": reach,
         "overshoot_deg": overshoot,
         "steady_error_deg": float(np.abs(error[last]).mean()),
@@ -116,7 +165,7 @@ def heading(quick: bool) -> dict:
     window = hold.t.to_numpy() >= min(2.0, T2 / 2)
     toppled2, when2 = _toppled(hold)
     out["hold_20deg"] = {
-        "duration_s": T2,
+        "simulated_s": float(hold.t.iloc[-1]),
         "mean_abs_error_deg": float(np.abs(e2[window]).mean()),
         "max_abs_error_deg": float(np.abs(e2[window]).max()),
         "toppled": toppled2,
@@ -132,12 +181,12 @@ def path(quick: bool) -> dict:
     toppled, when = _toppled(df)
     misses = result.summary.get("waypoint_miss_m", [])
     return {
-        "duration_s": T,
+        "simulated_s": float(df.t.iloc[-1]),
         "waypoint_miss_m": misses,
         "path_end_m": result.summary["path_end"],
         "toppled": toppled,
         "topple_time_s": when,
-        "target_met": bool(not toppled and misses and max(misses) <= 1.0),
+        "target_met": bool(not toppled and len(misses) == 3 and max(misses) <= 1.0),
         **_invariants(df),
     }
 
@@ -173,18 +222,31 @@ def thresholds(quick: bool) -> dict:
     return out
 
 
+def _none_for_nan(value):
+    """NaN ("never": never settled, never toppled) as null in the JSON."""
+    if isinstance(value, dict):
+        return {k: _none_for_nan(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_none_for_nan(v) for v in value]
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    return value
+
+
 def run(quick: bool = False) -> dict:
-    return {
-        "settings": {
-            "slope_deg": 10.0,
-            "contact": "point, SAP 1 ms",
-            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz, seed 1",
-            "encoders": "4096 counts/rev, 0.229 rev/min velocity",
-            "family": "lateral_shift (J02/J06/J10), |bend| <= 60 deg",
-            "quick": quick,
-        },
-        "balance": balance(quick),
-        "heading": heading(quick),
-        "path": path(quick),
-        "kick_thresholds": thresholds(quick),
-    }
+    return _none_for_nan(
+        {
+            "settings": {
+                "slope_deg": 10.0,
+                "contact": "point, SAP 1 ms",
+                "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz, seed 1",
+                "encoders": "4096 counts/rev, 0.229 rev/min velocity",
+                "family": "lateral_shift (J02/J06/J10), |bend| <= 60 deg",
+                "quick": quick,
+            },
+            "balance": balance(quick),
+            "heading": heading(quick),
+            "path": path(quick),
+            "kick_thresholds": thresholds(quick),
+        }
+    )

@@ -206,3 +206,37 @@ def test_the_commanded_torque_stays_within_the_effort_limit_in_a_run():
     df = run_scenario(config(1.5)).timeseries
     assert df.commanded_torque.max() <= ModelConfig().effort_limit
     assert df.latch_error.max() < 1e-3
+
+
+def test_steer_map_command_writes_its_table(tmp_path):
+    """One open-loop case through the sweep runner: the CSV has the map's columns, the
+    bend really was applied (the settled lean moved off zero), the torque is a torque."""
+    import pandas as pd
+
+    from cobra_drake.cli.main import main
+
+    out = tmp_path / "map"
+    code = main(
+        [
+            "steer-map",
+            "scenarios/paper_tumble.yaml",
+            "--out",
+            str(out),
+            "--grid",
+            "steering.family=lateral_shift;steering.bend_deg=30;slope=10",
+            "--set",
+            "duration=2.5",
+            "--set",
+            "initial.spin_rate=3.2",
+            "--workers",
+            "1",
+        ]
+    )
+    assert code == 0
+    table = pd.read_csv(out / "steer_map.csv")
+    assert len(table) == 1
+    row = table.iloc[0]
+    assert row.family == "lateral_shift" and row.bend_deg == 30 and row.slope_deg == 10
+    assert abs(row.settled_lean_deg) > 1.0
+    assert 0 < row.peak_joint_torque < 20
+    assert (out / "figures" / "steer_map.png").exists()
