@@ -802,9 +802,10 @@ class SteeringConfig:
     mode: str = "closed_loop"
     bend_deg: float = 0.0
     # u = -K . [lean rad, lean rate rad/s, heading error rad, heading rate rad/s,
-    # integral of the heading error rad s] (u: the bend amplitude, rad).
-    gains: list[float] = dc.field(default_factory=lambda: [-8.0, -1.5, 0.0, 0.0, 0.0])
-    u_max_deg: float = 40.0  # largest bend amplitude
+    # integral of the heading error rad s] (u: the bend amplitude, rad). The default:
+    # the best balance measured (docs/steering.md), no heading feedback.
+    gains: list[float] = dc.field(default_factory=lambda: [12.0, 5.0, 0.0, 0.0, 0.0])
+    u_max_deg: float = 60.0  # largest bend amplitude
     u_rate_max_deg: float = 200.0  # deg/s, the bend's fastest change
     integral_limit: float = 1.0  # rad s, the heading integral's clamp
     torque_margin: float = 0.8  # the predicted PID command is kept under this x effort limit
