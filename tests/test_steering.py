@@ -240,3 +240,12 @@ def test_steer_map_command_writes_its_table(tmp_path):
     assert abs(row.settled_lean_deg) > 1.0
     assert 0 < row.peak_joint_torque < 20
     assert (out / "figures" / "steer_map.png").exists()
+
+
+def test_the_recording_draws_the_commanded_heading():
+    run = Run(load_scenario("scenarios/steer_tumble.yaml", ["duration=0.05"]), record=True)
+    run.advance(0.05)
+    result = run.collect()
+    assert result.recording_html
+    assert run.meshcat.HasPath("/steering/heading_command/shaft")
+    assert run.meshcat.HasPath("/steering/heading_command/tip")
