@@ -110,7 +110,10 @@ class TumbleController(LeafSystem):
     def heading_command(self, t: float, x: float, y: float, waypoint: int) -> tuple[float, int]:
         """(commanded heading rad, waypoint index) at time t and estimated position."""
         if len(self._waypoints) == 0:
-            return next(h for s, h in reversed(self._steps) if t >= s - 1e-9), 0
+            # Before the first step: the first step's heading.
+            return next(
+                (h for s, h in reversed(self._steps) if t >= s - 1e-9), self._steps[0][1]
+            ), 0
         p = np.array([x, y])
         while waypoint < len(self._waypoints):
             w = self._waypoints[waypoint]
