@@ -249,3 +249,20 @@ def test_the_recording_draws_the_commanded_heading():
     assert result.recording_html
     assert run.meshcat.HasPath("/steering/heading_command/shaft")
     assert run.meshcat.HasPath("/steering/heading_command/tip")
+
+
+def test_waypoints_are_steered_to_in_order_and_passed_within_the_radius_or_along_the_leg():
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    c = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=[[10, 0], [20, 10]])
+    heading, k = c.heading_command(0.0, 0.0, 3.0, 0)
+    assert k == 0 and heading == pytest.approx(math.atan2(-3.0, 10.0))
+    _, k = c.heading_command(0.0, 9.5, 0.5, 0)  # within 1 m
+    assert k == 1
+    _, k = c.heading_command(0.0, 10.5, 3.0, 0)  # 3 m off, but past it along the leg
+    assert k == 1
+    heading, k = c.heading_command(0.0, 21.0, 10.0, 1)  # the course is done
+    assert k == 2 and heading == pytest.approx(math.atan2(10.0, 10.0))
+    steps = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, heading_steps=[(2.0, 0.5)])
+    assert steps.heading_command(1.0, 0, 0, 0)[0] == 0.5
