@@ -74,6 +74,8 @@ def test_config_errors_name_the_field():
         ("steering.table_knots=4", "steering.table_knots"),
         ("steering.mode=hover", "steering.mode"),
         ("steering.waypoints=[[1,2,3]]", "steering.waypoints[0]"),
+        ("steering.gains_near=[1]", "steering.gains_near"),
+        ("steering.schedule_lean_deg=[5,2]", "steering.schedule_lean_deg"),
     ):
         with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
             load_scenario(BALANCE, [item])

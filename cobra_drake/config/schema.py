@@ -805,6 +805,10 @@ class SteeringConfig:
     # integral of the heading error rad s] (u: the bend amplitude, rad). The default:
     # the best balance measured (docs/steering.md), no heading feedback.
     gains: list[float] = dc.field(default_factory=lambda: [12.0, 5.0, 0.0, 0.0, 0.0])
+    # Optional gain schedule: `gains_near` (5 values) for |lean| <= schedule_lean_deg[0],
+    # `gains` beyond schedule_lean_deg[1], blended linearly between; [] is no schedule.
+    gains_near: list[float] = dc.field(default_factory=list)
+    schedule_lean_deg: list[float] = dc.field(default_factory=lambda: [2.0, 5.0])
     u_max_deg: float = 60.0  # largest bend amplitude
     u_rate_max_deg: float = 200.0  # deg/s, the bend's fastest change
     integral_limit: float = 1.0  # rad s, the heading integral's clamp
@@ -837,6 +841,15 @@ class SteeringConfig:
         )
         require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
         require(len(self.gains) == 5, f"{prefix}gains: expected 5 values, got {self.gains}")
+        require(
+            len(self.gains_near) in (0, 5),
+            f"{prefix}gains_near: expected [] or 5 values, got {self.gains_near}",
+        )
+        a = self.schedule_lean_deg
+        require(
+            len(a) == 2 and 0 <= a[0] <= a[1],
+            f"{prefix}schedule_lean_deg: expected [a, b] deg with 0 <= a <= b, got {a}",
+        )
         require(
             0 < self.u_max_deg < joint_limit_deg,
             f"{prefix}u_max_deg: must be in (0, {joint_limit_deg}) deg, got {self.u_max_deg}",

@@ -126,6 +126,8 @@ class Steering(AddOn):
                 integral_limit=s.integral_limit,
                 start=s.start,
                 open_loop_bend=math.radians(s.bend_deg) if s.mode == "open_loop" else None,
+                gains_near=s.gains_near or None,
+                schedule=np.radians(s.schedule_lean_deg),
             ),
         )
         builder.Connect(estimator.GetOutputPort("estimate"), controller.GetInputPort("estimate"))

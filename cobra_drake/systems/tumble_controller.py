@@ -84,6 +84,8 @@ class TumbleController(LeafSystem):
         integral_limit: float = 1.0,
         start: float = 0.0,
         open_loop_bend: float | None = None,
+        gains_near=None,
+        schedule=(0.0, 0.0),
     ):
         super().__init__()
         self._table = table
@@ -98,6 +100,10 @@ class TumbleController(LeafSystem):
         self._integral_limit = float(integral_limit)
         self._start = float(start)
         self._open_loop = open_loop_bend
+        # Gain schedule: `gains_near` for |lean| <= schedule[0] rad, `gains` beyond
+        # schedule[1], blended linearly in between.
+        self._K_near = None if gains_near is None else np.asarray(gains_near, dtype=float)
+        self._schedule = tuple(float(a) for a in schedule)
         n = table.q.shape[1]
         self._estimate = self.DeclareVectorInputPort("estimate", 7)
         self._q = self.DeclareVectorInputPort("joint_position", n)
@@ -129,6 +135,14 @@ class TumbleController(LeafSystem):
         d = self._waypoints[waypoint] - p
         return math.atan2(d[1], d[0]), waypoint
 
+    def gains_at(self, lean: float) -> np.ndarray:
+        """K at this lean (rad): the schedule's blend, or the one set of gains."""
+        if self._K_near is None:
+            return self._K
+        a, b = self._schedule
+        w = float(np.clip((abs(lean) - a) / max(b - a, 1e-9), 0.0, 1.0))
+        return (1.0 - w) * self._K_near + w * self._K
+
     def _update(self, context, state):
         s = context.get_discrete_state_vector().value().copy()
         e = self._estimate.Eval(context)
@@ -140,7 +154,7 @@ class TumbleController(LeafSystem):
             s[INTEGRAL] + error * self._period, -self._integral_limit, self._integral_limit
         )
         features = np.array([e[LEAN], e[LEAN_RATE], error, e[HEADING_RATE], s[INTEGRAL]])
-        wanted = float(np.clip(-self._K @ features, -self._u_max, self._u_max))
+        wanted = float(np.clip(-self.gains_at(e[LEAN]) @ features, -self._u_max, self._u_max))
         if self._open_loop is not None:  # the steer map's fixed bend, no feedback
             wanted = float(np.clip(self._open_loop, -self._u_max, self._u_max))
         if context.get_time() < self._start - 1e-9:  # not yet: hold the rolling posture
