@@ -268,3 +268,15 @@ def test_waypoints_are_steered_to_in_order_and_passed_within_the_radius_or_along
     assert k == 2 and heading == pytest.approx(math.atan2(10.0, 10.0))
     steps = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, heading_steps=[(2.0, 0.5)])
     assert steps.heading_command(1.0, 0, 0, 0)[0] == 0.5
+
+
+def test_the_gain_schedule_blends_linearly_between_its_leans():
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    far, near = np.array([12.0, 5, 0, 0, 0]), np.array([0.0, 2, 0, 0, 0])
+    c = TumbleController(table, far, 0.01, 0.5, 1.0, gains_near=near, schedule=(0.02, 0.06))
+    assert np.allclose(c.gains_at(0.01), near)
+    assert np.allclose(c.gains_at(-0.04), 0.5 * (near + far))
+    assert np.allclose(c.gains_at(0.1), far)
+    assert np.allclose(TumbleController(table, far, 0.01, 0.5, 1.0).gains_at(0.0), far)
