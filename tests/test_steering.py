@@ -280,3 +280,35 @@ def test_the_gain_schedule_blends_linearly_between_its_leans():
     assert np.allclose(c.gains_at(-0.04), 0.5 * (near + far))
     assert np.allclose(c.gains_at(0.1), far)
     assert np.allclose(TumbleController(table, far, 0.01, 0.5, 1.0).gains_at(0.0), far)
+
+
+def test_lean_model_identification_recovers_a_known_linear_system_and_lqr_stabilizes_it():
+    """Synthetic runs of a known model (lean: an unstable mode and the turn coupling,
+    like the loop's weave) with a random bend: least squares recovers the coefficients,
+    and the LQR of the recovered model makes the true closed loop stable."""
+    import pandas as pd
+
+    from cobra_drake.analysis.lean_model import LeanModel, identify_lean_model, lqr_gains
+
+    truth = LeanModel(4.0, -0.2, 2.0, 1.5, 0.5, -5.0, -0.6, 0.3, 1.0, 1.0, 0)
+    A, B = truth.matrices()
+    rng = np.random.default_rng(3)
+    dt, runs = 0.001, []
+    for _ in range(3):
+        z = np.zeros(5)
+        u, rows = 0.0, []
+        K_hold = np.array([8.0, 3.0, 0, 0, 0])  # keeps the synthetic loop in range
+        for k in range(6000):
+            if k % 300 == 0:
+                u_ext = rng.uniform(-0.3, 0.3)
+            u = u_ext - K_hold @ z
+            if k % 10 == 0:
+                rows.append((k * dt, math.degrees(z[0]), math.degrees(z[2]), math.degrees(u)))
+            z = z + dt * (A @ z + B[:, 0] * u)
+        runs.append(pd.DataFrame(rows, columns=["t", "lean_deg", "heading_deg", "bend_deg"]))
+    fit = identify_lean_model(runs, max_lean_deg=90.0, window=9)
+    # (The two small cross terms a_dphi and c_phi are not resolved to 10 %.)
+    for name in ("a_phi", "a_r", "b", "c_dphi", "c_r", "d"):
+        assert getattr(fit, name) == pytest.approx(getattr(truth, name), rel=0.1, abs=0.05), name
+    K = lqr_gains(fit, [10, 1, 1, 0.1, 0.1], 1.0)
+    assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)

@@ -55,7 +55,16 @@ def _derivatives(df, window: int, order: int = 3):
     psi = np.radians(df["heading_deg"].to_numpy())
     u = np.radians(df["bend_deg"].to_numpy())
     smooth = lambda x, k: savgol_filter(x, window, order, deriv=k, delta=dt)  # noqa: E731
-    return smooth(phi, 0), smooth(phi, 1), smooth(phi, 2), smooth(psi, 1), smooth(psi, 2), u
+    # u through the same filter: the regression compares like with like (a step in u
+    # is smeared in the smoothed phi'' as it would be in a smoothed u).
+    return (
+        smooth(phi, 0),
+        smooth(phi, 1),
+        smooth(phi, 2),
+        smooth(psi, 1),
+        smooth(psi, 2),
+        smooth(u, 0),
+    )
 
 
 def identify_lean_model(runs, max_lean_deg: float = 25.0, window: int = 15) -> LeanModel:
