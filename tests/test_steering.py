@@ -227,7 +227,7 @@ def test_steer_map_command_writes_its_table(tmp_path):
             "--grid",
             "steering.family=lateral_shift;steering.bend_deg=30;slope=10",
             "--set",
-            "duration=2.5",
+            "duration=4.0",
             "--set",
             "initial.spin_rate=3.2",
             "--workers",
@@ -239,7 +239,7 @@ def test_steer_map_command_writes_its_table(tmp_path):
     assert len(table) == 1
     row = table.iloc[0]
     assert row.family == "lateral_shift" and row.bend_deg == 30 and row.slope_deg == 10
-    assert abs(row.settled_lean_deg) > 1.0
+    assert row.settled_lean_deg > 1.0  # a positive bend leans the loop positive (the map)
     assert 0 < row.peak_joint_torque < 20
     assert (out / "figures" / "steer_map.png").exists()
 
