@@ -312,3 +312,13 @@ def test_lean_model_identification_recovers_a_known_linear_system_and_lqr_stabil
         assert getattr(fit, name) == pytest.approx(getattr(truth, name), rel=0.1, abs=0.05), name
     K = lqr_gains(fit, [10, 1, 1, 0.1, 0.1], 1.0)
     assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
+
+
+def test_from_a_5_deg_lean_the_controller_outlasts_the_passive_loop():
+    """The claim the controller does meet (docs/steering.md): from a 5 deg lean on 10
+    deg the passive loop passes 45 deg within 2 s (1.3 s measured); the controlled one
+    is still below 45 deg at 4 s (it fell at 9.9-14.7 s in the benchmark's seeds)."""
+    passive = run_scenario(config(2.0, "steering.enabled=false")).timeseries
+    assert np.abs(passive.tilt_deg).max() > 45
+    controlled = run_scenario(config(4.0)).timeseries
+    assert np.abs(controlled.lean_deg).max() < 45
