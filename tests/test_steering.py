@@ -1,0 +1,324 @@
+"""The tumbling controller (steering:): its sensors, its estimator, its postures, its
+torque budget, and what it does to the rolling loop (docs/steering.md)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from cobra_drake.config import ModelConfig, load_scenario
+from cobra_drake.errors import ConfigError
+from cobra_drake.kinematics import loop_normal
+from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
+from cobra_drake.robot.posture import closed_bend_table, hexagon_posture
+from cobra_drake.run.runner import Run, run_scenario
+from cobra_drake.systems import tumble_estimator as TE
+from cobra_drake.systems.robot_sensors import rotation_from_vector
+from cobra_drake.systems.tumble_controller import PostureTable
+from cobra_drake.systems.tumble_estimator import heading_of
+
+BALANCE = "scenarios/balance_tumble.yaml"
+QUIET = ["output.recording=false", "output.figures=false", "kicks=[]"]
+
+
+def config(duration, *extra):
+    return load_scenario(BALANCE, [f"duration={duration}", *QUIET, *extra])
+
+
+def latch_error(model, q):
+    robot = make_plant(model)
+    plant, context = robot.plant, robot.plant.CreateDefaultContext()
+    _, joints = cobra_parts(plant, robot.instance)
+    for joint, angle in zip(joints, q):
+        joint.set_angle(context, angle)
+    socket, plug = latch_frames(plant, robot.instance)
+    return float(np.linalg.norm(plug.CalcPose(context, socket).translation()))
+
+
+def test_rodrigues_rotation_is_orthonormal_and_turns_by_its_angle():
+    r = np.array([0.3, -0.2, 0.5])
+    R = rotation_from_vector(r)
+    assert np.allclose(R @ R.T, np.eye(3), atol=1e-12)
+    assert np.allclose(R @ r, r, atol=1e-12)  # the axis is fixed
+    angle = math.acos((np.trace(R) - 1) / 2)
+    assert angle == pytest.approx(np.linalg.norm(r), abs=1e-12)
+
+
+@pytest.mark.parametrize("family", ["lateral_shift", "closed_bend"])
+def test_the_controllers_postures_close_and_their_interpolation_stays_within_a_tenth_mm(family):
+    """Every knot is solved for closure; between knots the set-point is a spline,
+    which the latch residual at the midpoints bounds (claim: closure under 1 mm; the
+    set-point itself is within 0.1 mm). A straight line between the knots would leave
+    about 1 mm near 60 deg."""
+    model = ModelConfig()
+    base = np.array(hexagon_posture(model).q)
+    u = np.radians(np.linspace(-60, 60, 17))
+    table = PostureTable(u, closed_bend_table(model, base, family, u))
+    for q in table.q:
+        assert latch_error(model, q) < 1e-9
+    for a, b in zip(u[:-1], u[1:]):
+        q_mid, _ = table.at(0.5 * (a + b))
+        assert latch_error(model, q_mid) < 1e-4
+    # Planted bug: the bend without the yaw joints' closure opens the latch by mm.
+    q_open = base.copy()
+    q_open[[1, 5, 9]] += math.radians(20)
+    assert latch_error(model, q_open) > 1e-3
+
+
+def test_config_errors_name_the_field():
+    for item, field in (
+        ("steering.family=twist", "steering.family"),
+        ("steering.gains=[1,2]", "steering.gains"),
+        ("steering.u_max_deg=95", "steering.u_max_deg"),
+        ("steering.imu.module=L13", "steering.imu.module"),
+        ("steering.table_knots=4", "steering.table_knots"),
+        ("steering.mode=hover", "steering.mode"),
+        ("steering.waypoints=[[1,2,3]]", "steering.waypoints[0]"),
+        ("steering.gains_near=[1]", "steering.gains_near"),
+        ("steering.schedule_lean_deg=[5,2]", "steering.schedule_lean_deg"),
+    ):
+        with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
+            load_scenario(BALANCE, [item])
+
+
+EXACT = [
+    "steering.imu.orientation_noise_deg=0",
+    "steering.imu.rate_noise=0",
+    "steering.encoder_resolution_deg=0",
+    "steering.encoder_velocity_resolution=0",
+]
+
+
+@pytest.fixture(scope="module")
+def exact_run():
+    """1 s of the balance scenario with noiseless sensors and exact encoders, stopped
+    mid-weave (the bend moving)."""
+    run = Run(config(1.0, *EXACT))
+    run.advance(1.0)
+    return run
+
+
+def truth_from_plant(run):
+    """Lean, heading (rad) and lean rate (rad/s) from the plant's own state: every
+    module's centre and velocity, the loop normal's derivative by a finite step along
+    them (no sensor, no encoder)."""
+    station = run.station
+    plant = station.plant
+    context = plant.GetMyContextFromRoot(run.root)
+    p = np.array([plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies])
+    v = np.array(
+        [plant.EvalBodySpatialVelocityInWorld(context, b).translational() for b in station.bodies]
+    )
+    R = station.X_WG.rotation().matrix()
+    n = loop_normal(p)
+    h = 1e-6
+    dn = (loop_normal(p + h * v) - loop_normal(p - h * v)) / (2 * h)
+    lean = math.asin(n @ R[:, 2])
+    return lean, heading_of(n, R)[0], (dn @ R[:, 2]) / math.cos(lean)
+
+
+def test_estimated_lean_heading_and_lean_rate_match_the_plants_own(exact_run):
+    """Two computations at one instant: the estimator's (IMU attitude of L01 and forward
+    kinematics from the encoders; the lean rate from the gyro plus the normal's turning
+    in the IMU frame at the encoders' speeds) and the plant's (every module's pose and
+    velocity). All agree to round-off and finite-difference error."""
+    estimator = exact_run.station.diagram.GetSubsystemByName("tumble_estimator")
+    context = estimator.GetMyContextFromRoot(exact_run.root)
+    est = estimator.measure(context)
+    lean, heading, lean_rate = truth_from_plant(exact_run)
+    assert abs(lean) > math.radians(2)  # it leans: the test sees something
+    assert est[TE.LEAN] == pytest.approx(lean, abs=1e-9)
+    assert est[TE.HEADING] == pytest.approx(heading, abs=1e-9)
+    assert abs(lean_rate) > 0.2
+    assert est[TE.LEAN_RATE] == pytest.approx(lean_rate, abs=1e-5)
+
+
+def test_dead_reckoned_distance_follows_the_com():
+    """Spin x rolling radius (the loop's perimeter over 2 pi) against the CoM's path
+    length: within 2 %; the end point within 10 % of the distance (the CoM weaves about
+    the travel direction)."""
+    df = run_scenario(config(2.0, *EXACT)).timeseries
+    rolled = np.hypot(np.diff(df.path_x), np.diff(df.path_y)).sum()
+    reckoned = np.hypot(np.diff(df.est_x), np.diff(df.est_y)).sum()
+    assert rolled > 1.0
+    assert reckoned == pytest.approx(rolled, rel=0.02)
+    miss = np.hypot(df.est_x.iloc[-1] - df.path_x.iloc[-1], df.est_y.iloc[-1] - df.path_y.iloc[-1])
+    assert miss < 0.1 * rolled
+
+
+def test_the_controller_is_wired_only_to_the_robots_sensors():
+    run = Run(config(0.05))
+    diagram = run.station.diagram
+    allowed = {"imu", "encoders", "tumble_estimator"}
+    for (system, _), (source, _) in diagram.connection_map().items():
+        if system.get_name() in ("tumble_estimator", "tumble_controller"):
+            assert source.get_name() in allowed, (system.get_name(), source.get_name())
+
+
+def test_the_controllers_output_changes_when_the_imu_noise_is_raised():
+    """If it read the truth, the IMU's noise would not reach its bend."""
+    upright = "initial.lateral_tilt_deg=0"  # small bends: not at the rate or amplitude limit
+    quiet = run_scenario(config(0.6, upright, "steering.imu.orientation_noise_deg=0.5"))
+    noisy = run_scenario(config(0.6, upright, "steering.imu.orientation_noise_deg=3.0"))
+    quiet, noisy = quiet.timeseries, noisy.timeseries
+    assert np.abs(quiet.bend_deg - noisy.bend_deg).max() > 1.0
+
+
+def test_the_controller_never_asks_the_pid_for_more_than_the_margin():
+    """The controller alone, a 10 deg lean asking for the full bend at once (3000 deg/s):
+    its set-points after one update, put through the posture PID's law
+    kp (q_d - q) + kd (v_d - v) at the encoders' reading, stay within 0.8 x 10.6 N m.
+    Planted bug: with an effort limit it never reaches (1e6 N m) the same step asks
+    several times the real limit."""
+    from pydrake.systems.analysis import Simulator
+
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    model = ModelConfig()
+    base = np.array(hexagon_posture(model).q)
+    u = np.radians(np.linspace(-60, 60, 17))
+    table = PostureTable(u, closed_bend_table(model, base, "lateral_shift", u))
+    kp, kd, limit = 60.0, 1.5, model.effort_limit
+
+    def commanded(effort_limit):
+        c = TumbleController(
+            table,
+            [12, 5, 0, 0, 0],
+            0.01,
+            u[-1],
+            math.radians(3000),
+            pid=(kp, kd),
+            effort_limit=effort_limit,
+        )
+        sim = Simulator(c)
+        context = sim.get_mutable_context()
+        c.GetInputPort("estimate").FixValue(context, [math.radians(10), 0, 0, 0, 3, 0, 0])
+        c.GetInputPort("joint_position").FixValue(context, base)
+        c.GetInputPort("joint_velocity").FixValue(context, np.zeros(11))
+        sim.AdvanceTo(0.015)  # one update (at 0 and 0.01 s)
+        x_d = c.GetOutputPort("desired_state").Eval(context)
+        return np.abs(kp * (x_d[:11] - base) + kd * x_d[11:]).max()
+
+    assert commanded(limit) <= 0.8 * limit + 1e-9
+    assert commanded(1e6) > 2 * limit
+
+
+def test_the_commanded_torque_stays_within_the_effort_limit_in_a_run():
+    """Before the drive's clamp, from the logs: kp (q_d - q) + kd (v_d - v)."""
+    df = run_scenario(config(1.5)).timeseries
+    assert df.commanded_torque.max() <= ModelConfig().effort_limit
+    assert df.latch_error.max() < 1e-3
+
+
+def test_steer_map_command_writes_its_table(tmp_path):
+    """One open-loop case through the sweep runner: the CSV has the map's columns, the
+    bend really was applied (the settled lean moved off zero), the torque is a torque."""
+    import pandas as pd
+
+    from cobra_drake.cli.main import main
+
+    out = tmp_path / "map"
+    code = main(
+        [
+            "steer-map",
+            "scenarios/paper_tumble.yaml",
+            "--out",
+            str(out),
+            "--grid",
+            "steering.family=lateral_shift;steering.bend_deg=30;slope=10",
+            "--set",
+            "duration=4.0",
+            "--set",
+            "initial.spin_rate=3.2",
+            "--workers",
+            "1",
+        ]
+    )
+    assert code == 0
+    table = pd.read_csv(out / "steer_map.csv")
+    assert len(table) == 1
+    row = table.iloc[0]
+    assert row.family == "lateral_shift" and row.bend_deg == 30 and row.slope_deg == 10
+    assert row.settled_lean_deg > 1.0  # a positive bend leans the loop positive (the map)
+    assert 0 < row.peak_joint_torque < 20
+    assert (out / "figures" / "steer_map.png").exists()
+
+
+def test_the_recording_draws_the_commanded_heading():
+    run = Run(load_scenario("scenarios/steer_tumble.yaml", ["duration=0.05"]), record=True)
+    run.advance(0.05)
+    result = run.collect()
+    assert result.recording_html
+    assert run.meshcat.HasPath("/steering/heading_command/shaft")
+    assert run.meshcat.HasPath("/steering/heading_command/tip")
+
+
+def test_waypoints_are_steered_to_in_order_and_passed_within_the_radius_or_along_the_leg():
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    c = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=[[10, 0], [20, 10]])
+    heading, k = c.heading_command(0.0, 0.0, 3.0, 0)
+    assert k == 0 and heading == pytest.approx(math.atan2(-3.0, 10.0))
+    _, k = c.heading_command(0.0, 9.5, 0.5, 0)  # within 1 m
+    assert k == 1
+    _, k = c.heading_command(0.0, 10.5, 3.0, 0)  # 3 m off, but past it along the leg
+    assert k == 1
+    heading, k = c.heading_command(0.0, 21.0, 10.0, 1)  # the course is done
+    assert k == 2 and heading == pytest.approx(math.atan2(10.0, 10.0))
+    steps = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, heading_steps=[(2.0, 0.5)])
+    assert steps.heading_command(1.0, 0, 0, 0)[0] == 0.5
+
+
+def test_the_gain_schedule_blends_linearly_between_its_leans():
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    far, near = np.array([12.0, 5, 0, 0, 0]), np.array([0.0, 2, 0, 0, 0])
+    c = TumbleController(table, far, 0.01, 0.5, 1.0, gains_near=near, schedule=(0.02, 0.06))
+    assert np.allclose(c.gains_at(0.01), near)
+    assert np.allclose(c.gains_at(-0.04), 0.5 * (near + far))
+    assert np.allclose(c.gains_at(0.1), far)
+    assert np.allclose(TumbleController(table, far, 0.01, 0.5, 1.0).gains_at(0.0), far)
+
+
+def test_lean_model_identification_recovers_a_known_linear_system_and_lqr_stabilizes_it():
+    """Synthetic runs of a known model (lean: an unstable mode and the turn coupling,
+    like the loop's weave) with a random bend: least squares recovers the coefficients,
+    and the LQR of the recovered model makes the true closed loop stable."""
+    import pandas as pd
+
+    from cobra_drake.analysis.lean_model import LeanModel, identify_lean_model, lqr_gains
+
+    truth = LeanModel(4.0, -0.2, 2.0, 1.5, 0.5, -5.0, -0.6, 0.3, 1.0, 1.0, 0)
+    A, B = truth.matrices()
+    rng = np.random.default_rng(3)
+    dt, runs = 0.001, []
+    for _ in range(3):
+        z = np.zeros(5)
+        u, rows = 0.0, []
+        K_hold = np.array([8.0, 3.0, 0, 0, 0])  # keeps the synthetic loop in range
+        for k in range(6000):
+            if k % 300 == 0:
+                u_ext = rng.uniform(-0.3, 0.3)
+            u = u_ext - K_hold @ z
+            if k % 10 == 0:
+                rows.append((k * dt, math.degrees(z[0]), math.degrees(z[2]), math.degrees(u)))
+            z = z + dt * (A @ z + B[:, 0] * u)
+        runs.append(pd.DataFrame(rows, columns=["t", "lean_deg", "heading_deg", "bend_deg"]))
+    fit = identify_lean_model(runs, max_lean_deg=90.0, window=9)
+    # (The two small cross terms a_dphi and c_phi are not resolved to 10 %.)
+    for name in ("a_phi", "a_r", "b", "c_dphi", "c_r", "d"):
+        assert getattr(fit, name) == pytest.approx(getattr(truth, name), rel=0.1, abs=0.05), name
+    K = lqr_gains(fit, [10, 1, 1, 0.1, 0.1], 1.0)
+    assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
+
+
+def test_from_a_5_deg_lean_the_controller_outlasts_the_passive_loop():
+    """The claim the controller does meet (docs/steering.md): from a 5 deg lean on 10
+    deg the passive loop passes 45 deg within 2 s (1.3 s measured); the controlled one
+    is still below 45 deg at 4 s (it fell at 9.9-14.7 s in the benchmark's seeds)."""
+    passive = run_scenario(config(2.0, "steering.enabled=false")).timeseries
+    assert np.abs(passive.tilt_deg).max() > 45
+    controlled = run_scenario(config(4.0)).timeseries
+    assert np.abs(controlled.lean_deg).max() < 45
