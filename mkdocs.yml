@@ -77,8 +77,8 @@ nav:
   - Snake to wheel: snake-to-wheel.md
   - Ground models: ground-models.md
   - Actuators and the stability law: actuators.md
+  - Steering by posture: steering.md
   # The lead adds here, when merging the other branches:
-  #   - Steering: steering.md
   #   - Terrain: terrain.md
   #   - Performance: performance.md
   - Benchmarks: benchmarks.md

@@ -761,9 +761,11 @@ class ImuConfig:
     rate: float = 200.0  # Hz, a new noise sample each 1/rate s
     orientation_noise_deg: float = 0.5  # std per axis of the attitude's error
     rate_noise: float = 0.02  # rad/s, std per axis of the gyro's noise
+    # deg per axis, a constant error of the attitude
     orientation_bias_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
-    rate_bias: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])  # rad/s
-    seed: int = 0
+    # rad/s per axis, the gyro's constant bias
+    rate_bias: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    seed: int = 0  # of the IMU's noise (same seed, same noise)
 
     def validate(self, prefix: str = "steering.imu.") -> None:
         finite_fields(self, prefix)
@@ -785,8 +787,8 @@ class ImuConfig:
 class HeadingStep:
     """Command `heading_deg` (from the fall line, about the slope normal) from `at` s on."""
 
-    at: float = 0.0  # s
-    heading_deg: float = 0.0
+    at: float = 0.0  # s, when this command starts
+    heading_deg: float = 0.0  # deg from the fall line, about the slope normal
 
 
 @dc.dataclass
@@ -803,7 +805,7 @@ class SteeringConfig:
     # "closed_loop" (the feedback below) or "open_loop": the fixed bend `bend_deg` from
     # `start` on (ramped at u_rate_max_deg), no feedback (`cobra-drake steer-map`).
     mode: str = "closed_loop"
-    bend_deg: float = 0.0
+    bend_deg: float = 0.0  # deg, the open-loop bend amplitude
     # u = -K . [lean rad, lean rate rad/s, heading error rad, heading rate rad/s,
     # integral of the heading error rad s] (u: the bend amplitude, rad). The default:
     # the best balance measured (docs/steering.md), no heading feedback.
@@ -811,6 +813,7 @@ class SteeringConfig:
     # Optional gain schedule: `gains_near` (5 values) for |lean| <= schedule_lean_deg[0],
     # `gains` beyond schedule_lean_deg[1], blended linearly between; [] is no schedule.
     gains_near: list[float] = dc.field(default_factory=list)
+    # deg, the lean band [a, b] of that schedule
     schedule_lean_deg: list[float] = dc.field(default_factory=lambda: [2.0, 5.0])
     u_max_deg: float = 60.0  # largest bend amplitude
     u_rate_max_deg: float = 200.0  # deg/s, the bend's fastest change
@@ -822,7 +825,7 @@ class SteeringConfig:
     # Waypoints [x, y] m on the slope plane from the start (x downhill, y across); when
     # given, they replace the heading command.
     waypoints: list[list[float]] = dc.field(default_factory=list)
-    waypoint_radius: float = 1.0  # m
+    waypoint_radius: float = 1.0  # m, a waypoint within this distance counts as passed
     encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
     encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
     imu: ImuConfig = dc.field(default_factory=ImuConfig)
