@@ -29,6 +29,7 @@ from cobra_drake.config.schema import (
     PaperGroundConfig,
     PostureConfig,
     ScenarioConfig,
+    TerrainConfig,
     ToppleConfig,
 )
 
@@ -52,6 +53,7 @@ __all__ = [
     "PaperGroundConfig",
     "PostureConfig",
     "ScenarioConfig",
+    "TerrainConfig",
     "ToppleConfig",
     "apply_override",
     "check_tree",

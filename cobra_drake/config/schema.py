@@ -199,13 +199,164 @@ class ModelConfig:
         self.actuator.validate(f"{prefix}actuator.")
 
 
+SPREAD_LAWS = ("fixed", "uniform", "lognormal", "exponential")
+
+
+@dc.dataclass
+class Spread:
+    """A positive random quantity, one draw per terrain feature. `law`: "fixed" (always
+    `mean`), "uniform" (in mean +- spread), "lognormal" (mean `mean`, coefficient of
+    variation `spread`), "exponential" (mean `mean`; `spread` unused)."""
+
+    mean: float = 1.0
+    spread: float = 0.0
+    law: str = "fixed"
+
+    def validate(self, prefix: str, unit: str = "m") -> None:
+        require(
+            self.law in SPREAD_LAWS,
+            f"{prefix}law: unknown '{self.law}' (choose from {', '.join(SPREAD_LAWS)})",
+        )
+        require(self.mean > 0, f"{prefix}mean: must be > 0 {unit}, got {self.mean}")
+        require(self.spread >= 0, f"{prefix}spread: must be >= 0, got {self.spread}")
+        if self.law == "uniform":
+            require(
+                self.spread < self.mean,
+                f"{prefix}spread: a uniform spread must be < mean ({self.mean} {unit}) so "
+                f"that every draw is > 0, got {self.spread}",
+            )
+
+
+@dc.dataclass
+class CrackConfig:
+    """Grooves straight across the slope (along the ground's y), each `width` m along
+    the fall line and `depth` m deep, the first `first` m downhill of the start and the
+    next ones `spacing` m (edge to edge) apart; none when `spacing.mean` is 0."""
+
+    enabled: bool = False
+    first: float = 2.0  # m downhill of the start (the loop's contact side at x = 0)
+    width: Spread = dc.field(default_factory=lambda: Spread(0.15, 0.3, "lognormal"))
+    depth: Spread = dc.field(default_factory=lambda: Spread(0.05, 0.3, "lognormal"))
+    spacing: Spread = dc.field(default_factory=lambda: Spread(5.0, 0.0, "exponential"))
+
+    def validate(self, prefix: str = "environment.terrain.cracks.") -> None:
+        for name in ("width", "depth", "spacing"):
+            getattr(self, name).validate(f"{prefix}{name}.")
+        require(self.first >= 0, f"{prefix}first: must be >= 0 m, got {self.first}")
+
+
+ROCK_SHAPES = ("ellipsoid", "box")
+
+
+@dc.dataclass
+class RockConfig:
+    """Half-buried rigid rocks scattered over the lane as a Poisson process of
+    `density` rocks per m^2 (none when 0): each `size` m across (its largest
+    horizontal extent), `height_ratio` x size tall if it were whole, a fraction
+    `buried` of that height below the ground, turned at random about the normal."""
+
+    density: float = 0.0  # rocks per m^2 of lane
+    shape: str = "ellipsoid"  # "ellipsoid" or "box"
+    size: Spread = dc.field(default_factory=lambda: Spread(0.12, 0.4, "lognormal"))
+    height_ratio: float = 0.6  # whole height / size
+    buried: float = 0.5  # fraction of the height below the ground, in [0, 1)
+    clear_start: float = 1.0  # m around the start kept free of rocks (the loop stands there)
+
+    def validate(self, prefix: str = "environment.terrain.rocks.") -> None:
+        require(self.density >= 0, f"{prefix}density: must be >= 0 per m^2, got {self.density}")
+        require(
+            self.shape in ROCK_SHAPES,
+            f"{prefix}shape: unknown '{self.shape}' (choose from {', '.join(ROCK_SHAPES)})",
+        )
+        self.size.validate(f"{prefix}size.")
+        require(
+            self.height_ratio > 0, f"{prefix}height_ratio: must be > 0, got {self.height_ratio}"
+        )
+        require(0 <= self.buried < 1, f"{prefix}buried: must be in [0, 1), got {self.buried}")
+        require(
+            self.clear_start >= 0, f"{prefix}clear_start: must be >= 0 m, got {self.clear_start}"
+        )
+
+
+@dc.dataclass
+class BumpConfig:
+    """An undulating surface of low mounds: flattened ellipsoids buried but for a cap,
+    one per cell of a jittered grid of `correlation_length` m (the cap's footprint
+    diameter), cap heights half-normal with root mean square `height_rms` m (none when
+    0)."""
+
+    height_rms: float = 0.0  # m
+    correlation_length: float = 0.5  # m
+
+    def validate(self, prefix: str = "environment.terrain.bumps.") -> None:
+        require(self.height_rms >= 0, f"{prefix}height_rms: must be >= 0 m, got {self.height_rms}")
+        require(
+            self.correlation_length > 0,
+            f"{prefix}correlation_length: must be > 0 m, got {self.correlation_length}",
+        )
+        require(
+            self.height_rms < 0.25 * self.correlation_length,
+            f"{prefix}height_rms: must be < correlation_length / 4 "
+            f"({0.25 * self.correlation_length:g} m) for mounds, not spikes, got "
+            f"{self.height_rms}",
+        )
+
+
+@dc.dataclass
+class TerrainConfig:
+    """Rough ground on the incline (docs/terrain.md): cracks, rocks, bumps, drawn from
+    `seed` over a lane `length` m long downhill from `start` and `width` m across,
+    centred on the fall line through the start. No feature on (the default): the smooth
+    plane."""
+
+    seed: int = 0
+    start: float = -1.0  # m along the fall line
+    length: float = 100.0  # m
+    width: float = 3.0  # m across the slope
+    cracks: CrackConfig = dc.field(default_factory=CrackConfig)
+    rocks: RockConfig = dc.field(default_factory=RockConfig)
+    bumps: BumpConfig = dc.field(default_factory=BumpConfig)
+
+    def is_flat(self) -> bool:
+        """True when no feature is on: the smooth plane."""
+        return not self.cracks.enabled and self.rocks.density == 0 and self.bumps.height_rms == 0
+
+    def validate(self, prefix: str = "environment.terrain.") -> None:
+        finite_fields(self, prefix)
+        require(self.seed >= 0, f"{prefix}seed: must be >= 0, got {self.seed}")
+        require(
+            self.start <= -0.5,
+            f"{prefix}start: the lane must hold the loop's start (x = 0): start <= -0.5 m, "
+            f"got {self.start}",
+        )
+        require(self.length > 0, f"{prefix}length: must be > 0 m, got {self.length}")
+        require(self.width > 0, f"{prefix}width: must be > 0 m, got {self.width}")
+        self.cracks.validate(f"{prefix}cracks.")
+        self.rocks.validate(f"{prefix}rocks.")
+        self.bumps.validate(f"{prefix}bumps.")
+        features = (self.rocks.density * self.length * self.width) + (
+            self.length * self.width / self.bumps.correlation_length**2
+            if self.bumps.height_rms > 0
+            else 0.0
+        )
+        require(
+            features <= MAX_TERRAIN_FEATURES,
+            f"{prefix}: about {features:.0f} rocks and bumps expected, more than "
+            f"{MAX_TERRAIN_FEATURES} (shorten or narrow the lane, or lower the density)",
+        )
+
+
+MAX_TERRAIN_FEATURES = 20000
+
+
 @dc.dataclass
 class EnvironmentConfig:
-    """The inclined ground and gravity."""
+    """The inclined ground, its terrain and gravity."""
 
     slope_deg: float = C.PAPER_SLOPE_DEG  # downhill is +x of the world
     # m/s^2; YAML and --set also accept the presets "earth" and "moon".
     gravity: float = C.EARTH_GRAVITY
+    terrain: TerrainConfig = dc.field(default_factory=TerrainConfig)
 
     def validate(self, prefix: str = "environment.") -> None:
         finite_fields(self, prefix)
@@ -214,6 +365,7 @@ class EnvironmentConfig:
             f"{prefix}slope_deg: must be in [0, 90) deg (downhill is +x), got {self.slope_deg}",
         )
         require(self.gravity >= 0, f"{prefix}gravity: must be >= 0 m/s^2, got {self.gravity}")
+        self.terrain.validate(f"{prefix}terrain.")
 
 
 GRAVITY_PRESETS = {"earth": C.EARTH_GRAVITY, "moon": C.MOON_GRAVITY}
@@ -774,6 +926,11 @@ class ScenarioConfig:
         self.model.validate()
         self.environment.validate()
         self.contact.validate()
+        require(
+            self.environment.terrain.is_flat() or self.contact.model != "paper",
+            "environment.terrain: rough ground needs Drake's contact (contact.model: point "
+            "or hydroelastic); the paper's ground law knows only the plane",
+        )
         self.integrator.validate()
         # Drake 1.58 rejects constraints (the latch's weld) on a continuous plant under
         # every integrator but CENIC; a discrete plant would apply the law once per step.

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
     AddCompliantHydroelasticPropertiesForHalfSpace,
     AddContactMaterial,
     AddRigidHydroelasticProperties,
@@ -121,12 +122,32 @@ GROUND_LANE_LENGTH = 125.0  # m of drawn ground: the fastest runs cover tens of 
 
 
 def add_ground_collision(
-    plant: MultibodyPlant, X_WG: RigidTransform, contact: ContactConfig
+    plant: MultibodyPlant,
+    X_WG: RigidTransform,
+    contact: ContactConfig,
+    depth: float = 0.0,
+    extent: tuple[float, float, float] | None = None,
 ) -> None:
     """The ground as a half-space with the scenario's materials, for Drake's point or
-    hydroelastic contact. Call before Finalize."""
+    hydroelastic contact, its surface `depth` m below the ground plane (a terrain's
+    deepest crack floor; 0: the plane itself). With `extent` (x0, x1, width in m, the
+    ground frame) a box over that area instead, as stiff under hydroelastic contact as
+    the half-space (twice the slab thickness: its pressure peaks at its mid-plane).
+    Call before Finalize."""
+    X_WH = X_WG @ RigidTransform([0.0, 0.0, -depth]) if depth else X_WG
+    if extent is None:
+        plant.RegisterCollisionGeometry(
+            plant.world_body(), X_WH, HalfSpace(), "ground", ground_properties(contact)
+        )
+        return
+    x0, x1, width = extent
+    thickness = 2.0 * contact.ground_slab_thickness
     plant.RegisterCollisionGeometry(
-        plant.world_body(), X_WG, HalfSpace(), "ground", ground_properties(contact)
+        plant.world_body(),
+        X_WH @ RigidTransform([(x0 + x1) / 2, 0.0, -thickness / 2]),
+        Box(x1 - x0, width, thickness),
+        "ground",
+        feature_properties(contact, thickness),
     )
 
 
@@ -149,6 +170,18 @@ def ground_properties(contact: ContactConfig) -> ProximityProperties:
     AddCompliantHydroelasticPropertiesForHalfSpace(
         contact.ground_slab_thickness, contact.hydroelastic_modulus, props
     )
+    return props
+
+
+def feature_properties(contact: ContactConfig, resolution_hint: float) -> ProximityProperties:
+    """Proximity properties of a terrain feature (a box or an ellipsoid): the ground's
+    materials; under hydroelastic contact compliant (tessellated to `resolution_hint`
+    m) against the rigid shells."""
+    props = ProximityProperties()
+    AddContactMaterial(properties=props, **_material(contact))
+    props.AddProperty("material", "relaxation_time", contact.relaxation_time / 2.0)
+    if contact.model == "hydroelastic":  # (a compliant mesh per rock costs memory and time)
+        AddCompliantHydroelasticProperties(resolution_hint, contact.hydroelastic_modulus, props)
     return props
 
 
@@ -213,6 +246,14 @@ class RobotPlant:
     scene_graph: object | None = None  # with a builder
     latch_id: object | None = None  # the weld constraint's id, when latched
     X_WG: RigidTransform = field(default_factory=RigidTransform)  # the ground frame
+    # m below the ground plane of the lowest ground surface (a terrain's crack floors
+    # lower the half-space): the divergence monitor allows sinking that much deeper.
+    floor_depth: float = 0.0
+    # (x0, x1, width) m in the ground frame: the ground's collision shape is a box over
+    # it rather than a half-space: Drake 1.58 crashes (segfault) creating a context with
+    # a half-space carrying hydroelastic properties beside about a hundred anchored
+    # shapes (docs/terrain.md).
+    ground_extent: tuple[float, float, float] | None = None
 
     def parts(self):
         """(bodies L01..L12, joints J01..J11); no joints once welded."""

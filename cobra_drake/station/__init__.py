@@ -10,11 +10,14 @@ from cobra_drake.station.kicks import Kicks
 from cobra_drake.station.maneuver import Maneuver
 from cobra_drake.station.observers import Observers
 from cobra_drake.station.station import Station, build_station, make_meshcat
+from cobra_drake.station.terrain import Terrain
 
 # Each entry: (does the scenario want it?, how to make it). Order matters: an add-on may
 # use the ports of those before it (the observers use the kicks' "kick_force").
 REGISTRY = [
     (lambda c: True, lambda c: Kicks()),
+    # Before the ground law: the terrain's cracks lower the ground's half-space.
+    (lambda c: not c.environment.terrain.is_flat(), Terrain),
     (lambda c: c.contact.model != "paper", lambda c: DrakeContact(c.contact)),
     (lambda c: c.contact.model == "paper", lambda c: PaperGroundLaw()),
     (lambda c: c.maneuver.enabled, Maneuver),

@@ -22,7 +22,9 @@ class DrakeContact(AddOn):
         self.contact = contact
 
     def add_geometry(self, robot) -> None:
-        add_ground_collision(robot.plant, robot.X_WG, self.contact)
+        add_ground_collision(
+            robot.plant, robot.X_WG, self.contact, robot.floor_depth, robot.ground_extent
+        )
 
     def add_to(self, builder, station) -> None:
         contact = builder.AddNamedSystem(

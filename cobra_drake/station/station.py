@@ -21,7 +21,7 @@ applied forces); outputs "state", "contact_results", "joint_torques", "module_fo
 from __future__ import annotations
 
 import logging
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams, MeshcatVisualizer, MeshcatVisualizerParams
@@ -248,6 +248,9 @@ def build_station(
     builder.ExportInput(forces.GetInputPort("forces_0"), "external_forces")
 
     mods = modules(config.model)
+    limits = config.limits
+    if robot.floor_depth > 0:  # the terrain's cracks: the ground lies that much lower
+        limits = replace(limits, max_penetration=limits.max_penetration + robot.floor_depth)
     monitor = builder.AddNamedSystem(
         "divergence_monitor",
         DivergenceMonitor(
@@ -256,7 +259,7 @@ def build_station(
             [m.length for m in mods],
             [m.diameter / 2 for m in mods],
             robot.X_WG,
-            config.limits,
+            limits,
         ),
     )
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("state"))
