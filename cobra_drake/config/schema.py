@@ -737,6 +737,10 @@ class ManeuverConfig:
     posture controller's set-points and the latch."""
 
     enabled: bool = False  # off: the latched loop of `initial`, a constant posture
+    # "lying": the open chain on its side, curling first. "standing": the latched hexagon
+    # standing still on side (L06, L07) as the real robot starts a tumble; the commands
+    # then start with initiating (its CoM shift tips the loop, then back to the hexagon).
+    start: str = "lying"
     commands: list[ManeuverCommand] = dc.field(
         default_factory=lambda: [
             ManeuverCommand("curling", 0.3),
@@ -804,12 +808,30 @@ class ManeuverConfig:
                 f"{prefix}{name}: set-point {value} deg "
                 f"is outside the joint limit +-{joint_limit_deg} deg",
             )
-        check_commands(self.commands, f"{prefix}commands")
+        require(
+            self.start in MANEUVER_STARTS,
+            f"{prefix}start: unknown '{self.start}' (choose from {', '.join(MANEUVER_STARTS)})",
+        )
+        check_commands(self.commands, f"{prefix}commands", self.start)
 
 
-def check_commands(commands: list[ManeuverCommand], prefix: str = "maneuver.commands") -> None:
+MANEUVER_STARTS = ("lying", "standing")
+
+
+def check_commands(
+    commands: list[ManeuverCommand], prefix: str = "maneuver.commands", start: str = "lying"
+) -> None:
     """Raises ConfigError unless the commands go curling -> initiating -> unlatching
-    (each at most once, curling first, later ones optional) at non-decreasing times."""
+    (each at most once, curling first, later ones optional) at non-decreasing times;
+    from a standing start (latched already) initiating comes first."""
+    if start == "standing":
+        for k, command in enumerate(commands):
+            require(
+                command.mode != "curling",
+                f"{prefix}[{k}].mode: 'curling' is for a lying start; a standing start "
+                "(maneuver.start: standing) is latched already: command initiating",
+            )
+        commands = [ManeuverCommand("curling", -math.inf)] + list(commands)
     previous, t_previous = None, -math.inf
     for k, command in enumerate(commands):
         name = f"{prefix}[{k}]"
@@ -949,4 +971,11 @@ class ScenarioConfig:
         self.output.validate()
         self.observer.validate(self.integrator)
         self.maneuver.validate(self.model.joint_limit_deg)
+        if self.maneuver.enabled and self.maneuver.start == "standing":
+            require(
+                self.initial.resting_side == 3 and self.initial.latched,
+                "maneuver.start: standing starts latched on side (L06, L07), whose "
+                "downhill vertex J07 the CoM shift leans over: set initial.resting_side: 3 "
+                "and initial.latched: true",
+            )
         self.topple.validate()

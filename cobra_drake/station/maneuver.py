@@ -65,14 +65,19 @@ def solve_approach(model: ModelConfig, q_seed: np.ndarray, offset: float) -> np.
     return q
 
 
-def shift_targets(hexagon: np.ndarray, vertex: float, opposite: float, s: float) -> np.ndarray:
+def shift_targets(
+    hexagon: np.ndarray, vertex: float, opposite: float, s: float, mirrored: bool = False
+) -> np.ndarray:
     """The centrally symmetric lean at fraction s: J07, J01 -> `vertex`, J05, J11 ->
-    `opposite` (rad), J03, J09 -> 180 deg - vertex - opposite (closing for equal sides)."""
+    `opposite` (rad), J03, J09 -> 180 deg - vertex - opposite (closing for equal sides).
+    `mirrored`: J05 is the downhill vertex (the standing start's loop, whose head lies
+    the other way): J05, J11 -> `vertex`, J07, J01 -> `opposite`."""
     q = hexagon.copy()
-    a = hexagon[6] + s * (vertex - hexagon[6])
-    c = hexagon[4] + s * (opposite - hexagon[4])
-    q[[6, 0]] = a
-    q[[4, 10]] = c
+    down, other = ([4, 10], [6, 0]) if mirrored else ([6, 0], [4, 10])
+    a = hexagon[down[0]] + s * (vertex - hexagon[down[0]])
+    c = hexagon[other[0]] + s * (opposite - hexagon[other[0]])
+    q[down] = a
+    q[other] = c
     q[[2, 8]] = math.pi - a - c
     return q
 
@@ -106,7 +111,7 @@ def build_plan(config: ScenarioConfig, knots: int = 7) -> ManeuverPlan:
     vertex, opposite = math.radians(m.shift_vertex_deg), math.radians(m.shift_opposite_deg)
     shift = [hexagon]
     for s in np.linspace(0.0, 1.0, knots)[1:]:
-        target = shift_targets(hexagon, vertex, opposite, s)
+        target = shift_targets(hexagon, vertex, opposite, s, m.start == "standing")
         try:
             shift.append(np.array(solve_closed_posture(model, target).q))
         except ConfigError as e:
@@ -142,6 +147,8 @@ class Maneuver(AddOn):
     robot as the open chain lying on the slope, latch open; between the runner's steps
     (of `maneuver.period`) sets the latch's weld to the supervisor's `latch_active`
     (the fins lock or release at most one period after the supervisor decided).
+    With `maneuver.start: standing` it starts from the station's latched loop at rest
+    instead, and the first command is initiating.
     Columns `mode` and `mode_name`; summary: `maneuver_summary`."""
 
     name = "maneuver"
@@ -161,6 +168,7 @@ class Maneuver(AddOn):
                 config.maneuver.commands,
                 station.X_WG.rotation().col(1),
                 config.maneuver.period,
+                standing=config.maneuver.start == "standing",
             ),
         )
         builder.Connect(station.ports["state"], supervisor.GetInputPort("plant_state"))
@@ -178,6 +186,10 @@ class Maneuver(AddOn):
 
     def set_initial_state(self, station, root_context) -> None:
         plant_context = station.plant.GetMyMutableContextFromRoot(root_context)
+        if station.config.maneuver.start == "standing":
+            # The station's latched loop on side (L06, L07), standing still.
+            station.plant.SetVelocities(plant_context, np.zeros(station.plant.num_velocities()))
+            return
         set_lying_chain(
             station.plant,
             station.instance,

@@ -65,6 +65,7 @@ class ModeSupervisor(LeafSystem):
     the 11 joints, rad and rad/s, into the PID), `mode` (1: the mode index),
     `latch_active` (1: 1.0 when the weld should hold), `spin` (1: rad/s about the
     ground's y axis, positive rolling downhill, as the supervisor measures it).
+    `standing`: it starts latched, in the hexagon, waiting for the initiating command.
 
     Decisions are a periodic discrete update every `period` s; set-points are
     evaluated continuously in time from the mode's entry time.
@@ -78,9 +79,10 @@ class ModeSupervisor(LeafSystem):
         commands: list[ManeuverCommand],
         rolling_axis_W,
         period: float,
+        standing: bool = False,
     ):
         super().__init__()
-        check_commands(commands)
+        check_commands(commands, start="standing" if standing else "lying")
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         self._bodies, joints = cobra_parts(plant, instance)
@@ -93,7 +95,8 @@ class ModeSupervisor(LeafSystem):
         self._state_in = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities()
         )
-        self._mode = self.DeclareAbstractState(Value[object](OPEN_CHAIN))
+        # A standing start is latched already, in the hexagon (path position 0).
+        self._mode = self.DeclareAbstractState(Value[object](LATCHED if standing else OPEN_CHAIN))
         self._state = self.DeclareDiscreteState(_N_STATE - 1)
         self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._decide)
         state = {self.xd_ticket(), self.xa_ticket()}
