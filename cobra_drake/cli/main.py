@@ -29,6 +29,7 @@ SUBCOMMANDS = [
     "cobra_drake.cli.kick",
     "cobra_drake.cli.topple",
     "cobra_drake.cli.sweep",
+    "cobra_drake.cli.terrain_study",
     "cobra_drake.cli.observe",
     "cobra_drake.cli.stability",
 ]

@@ -48,8 +48,10 @@ def add_sweep_arguments(p: argparse.ArgumentParser, grid_required: bool) -> None
     )
 
 
-def sweep(args, kind: str):
-    """Runs the sweep the arguments describe; returns (records, table)."""
+def sweep(args, kind: str, make_cases=None, fn=None):
+    """Runs the sweep the arguments describe; returns (records, table). `make_cases(base,
+    grid, overrides)` makes the cases (default: the grid's, `sweeps.make_cases`) and
+    `fn` runs each (default `sweeps.run_case`)."""
     from cobra_drake.config import read_tree
     from cobra_drake.run.outputs import check_out_dir
     from cobra_drake.studies import sweeps
@@ -59,7 +61,10 @@ def sweep(args, kind: str):
     check_out_dir(args.out, resume=True)  # a file, or not writable: before any case
     base = read_tree(args.scenario)
     grid = sweeps.parse_grid(args.grid)
-    cases = sweeps.make_cases(base, grid, kind, args.overrides)
+    if make_cases is None:
+        cases = sweeps.make_cases(base, grid, kind, args.overrides)
+    else:
+        cases = make_cases(base, grid, args.overrides)
     # Check the base scenario once here: a typo in it would fail every case.
     _check_base(cases[0])
     args.out.mkdir(parents=True, exist_ok=True)
@@ -88,6 +93,7 @@ def sweep(args, kind: str):
         scheduler=args.scheduler,
         workers=args.workers,
         retry_failed=args.retry_failed,
+        **({"fn": fn} if fn is not None else {}),
     )
     table = sweeps.records_table(records)
     failed = sum(r.get("status") == "failed" for r in records)

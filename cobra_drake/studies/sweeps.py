@@ -51,6 +51,7 @@ ALIASES = {
     "slope": "environment.slope_deg",
     "gravity": "environment.gravity",
     "lean": "initial.lateral_tilt_deg",
+    "seed": "environment.terrain.seed",
 }
 TOPPLE_ALIASES = {
     "duration": "topple.duration",
@@ -167,14 +168,16 @@ def case_tree(case: dict) -> dict:
 # ---------------------------------------------------------------- running one case
 
 
-def run_case(case: dict) -> dict:
+def run_case(case: dict, fn: typing.Callable[[dict], dict] | None = None) -> dict:
     """Runs one case in this process and returns its record: {"id", "params",
     "status": "ok" | "failed", "result" (a flat dict) or "error" (one line), "wall_time"
-    and "cpu_time" (s), "host", "pid"}. Never raises for a failure of the case itself."""
+    and "cpu_time" (s), "host", "pid"}. Never raises for a failure of the case itself.
+    `fn(case) -> dict` computes the result (default: the case's kind, a simulation's
+    summary or a threshold search's row)."""
     start, cpu = time.perf_counter(), time.process_time()
     record = {"id": case["id"], "kind": case["kind"], "params": case["params"]}
     try:
-        record["result"] = _run(case)
+        record["result"] = (fn or _run)(case)
         record["status"] = "ok"
     except (CobraDrakeError, ValueError, RuntimeError, ArithmeticError) as e:
         record["status"] = "failed"
@@ -198,7 +201,7 @@ def _run(case: dict) -> dict:
     config = config_from_tree(tree)
     if case["kind"] == "topple":
         result = find_threshold(config, config.topple, progress=_probe_printer(case))
-        return _jsonable(threshold_row(result, config.topple, {}))
+        return jsonable(threshold_row(result, config.topple, {}))
     config.output.recording = False
     config.output.figures = False
     result = run_scenario(config)
@@ -206,7 +209,7 @@ def _run(case: dict) -> dict:
     if result.error:
         # A diverged run is a result (its summary says so), not a failure of the sweep.
         summary["error"] = result.error
-    return _jsonable(summary)
+    return jsonable(summary)
 
 
 def _probe_printer(case: dict):
@@ -240,7 +243,9 @@ def failed_record(case: dict, error: BaseException) -> dict:
     }
 
 
-def _jsonable(d: dict) -> dict:
+def jsonable(d: dict) -> dict:
+    """A flat dict with numpy scalars as Python numbers and NaN or infinities as None
+    (JSON has no NaN)."""
     out = {}
     for k, v in d.items():
         if hasattr(v, "item"):  # numpy scalars
