@@ -223,3 +223,29 @@ def test_paper_ground_law_refuses_terrain():
         _config(
             "environment.terrain.rocks.density=1", "contact.model=paper", "integrator.scheme=cenic"
         )
+
+
+# ---------------------------------------------------------------- topple thresholds
+
+
+def test_topple_threshold_on_rough_ground_is_confirmed_from_the_start():
+    """A threshold search over rocks (`cobra-drake topple` with a terrain): every probe
+    restarts from the saved pre-kick state; re-simulating the whole run from t = 0 at
+    the threshold and just below gives the same verdicts (the terrain holds no state
+    the snapshot could miss)."""
+    from cobra_drake.studies.topple import find_threshold, load_topple, recheck
+
+    config, topple = load_topple(
+        SCENARIOS / "topple_paper.yaml",
+        [
+            *ROCKY,
+            "environment.terrain.rocks.clear_start=0.3",
+            "topple.kick_time=0.6",
+            "topple.horizon=0.6",
+            "topple.rel_tol=0.1",
+        ],
+    )
+    result = find_threshold(config, topple)
+    assert result.status == "ok", result.note
+    assert recheck(config, topple, result.threshold).toppled
+    assert not recheck(config, topple, result.below).toppled
