@@ -187,7 +187,8 @@ def register_terrain(plant, X_WG: RigidTransform, layout: TerrainLayout, contact
     for k, feature in enumerate(layout.features()):
         shape = _shape(feature)
         X_WF = X_WG @ feature.pose()
-        hint = max(min(feature.half) / 2, 0.005)
+        # Coarse: a fine compliant ellipsoid costs seconds to build (docs/terrain.md).
+        hint = max(feature.half) / 2
         name = f"terrain_{names[feature.kind]}_{k}"
         gid = plant.RegisterCollisionGeometry(
             world, X_WF, shape, name, feature_properties(contact, hint)
