@@ -249,3 +249,28 @@ def test_topple_threshold_on_rough_ground_is_confirmed_from_the_start():
     assert result.status == "ok", result.note
     assert recheck(config, topple, result.threshold).toppled
     assert not recheck(config, topple, result.below).toppled
+
+
+def test_terrain_is_drawn_in_meshcat():
+    """Every rock and each crack's opening is in the Meshcat scene of a recorded run."""
+    from cobra_drake.run.runner import Run
+
+    config = load_scenario(
+        SCENARIOS / "rocky_hill.yaml",
+        [
+            "duration=0.02",
+            "output.figures=false",
+            "observer.enabled=false",
+            "environment.terrain.length=10",
+        ],
+    )
+    run = Run(config, record=True)
+    run.advance(config.duration)
+    assert run.collect().recording_html
+    layout = terrain_layout(config.environment.terrain)
+    assert layout.rocks and layout.cracks
+    # Visual names: rocks keep their feature index (rocks come first), cracks their own.
+    for k in range(len(layout.rocks)):
+        assert run.meshcat.HasPath(f"/drake/visualizer/terrain_rock_{k}")
+    for k in range(len(layout.cracks)):
+        assert run.meshcat.HasPath(f"/drake/visualizer/terrain_crack_{k}")
