@@ -76,17 +76,16 @@ class TerrainLayout:
 
 def draw(spread: Spread, rng: np.random.Generator, n: int | None = None):
     """`n` draws (or one) of a Spread (config/schema.py)."""
-    size = n if n is not None else None
     m, s = spread.mean, spread.spread
     if spread.law == "fixed":
         out = np.full(n, m) if n is not None else m
     elif spread.law == "uniform":
-        out = rng.uniform(m - s, m + s, size)
+        out = rng.uniform(m - s, m + s, n)
     elif spread.law == "lognormal":  # mean m, coefficient of variation s
         sigma = math.sqrt(math.log1p(s * s))
-        out = rng.lognormal(math.log(m) - 0.5 * sigma * sigma, sigma, size)
+        out = rng.lognormal(math.log(m) - 0.5 * sigma * sigma, sigma, n)
     else:  # exponential
-        out = rng.exponential(m, size)
+        out = rng.exponential(m, n)
     return out if n is not None else float(out)
 
 

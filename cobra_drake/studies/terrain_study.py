@@ -21,6 +21,7 @@ from scipy import stats
 
 from cobra_drake.config.loading import config_from_tree
 from cobra_drake.config.schema import ToppleConfig
+from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import JOINT_NAMES
 from cobra_drake.run.runner import DIVERGED, TERMINATED, Run
 from cobra_drake.studies import sweeps
@@ -138,8 +139,6 @@ def study_cases(
     """The study's cases: every grid point for each terrain seed (seed varying
     fastest)."""
     if seeds < 1:
-        from cobra_drake.errors import ConfigError
-
         raise ConfigError(f"--seeds: must be >= 1, got {seeds}")
     full = dict(grid)
     full["seed"] = list(range(first_seed, first_seed + seeds))
