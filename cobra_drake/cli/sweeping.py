@@ -28,8 +28,8 @@ def add_sweep_arguments(p: argparse.ArgumentParser, grid_required: bool) -> None
         help="values of scenario fields to combine, e.g. "
         "'spin=0,5,10;slope=5,10' or repeated --grid; short names: spin "
         "(initial.spin_rate), slope (environment.slope_deg), gravity, lean "
-        "(initial.lateral_tilt_deg); for topple also duration (the pulse's), "
-        "horizon, kick_time, shape, module; or any dotted field",
+        "(initial.lateral_tilt_deg), seed (environment.terrain.seed); for topple also "
+        "duration (the pulse's), horizon, kick_time, shape, module; or any dotted field",
     )
     add_overrides(p, "environment.slope_deg=15")
     p.add_argument(
