@@ -274,3 +274,27 @@ def test_terrain_is_drawn_in_meshcat():
         assert run.meshcat.HasPath(f"/drake/visualizer/terrain_rock_{k}")
     for k in range(len(layout.cracks)):
         assert run.meshcat.HasPath(f"/drake/visualizer/terrain_crack_{k}")
+
+
+def test_topple_onset_names_the_knock_that_started_the_lean():
+    """A synthetic log: upright until a rock knock at 2.0 s leaves 3 deg of lean that
+    grows exponentially (1/s) past 60 deg; the onset is the knock and the feature the
+    rock. Without the knock's force the same lean is the plane's; never past 60 deg,
+    no onset."""
+    import pandas as pd
+
+    from cobra_drake.station.terrain import topple_onset
+
+    t = np.arange(0.0, 6.0, 0.01)
+    tilt = np.where(t < 2.0, 0.0, 3.0 * np.exp(t - 2.0))
+    rock = np.where((t >= 2.0) & (t < 2.05), 150.0, 0.0)
+    df = pd.DataFrame({"t": t, "tilt_deg": tilt, "terrain_f_plane": 60.0, "terrain_f_rock": rock})
+    for kind in ("crack", "bump"):
+        df[f"terrain_f_{kind}"] = 0.0
+    onset, feature = topple_onset(df, 60.0)
+    assert onset == pytest.approx(1.99) and feature == "rock"
+    df["terrain_f_rock"] = 0.0
+    assert topple_onset(df, 60.0)[1] == "plane"
+    df["tilt_deg"] = np.minimum(tilt, 30.0)
+    onset, feature = topple_onset(df, 60.0)
+    assert math.isnan(onset) and feature is None

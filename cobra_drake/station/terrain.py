@@ -15,9 +15,11 @@ from cobra_drake.station.addon import AddOn
 from cobra_drake.systems import terrain_forces as TF
 from cobra_drake.systems.terrain_forces import TerrainContactForces
 
-ONSET_TILT_DEG = 5.0  # |tilt| below this counts as upright when finding a topple's onset
+# |tilt| below this counts as upright when finding a topple's onset: a rock's knock
+# leaves a few degrees of lean that grow for seconds before the loop falls.
+ONSET_TILT_DEG = 1.0
 GROUND_MARGIN = 10.0  # m of ground box beyond the lane, under hydroelastic contact
-ONSET_WINDOW = 0.3  # s before the onset in which the feature touched is looked for
+ONSET_WINDOW = 0.3  # s either side of the onset in which the feature touched is looked for
 
 
 class Terrain(AddOn):
@@ -98,15 +100,16 @@ class Terrain(AddOn):
 def topple_onset(df, topple_tilt_deg: float) -> tuple[float, str | None]:
     """(s, feature) for a run that toppled: the last time |tilt| was below
     ONSET_TILT_DEG before it first passed `topple_tilt_deg`, and the terrain feature
-    (rock, crack, bump) with the largest contact impulse in the ONSET_WINDOW s up to
-    then, "plane" if none touched; (NaN, None) if it did not topple."""
+    (rock, crack, bump) with the largest contact impulse within ONSET_WINDOW s of then
+    (a knock and the lean it starts are simultaneous), "plane" if none touched; (NaN,
+    None) if it did not topple."""
     t, tilt = df["t"].to_numpy(), np.abs(df["tilt_deg"].to_numpy())
     over = np.flatnonzero(tilt > topple_tilt_deg)
     if not over.size:
         return math.nan, None
     upright = np.flatnonzero(tilt[: over[0]] < ONSET_TILT_DEG)
     k = upright[-1] if upright.size else 0
-    window = (t >= t[k] - ONSET_WINDOW) & (t <= t[k])
+    window = (t >= t[k] - ONSET_WINDOW) & (t <= t[k] + ONSET_WINDOW)
     impulses = {kind: float(df[f"terrain_f_{kind}"].to_numpy()[window].sum()) for kind in KINDS[1:]}
     best = max(impulses, key=impulses.get)
     return float(t[k]), best if impulses[best] > 0 else "plane"
