@@ -62,6 +62,7 @@ def test_a_toppling_case_says_when_and_on_what():
     assert record["status"] == "ok", record.get("error")
     r = record["result"]
     assert r["toppled"] and 0 < r["topple_time"] < 3.0
+    assert 0 <= r["topple_onset_time"] < r["topple_time"]
     assert r["topple_feature"] in ("plane", "rock")
     assert r["peak_joint_torque"] > 0
 
@@ -110,3 +111,26 @@ def test_bad_seeds_is_a_one_line_error(tmp_path, capsys):
     )
     assert code == 2
     assert "--seeds: must be >= 1" in capsys.readouterr().err
+
+
+def test_a_rock_knocks_over_a_loop_the_smooth_plane_keeps_upright():
+    """On 8 deg (Earth) the loop rolls below its lateral stability limit (about 2 of
+    2.7 rad/s, docs/terrain.md) but on the smooth plane nothing disturbs its symmetry
+    and it stays upright; over dense rocks a rock's knock starts the lean that
+    topples it, and the study names the rock."""
+    base = yaml.safe_load((SCENARIOS / "crater_slope.yaml").read_text())
+    overrides = [
+        "duration=4",
+        "environment.gravity=earth",
+        "environment.slope_deg=8",
+        "environment.terrain.length=40",
+        "output.recording=false",
+        "output.log_period=0.01",
+        "observer.enabled=false",
+    ]
+    rocky, smooth = sweeps.make_cases(
+        base, {"environment.terrain.rocks.density": [5, 0]}, "simulate", overrides
+    )
+    r = run_terrain_case(rocky)["result"]
+    assert r["toppled"] and r["topple_feature"] == "rock", r
+    assert not run_terrain_case(smooth)["result"]["toppled"]

@@ -97,19 +97,29 @@ class Terrain(AddOn):
         return out
 
 
-def topple_onset(df, topple_tilt_deg: float) -> tuple[float, str | None]:
+def topple_onset(
+    df, topple_tilt_deg: float, stopped_at_topple: bool = False
+) -> tuple[float, str | None]:
     """(s, feature) for a run that toppled: the last time |tilt| was below
     ONSET_TILT_DEG before it first passed `topple_tilt_deg`, and the terrain feature
     (rock, crack, bump) with the largest contact impulse within ONSET_WINDOW s of then
     (a knock and the lean it starts are simultaneous), "plane" if none touched; (NaN,
-    None) if it did not topple."""
+    None) if it did not topple. `stopped_at_topple`: the run was stopped as it toppled
+    (a topple watch checks between log samples): its last sample is the topple's."""
     t, tilt = df["t"].to_numpy(), np.abs(df["tilt_deg"].to_numpy())
     over = np.flatnonzero(tilt > topple_tilt_deg)
+    if not over.size and stopped_at_topple and len(t):
+        over = np.array([len(t) - 1])
     if not over.size:
         return math.nan, None
     upright = np.flatnonzero(tilt[: over[0]] < ONSET_TILT_DEG)
     k = upright[-1] if upright.size else 0
     window = (t >= t[k] - ONSET_WINDOW) & (t <= t[k] + ONSET_WINDOW)
-    impulses = {kind: float(df[f"terrain_f_{kind}"].to_numpy()[window].sum()) for kind in KINDS[1:]}
+    impulses = {  # (no columns: the smooth plane)
+        kind: float(df[f"terrain_f_{kind}"].to_numpy()[window].sum())
+        if f"terrain_f_{kind}" in df
+        else 0.0
+        for kind in KINDS[1:]
+    }
     best = max(impulses, key=impulses.get)
     return float(t[k]), best if impulses[best] > 0 else "plane"

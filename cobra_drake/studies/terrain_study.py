@@ -24,6 +24,7 @@ from cobra_drake.config.schema import ToppleConfig
 from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import JOINT_NAMES
 from cobra_drake.run.runner import DIVERGED, TERMINATED, Run
+from cobra_drake.station.terrain import topple_onset
 from cobra_drake.studies import sweeps
 from cobra_drake.studies.topple import ToppleWatch
 
@@ -108,14 +109,16 @@ def _terrain_result(case: dict) -> dict:
     tilt = np.abs(df["tilt_deg"].to_numpy())
     over = np.flatnonzero(tilt > config.output.topple_tilt_deg)
     topple_time = float(df["t"].iloc[over[0]]) if over.size else (run.time if toppled else math.nan)
+    # The watch stops the run between log samples: the log may end just short of the angle.
+    onset, feature = topple_onset(df, config.output.topple_tilt_deg, status == TERMINATED)
     out = {
         "distance": float(df["downhill"].iloc[-1]),
         "mean_spin": float(df["spin"].mean()),
         "peak_spin": float(df["spin"].abs().max()),
         "toppled": toppled,
         "topple_time": topple_time,
-        "topple_onset_time": s.get("topple_onset_time", math.nan),
-        "topple_feature": s.get("topple_feature") if toppled else None,
+        "topple_onset_time": onset,
+        "topple_feature": feature,
         "peak_joint_torque": float(tau.max()),
         "rock_contact_time": s.get("terrain_rock_contact_time", 0.0),
         "crack_contact_time": s.get("terrain_crack_contact_time", 0.0),
@@ -125,8 +128,6 @@ def _terrain_result(case: dict) -> dict:
         "error": result.error,
         "wall_time_run": time.perf_counter() - start,
     }
-    if toppled and out["topple_feature"] is None:
-        out["topple_feature"] = "plane"
     return sweeps.jsonable(out)
 
 
