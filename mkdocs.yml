@@ -78,8 +78,8 @@ nav:
   - Ground models: ground-models.md
   - Actuators and the stability law: actuators.md
   - Steering by posture: steering.md
+  - Rough crater slopes: terrain.md
   # The lead adds here, when merging the other branches:
-  #   - Terrain: terrain.md
   #   - Performance: performance.md
   - Benchmarks: benchmarks.md
   - Physics checks: physics-checks.md

@@ -30,6 +30,7 @@ from cobra_drake.config.schema import (
     PostureConfig,
     ScenarioConfig,
     SteeringConfig,
+    TerrainConfig,
     ToppleConfig,
 )
 
@@ -54,6 +55,7 @@ __all__ = [
     "PostureConfig",
     "ScenarioConfig",
     "SteeringConfig",
+    "TerrainConfig",
     "ToppleConfig",
     "apply_override",
     "check_tree",
