@@ -346,3 +346,63 @@ def test_a_cluster_started_by_dask_commands_runs_a_sweep(tmp_path):
             os.killpg(proc.pid, signal.SIGTERM)
         for proc in procs:
             proc.wait(timeout=30)
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        text = (task / "children").read_text() if (task / "children").exists() else ""
+        found += [int(p) for p in text.split()]
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().split()[2] != "Z"
+    except OSError:
+        return False
+
+
+def test_sigterm_stops_a_local_sweep_and_its_workers_at_once(tmp_path):
+    """SIGTERM to the command (not to its process group): it exits 143 within seconds,
+    and its worker processes, busy with 30 s cases, are gone too."""
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "cobra_drake.cli.main",
+            "sweep",
+            str(SCENARIOS / "paper_tumble.yaml"),
+            "--grid",
+            "slope=6,8",
+            "--set",
+            "duration=30",
+            "--workers",
+            "2",
+            "--out",
+            str(tmp_path / "sweep"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.monotonic() + 120
+    workers = []
+    while time.monotonic() < deadline and len(workers) < 2:
+        time.sleep(1.0)
+        # the spawned workers (the resource tracker is a child too)
+        workers = [p for p in _children(proc.pid) if "spawn_main" in _cmdline(p)]
+    assert len(workers) == 2, "the sweep's workers did not start"
+    time.sleep(3.0)  # into their cases
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=30)
+    assert proc.returncode == 143, stderr
+    time.sleep(1.0)
+    assert not [p for p in workers if _alive(p)], "worker processes outlived the sweep"
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_text().replace("\0", " ")
+    except OSError:
+        return ""

@@ -404,7 +404,7 @@ def run_local(
     while queue:
         pool = cf.ProcessPoolExecutor(max_workers=min(workers, len(queue)), mp_context=context)
         running: dict[cf.Future, dict] = {}
-        broken = False
+        broken = interrupted = False
         try:
             while (queue or running) and not broken:
                 while queue and len(running) < workers:
@@ -450,10 +450,27 @@ def run_local(
                             f"will run again (attempt {attempts[case['id']] + 1})"
                         )
                         queue.insert(0, case)
+        except BaseException:  # Ctrl-C or SIGTERM: the finished cases are on disk already
+            interrupted = True
+            raise
         finally:
-            pool.shutdown(wait=not broken, cancel_futures=True)
+            if interrupted:
+                stop_workers(pool)
+            pool.shutdown(wait=not (broken or interrupted), cancel_futures=True)
     latest = results.latest()
     return [latest[c["id"]] for c in cases if c["id"] in latest]
+
+
+def stop_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Terminates the pool's worker processes, so an interrupted sweep stops now rather
+    than after its cases in flight (ProcessPoolExecutor has no public way before Python
+    3.14's terminate_workers)."""
+    terminate = getattr(pool, "terminate_workers", None)
+    if terminate is not None:
+        terminate()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
 
 
 def run_dask(
