@@ -67,6 +67,7 @@ def run(names: list[str] | None = None, quick: bool = False, write: bool = True)
     for name in names:
         print(f"[bench] {name} ...", flush=True)
         start = time.perf_counter()
+        load_before = os.getloadavg()
         data = load(found[name]).run(quick=quick)
         data = {
             "benchmark": name,
@@ -74,6 +75,8 @@ def run(names: list[str] | None = None, quick: bool = False, write: bool = True)
             "machine": machine(),
             "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
             "elapsed_s": time.perf_counter() - start,
+            # The machine is shared: its load average (1, 5, 15 min) around the run.
+            "load_average": {"before": list(load_before), "after": list(os.getloadavg())},
             "results": data,
         }
         results[name] = data
@@ -119,7 +122,14 @@ def write_readme() -> Path:
             "",
             f"{data['date']}; {m['cpu']}, {m['cores']} cores; Python {m['python']}, "
             f"drake {m['drake']}{'; QUICK settings' if data['quick'] else ''}; "
-            f"took {data['elapsed_s']:.1f} s",
+            f"took {data['elapsed_s']:.1f} s"
+            + (
+                "; load average {:.2f} before, {:.2f} after".format(
+                    data["load_average"]["before"][0], data["load_average"]["after"][0]
+                )
+                if "load_average" in data
+                else "; load average not recorded"
+            ),
             "",
             "| quantity | value |",
             "|---|---|",

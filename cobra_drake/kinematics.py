@@ -80,6 +80,15 @@ def spin(normals: np.ndarray, mean_omegas: np.ndarray, axis: np.ndarray) -> np.n
     return sign * np.einsum("...i,...i->...", mean_omegas, normals)
 
 
+def loop_tilt(positions: np.ndarray, n_ground: np.ndarray) -> float:
+    """Signed tilt (deg) of one sample's loop plane from upright: module centres (12, 3)."""
+    return _tilt(loop_normal(positions), n_ground)
+
+
+def _tilt(normal: np.ndarray, n_ground: np.ndarray) -> float:
+    return math.degrees(math.asin(min(max(float(normal @ n_ground), -1.0), 1.0)))
+
+
 def tilt_and_spin(
     positions: np.ndarray, omegas: np.ndarray, n_ground: np.ndarray, axis: np.ndarray
 ) -> tuple[float, float]:
@@ -87,8 +96,7 @@ def tilt_and_spin(
     (12, 3)."""
     normal = loop_normal(positions)
     w = omegas.mean(axis=0)
-    tilt = math.degrees(math.asin(float(np.clip(normal @ n_ground, -1.0, 1.0))))
-    return tilt, float(w @ (normal if normal @ axis >= 0 else -normal))
+    return _tilt(normal, n_ground), float(w @ (normal if normal @ axis >= 0 else -normal))
 
 
 # ---------------------------------------------------------------- modules and the ground

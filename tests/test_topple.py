@@ -6,7 +6,9 @@ import pytest
 from conftest import SCENARIOS
 
 from cobra_drake.errors import ConfigError
+from cobra_drake.studies import sweeps
 from cobra_drake.studies.topple import (
+    KickProbe,
     Probe,
     ToppleConfig,
     bracket_and_bisect,
@@ -139,3 +141,78 @@ def test_topple_command_reports_bad_arguments_in_one_line(args, message, tmp_pat
     code = main(["topple", str(SCENARIOS / "topple_paper.yaml"), "--out", str(tmp_path)] + args)
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and message in err
+
+
+# ---------------------------------------------------------------- faster searches
+
+
+@pytest.mark.parametrize("rel_tol", [0.2, 0.02])
+@pytest.mark.parametrize("true", [0.37, 37.3, 4321.0])
+@pytest.mark.parametrize("off", [0.9, 1.1, 40.0])
+def test_seeded_bisection_honours_tolerance_and_a_near_seed_saves_probes(rel_tol, true, off):
+    def search(seed):
+        calls = []
+
+        def probe(f):
+            calls.append(f)
+            return Probe(f, f >= true, 0.0, math.nan, 0.0)
+
+        lower, upper, status, _ = bracket_and_bisect(probe, ToppleConfig(rel_tol=rel_tol), seed)
+        assert status == "ok"
+        assert lower.magnitude < true <= upper.magnitude
+        assert upper.magnitude - lower.magnitude <= rel_tol * upper.magnitude
+        return len(calls)
+
+    unseeded, seeded = search(None), search(off * true)
+    # A seed within 10 % of the threshold: bracketed in two probes by seed_factor (1.25),
+    # then about log2(0.25 / rel_tol) halvings.
+    if off in (0.9, 1.1):
+        assert seeded <= 2 + math.ceil(math.log2(0.25 / rel_tol)) + 1
+        assert seeded < unseeded or unseeded <= 5
+    else:  # far off: the unseeded bound with the seed in place of initial_force
+        bracketing = abs(math.log2(true / (off * true))) + 3
+        assert seeded <= bracketing + math.ceil(math.log2(1 / rel_tol)) + 1
+
+
+def test_probes_sampling_the_tilt_alone_are_the_same_simulations():
+    """The probes no longer sample the spin nor integrate the kick force after the
+    pulse: every number of every probe is the same as before, to the bit."""
+    config, topple = load_topple(
+        SCENARIOS / "topple_paper.yaml",
+        SHORT + ["initial.spin_rate=4", "topple.horizon=0.4", "topple.shape=constant"],
+    )
+    fast = KickProbe(config, topple)
+    full = KickProbe(config, topple, spin_in_probes=True)
+    for force in (15.0, 60.0, 400.0):  # upright, upright, toppled
+        assert fast.probe(force) == full.probe(force)
+    assert [p.toppled for p in fast.probes] == [False, False, True]
+    assert all(math.isnan(s) for _, _, s in fast.watch.samples)
+
+
+def test_a_sweep_seeds_a_case_from_its_finished_neighbour_one_field_apart():
+    def record(params, force, status="ok"):
+        result = {"status": status, "threshold_force": force}
+        return {"id": str(params), "status": "ok", "params": params, "result": result}
+
+    finished = {
+        r["id"]: r
+        for r in (
+            record({"spin": 0.0, "duration": 0.05}, 1.3),
+            record({"spin": 4.0, "duration": 0.05}, 160.0),
+            record({"spin": 6.0, "duration": 0.05}, None, "no_topple_up_to_max_force"),
+            record({"spin": 8.0, "duration": 0.2}, 70.0),  # two fields apart
+            record({"spin": 6.0, "duration": 0.2}, 40.0),  # 0.15 s apart: 75 % of 0.2 s
+        )
+    }
+    case = {"id": "x", "kind": "topple", "params": {"spin": 6.0, "duration": 0.05}}
+    # The nearest finished neighbour with a threshold, relatively (4 rad/s: 33 % of 6
+    # apart), not the one without a threshold.
+    assert sweeps.seed_case(case, finished)["seed"] == 160.0
+    assert "seed" not in sweeps.seed_case(dict(case, kind="simulate"), finished)
+    lone = dict(case, params={"spin": 5.0, "duration": 0.1})  # two fields from each
+    assert "seed" not in sweeps.seed_case(lone, finished)
+    # Not from a standing loop to a spinning one.
+    moving = dict(case, params={"spin": 2.0, "duration": 0.05})
+    assert "seed" not in sweeps.seed_case(
+        moving, {"0": finished[str({"spin": 0.0, "duration": 0.05})]}
+    )

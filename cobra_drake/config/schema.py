@@ -704,6 +704,10 @@ class ToppleConfig:
     rel_tol: float = 0.02  # bisection stops when (upper - lower) <= rel_tol * upper
     initial_force: float = 20.0  # N, peak magnitude of the first probe
     bracket_factor: float = 2.0  # the bracket grows (or shrinks) by this factor a probe
+    # A sweep starts each case's search at a finished neighbour's threshold (the case
+    # that differs in one numeric field, nearest in it), first stepping by seed_factor.
+    seed_from_neighbours: bool = True
+    seed_factor: float = 1.25
     max_force: float = 5000.0  # N; no topple up to here is reported as no threshold
     min_force: float = 0.05  # N; below this the search tries a zero kick
     check_period: float = 2.0e-3  # s between tilt checks while simulating
@@ -729,6 +733,10 @@ class ToppleConfig:
         require(
             self.bracket_factor > 1,
             f"{prefix}bracket_factor: must be > 1, got {self.bracket_factor}",
+        )
+        require(
+            self.seed_factor > 1,
+            f"{prefix}seed_factor: must be > 1, got {self.seed_factor}",
         )
         require(
             self.max_force >= self.initial_force,

@@ -197,8 +197,11 @@ def _run(case: dict) -> dict:
     tree = case_tree(case)
     config = config_from_tree(tree)
     if case["kind"] == "topple":
-        result = find_threshold(config, config.topple, progress=_probe_printer(case))
-        return _jsonable(threshold_row(result, config.topple, {}))
+        seed = case.get("seed") if config.topple.seed_from_neighbours else None
+        result = find_threshold(config, config.topple, progress=_probe_printer(case), seed=seed)
+        row = threshold_row(result, config.topple, {})
+        row["seed_force"] = math.nan if seed is None else seed
+        return _jsonable(row)
     config.output.recording = False
     config.output.figures = False
     result = run_scenario(config)
@@ -207,6 +210,44 @@ def _run(case: dict) -> dict:
         # A diverged run is a result (its summary says so), not a failure of the sweep.
         summary["error"] = result.error
     return _jsonable(summary)
+
+
+def seed_case(case: dict, finished: dict[str, dict]) -> dict:
+    """`case` with a "seed" (N) for its threshold search: the threshold of the finished
+    neighbour, the case whose parameters differ from this one's in exactly one numeric
+    field, nearest in it relative to the larger of the two values, and less than that
+    value apart (so not from 0, nor across a change of sign: a standing loop says
+    nothing of a spinning one) (`finished`: records by id). Other cases are returned as they
+    are. The seed is not part of the case's id: it changes where the search starts,
+    not the question."""
+    if case["kind"] != "topple" or "seed" in case:
+        return case
+    best = None
+    for record in finished.values():
+        result = record.get("result") or {}
+        force = result.get("threshold_force")
+        if record.get("status") != "ok" or result.get("status") != "ok" or not force:
+            continue
+        distance = _one_field_apart(case["params"], record["params"])
+        if distance is not None and (best is None or distance < best[0]):
+            best = (distance, float(force))
+    return case if best is None else dict(case, seed=best[1])
+
+
+def _one_field_apart(a: dict, b: dict) -> float | None:
+    """|a[k] - b[k]| / max(|a[k]|, |b[k]|) if the two parameter sets differ only in
+    one numeric field k."""
+    if a.keys() != b.keys():
+        return None
+    apart = [k for k in a if a[k] != b[k]]
+    if len(apart) != 1:
+        return None
+    x, y = a[apart[0]], b[apart[0]]
+    numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in (x, y))
+    if not numeric:
+        return None
+    distance = abs(float(x) - float(y)) / max(abs(float(x)), abs(float(y)))
+    return distance if distance < 1.0 else None
 
 
 def _probe_printer(case: dict):
@@ -403,8 +444,10 @@ def run_local(
         try:
             while (queue or running) and not broken:
                 while queue and len(running) < workers:
+                    # A topple case starts from a finished neighbour's threshold.
+                    case = seed_case(queue[0], results.latest())
                     try:
-                        future = pool.submit(fn, case := queue[0])
+                        future = pool.submit(fn, case)
                     except BrokenProcessPool:  # a worker died since the last wait
                         broken = True
                         break

@@ -35,7 +35,7 @@ from pydrake.systems.framework import EventStatus
 from cobra_drake.config import KickConfig, ScenarioConfig, ToppleConfig, read_tree
 from cobra_drake.config.loading import config_from_tree, with_overrides
 from cobra_drake.errors import SimulationDiverged
-from cobra_drake.kinematics import rolling_axis, tilt_and_spin
+from cobra_drake.kinematics import loop_tilt, rolling_axis, tilt_and_spin
 from cobra_drake.run.runner import TERMINATED, Run, run_scenario
 from cobra_drake.station.addon import AddOn
 from cobra_drake.station.kicks import kick_source
@@ -130,10 +130,18 @@ class LoopGauge:
         self.n_G = station.X_WG.rotation().col(2)
         self.axis = rolling_axis(station.X_WG.rotation())  # positive spin rolls downhill
 
-    def tilt_and_spin(self, plant_context) -> tuple[float, float]:
-        p = np.array(
+    def positions(self, plant_context) -> np.ndarray:
+        """The modules' centres (12, 3), m, world."""
+        return np.array(
             [self.plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in self.bodies]
         )
+
+    def tilt(self, plant_context) -> float:
+        """The tilt alone (deg), the same number as `tilt_and_spin`'s, at half its cost."""
+        return loop_tilt(self.positions(plant_context), self.n_G)
+
+    def tilt_and_spin(self, plant_context) -> tuple[float, float]:
+        p = self.positions(plant_context)
         w = np.array(
             [
                 self.plant.EvalBodySpatialVelocityInWorld(plant_context, b).rotational()
@@ -156,8 +164,13 @@ class ToppleWatch(AddOn):
         self.gauge = None
         self.reset(-math.inf)
 
-    def reset(self, watch_from: float):
+    def reset(self, watch_from: float, spin: bool = True, pulse_end: float = math.inf):
+        """Starts watching anew: the tilt counts from `watch_from` (s); `spin=False`
+        samples the tilt alone (spin NaN: a probe needs no spin); the kick force is
+        integrated until it has been zero after `pulse_end` (s), when the kick is over."""
         self.watch_from = watch_from
+        self.spin = spin
+        self.pulse_end = pulse_end
         self.next_check = -math.inf
         self.max_tilt = 0.0
         self.topple_time = math.nan
@@ -171,19 +184,25 @@ class ToppleWatch(AddOn):
 
     def monitor(self, station, root):
         t = root.get_time()
-        # The kick force is piecewise smooth: integrate it every step (trapezoid).
-        force = float(
-            np.linalg.norm(
-                self.kick_port.Eval(self.kick_port.get_system().GetMyContextFromRoot(root))[:3]
+        # The kick force is piecewise smooth: integrate it every step (trapezoid), until
+        # it is over (a zero force after the pulse adds nothing more).
+        if t <= self.pulse_end or self.last_force != 0.0:
+            force = float(
+                np.linalg.norm(
+                    self.kick_port.Eval(self.kick_port.get_system().GetMyContextFromRoot(root))[:3]
+                )
             )
-        )
-        if self.last_t is not None:
-            self.impulse += 0.5 * (force + self.last_force) * (t - self.last_t)
-        self.last_t, self.last_force = t, force
+            if self.last_t is not None:
+                self.impulse += 0.5 * (force + self.last_force) * (t - self.last_t)
+            self.last_t, self.last_force = t, force
         if t < self.next_check:
             return None
         self.next_check = t + self.topple.check_period
-        tilt, spin = self.gauge.tilt_and_spin(station.plant.GetMyContextFromRoot(root))
+        plant_context = station.plant.GetMyContextFromRoot(root)
+        if self.spin:
+            tilt, spin = self.gauge.tilt_and_spin(plant_context)
+        else:
+            tilt, spin = self.gauge.tilt(plant_context), math.nan
         self.samples.append((t, tilt, spin))
         if t >= self.watch_from:
             self.max_tilt = max(self.max_tilt, abs(tilt))
@@ -199,8 +218,9 @@ class KickProbe:
     parameter of the KickSource's context) and re-simulates the kick and the horizon.
     The applied impulse is measured every probe, against the magnitude asked for."""
 
-    def __init__(self, config: ScenarioConfig, topple: ToppleConfig):
+    def __init__(self, config: ScenarioConfig, topple: ToppleConfig, spin_in_probes: bool = False):
         self.topple = topple
+        self.spin_in_probes = spin_in_probes  # True: sample the spin too (as before: slower)
         self.config = kick_scenario(config, topple, magnitude=0.0)
         # A coarse log: the probes read the state through the watch, not the loggers.
         self.config.output.log_period = max(self.config.output.log_period, 0.05)
@@ -234,7 +254,13 @@ class KickProbe:
         self.kicks.set_magnitudes(
             self.kicks.GetMyMutableContextFromRoot(self.run.root), [magnitude]
         )
-        self.watch.reset(watch_from=self.topple.kick_time)
+        self.watch.reset(
+            watch_from=self.topple.kick_time,
+            spin=self.spin_in_probes,
+            pulse_end=math.inf
+            if self.spin_in_probes
+            else self.topple.kick_time + self.topple.duration,
+        )
         self.n_simulations += 1
         status = self.run.advance_or_raise(
             self.topple.kick_time + self.topple.horizon, f"the probe at {magnitude:.4g} N"
@@ -258,7 +284,7 @@ class KickProbe:
 
 
 def bracket_and_bisect(
-    probe: typing.Callable[[float], Probe], topple: ToppleConfig
+    probe: typing.Callable[[float], Probe], topple: ToppleConfig, seed: float | None = None
 ) -> tuple[Probe | None, Probe | None, str, str]:
     """The search itself, on any `probe(magnitude) -> Probe`: returns (lower, upper,
     status, note). `upper` is the smallest magnitude seen to topple and `lower` the
@@ -267,14 +293,23 @@ def bracket_and_bisect(
     From `initial_force` the bracket grows (or shrinks) by `bracket_factor` until the
     outcome flips; below `min_force` a zero kick is tried, and `max_force` ends the
     growth. Then bisection at the midpoint. A probe that diverges while growing ends the
-    search ("diverged_above": no threshold below the magnitude that diverged)."""
+    search ("diverged_above": no threshold below the magnitude that diverged).
+
+    With a `seed` (N: a neighbouring case's threshold, say) the first probe is at the
+    seed and the first step is by `seed_factor` (then by `bracket_factor` as before):
+    a seed near the threshold brackets it in two probes, narrowly, so that the
+    bisection is short too; a seed far off costs about one probe more than no seed."""
     lower = upper = None
     note = ""
-    first = probe(topple.initial_force)
+    start = (
+        topple.initial_force if seed is None else min(max(seed, topple.min_force), topple.max_force)
+    )
+    steps = _steps(topple, seed is not None)
+    first = probe(start)
     if first.toppled:
-        upper, f = first, topple.initial_force
+        upper, f = first, start
         while lower is None:
-            f /= topple.bracket_factor
+            f /= next(steps)
             if f < topple.min_force:
                 zero = probe(0.0)
                 if zero.toppled:
@@ -287,7 +322,7 @@ def bracket_and_bisect(
             else:
                 lower = p
     else:
-        lower, f = first, topple.initial_force
+        lower, f = first, start
         while upper is None:
             if f >= topple.max_force:
                 return (
@@ -296,7 +331,7 @@ def bracket_and_bisect(
                     "no_topple_up_to_max_force",
                     f"upright after {topple.max_force:g} N",
                 )
-            f = min(f * topple.bracket_factor, topple.max_force)
+            f = min(f * next(steps), topple.max_force)
             try:
                 p = probe(f)
             except SimulationDiverged as e:
@@ -314,16 +349,29 @@ def bracket_and_bisect(
     return lower, upper, "ok", note
 
 
+def _steps(topple: ToppleConfig, seeded: bool) -> typing.Iterator[float]:
+    """The bracket's factors, step by step: `seed_factor` first when seeded."""
+    if seeded:
+        yield topple.seed_factor
+    while True:
+        yield topple.bracket_factor
+
+
 def find_threshold(
     config: ScenarioConfig,
     topple: ToppleConfig,
     progress: typing.Callable[[Probe], None] | None = None,
+    seed: float | None = None,
+    spin_in_probes: bool = False,
 ) -> ThresholdResult:
     """The smallest peak kick magnitude (N) that topples the loop within the horizon,
-    by bracketing and bisection (`bracket_and_bisect`) from the state reached at
-    `topple.kick_time`, every probe a full contact simulation of the kick."""
+    by bracketing and bisection (`bracket_and_bisect`, from `seed` N if given, else
+    from `topple.initial_force`) from the state reached at `topple.kick_time`, every
+    probe a full contact simulation of the kick. `spin_in_probes` makes the probes
+    sample the spin and integrate the kick force to the end, as they did before: the
+    same results, slower (for the benchmark)."""
     wall = time.perf_counter()
-    runner = KickProbe(config, topple)
+    runner = KickProbe(config, topple, spin_in_probes)
 
     def probe(f):
         p = runner.probe(f)
@@ -331,7 +379,7 @@ def find_threshold(
             progress(p)
         return p
 
-    lower, upper, status, note = bracket_and_bisect(probe, topple)
+    lower, upper, status, note = bracket_and_bisect(probe, topple, seed)
     threshold = (
         0.0
         if status == "topples_without_kick"
