@@ -17,10 +17,13 @@ from pydrake.systems.primitives import ConstantVectorSource, Saturation
 from cobra_drake.config.drake import plant_config
 from cobra_drake.robot.plant import add_ground_collision, make_plant
 from cobra_drake.run.runner import Run, make_simulator, run_scenario
+from cobra_drake.station.observers import Observers
 from cobra_drake.station.station import posture_controller
 
 
-def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> float:
+def bare_plant_wall_time(
+    config, latch: bool = True, ground: bool = True, clock=time.perf_counter
+) -> float:
     """Plant + SceneGraph + the workbench's posture controller and Saturation: the minimal closed
     loop, with the workbench's initial state; no loggers, monitor, kicks or observers.
     `latch=False` leaves out the weld, `ground=False` the ground and gravity (the loop
@@ -68,9 +71,78 @@ def bare_plant_wall_time(config, latch: bool = True, ground: bool = True) -> flo
         plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), x0
     )
     simulator.Initialize()
-    start = time.perf_counter()
+    start = clock()
     simulator.AdvanceTo(config.duration)
-    return time.perf_counter() - start
+    return clock() - start
+
+
+def observer_cost(duration: float, repeats: int) -> dict:
+    """What the two observers add to a run of the paper scenario (simulation and the
+    time series, everything `run_scenario` does), computed after the run (the default)
+    and as systems in the diagram, against the bare plant: medians of `repeats` rounds,
+    each round running every variant once, so all see the same load. Wall and CPU time
+    (of this process: on a machine shared with other work the CPU time is the steadier
+    measure) of the whole run, the simulation's wall time, and (after the run) the wall
+    time spent computing the estimates from the logs."""
+    config = paper_config(duration)
+    variants = {
+        "off": ["observer.enabled=false"],
+        "after_run": [],
+        "online": ["observer.after_run=false"],
+    }
+    spent = []  # s in Observers.estimates, per call
+    estimates = Observers.estimates
+
+    def timed_estimates(self, *args):
+        start = time.perf_counter()
+        out = estimates(self, *args)
+        spent.append(time.perf_counter() - start)
+        return out
+
+    rows = {name: {"wall": [], "cpu": [], "simulation": []} for name in variants}
+    bare, bare_cpu = [], []
+    Observers.estimates = timed_estimates
+    try:
+        for _ in range(repeats):
+            for name, overrides in variants.items():
+                c = paper_config(duration, overrides)
+                start, cpu = time.perf_counter(), time.process_time()
+                result = run_scenario(c, record=False)
+                rows[name]["wall"].append(time.perf_counter() - start)
+                rows[name]["cpu"].append(time.process_time() - cpu)
+                rows[name]["simulation"].append(result.summary["wall_time"])
+                assert result.error is None, result.error
+            bare.append(bare_plant_wall_time(config))
+            bare_cpu.append(bare_plant_wall_time(config, clock=time.process_time))
+    finally:
+        Observers.estimates = estimates
+    m = {n: {k: statistics.median(v) for k, v in r.items()} for n, r in rows.items()}
+    b, b_cpu = statistics.median(bare), statistics.median(bare_cpu)
+    after_sim = m["after_run"]["simulation"] - m["off"]["simulation"]
+    computing = statistics.median(spent) if spent else 0.0
+    return {
+        "duration_s": duration,
+        "repeats": repeats,
+        "log_period_s": config.output.log_period,
+        "runs": rows,
+        "bare_plant_wall_s": bare,
+        "bare_plant_cpu_s": bare_cpu,
+        "bare_plant_s": b,
+        "after_run": {
+            "loggers_in_simulation_s": after_sim,
+            "estimates_from_logs_s": computing,
+            "added_over_bare_wall": (after_sim + computing) / b,
+            "whole_run_added_over_bare_wall": (m["after_run"]["wall"] - m["off"]["wall"]) / b,
+            "whole_run_added_over_bare_cpu": (m["after_run"]["cpu"] - m["off"]["cpu"]) / b_cpu,
+        },
+        "online": {
+            "in_simulation_s": m["online"]["simulation"] - m["off"]["simulation"],
+            "added_over_bare_wall": (m["online"]["simulation"] - m["off"]["simulation"]) / b,
+            "whole_run_added_over_bare_wall": (m["online"]["wall"] - m["off"]["wall"]) / b,
+            "whole_run_added_over_bare_cpu": (m["online"]["cpu"] - m["off"]["cpu"]) / b_cpu,
+        },
+        "target_added_over_bare_max": 0.3,
+    }
 
 
 def run(quick: bool = False) -> dict:
@@ -126,6 +198,7 @@ def run(quick: bool = False) -> dict:
             "overhead_ratio": no_observers / bare_t,
         },
         "us_per_step": per_step,
+        "observers": observer_cost(duration, repeats),
         "targets": {
             "realtime_factor_min": 30.0,
             "overhead_ratio_max": 1.3,

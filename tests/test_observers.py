@@ -45,6 +45,7 @@ def _airborne(
             "initial.spin_rate=6",
             "initial.rolling=false",
             "observer.generalized=false",
+            "observer.after_run=false",  # the observer as a system: its log and ports
             "output.recording=false",
             f"initial.latched={latched}",
             *overrides,
@@ -333,6 +334,7 @@ def test_logged_centre_of_pressure_and_module_are_the_observers_outputs(
     port gives online at the same instant (noisy state included)."""
     paper_config.duration = 0.29  # ends during a vertex impact, in contact
     paper_config.observer.noise_position = noise_position
+    paper_config.observer.after_run = False  # the observer as a system, with its ports
     run = Run(paper_config)
     run.advance(paper_config.duration)
     parts, root = run.station, run.root
@@ -395,3 +397,37 @@ def test_observe_command_writes_metrics(tmp_path):
     assert metrics["contact"]["force_rel_rms"] < 0.10
     assert 0 <= metrics["contact"]["module_correct"] <= 1
     assert "est_grf_x" in (out / "timeseries.csv").read_text().splitlines()[0]
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        [],
+        ["observer.noise_position=1e-4", "observer.noise_velocity=1e-3"],
+        ["kicks=[{start: 0.1, duration: 0.05, magnitude: 30.0}]"],
+        ["kicks=[{start: 0.1, duration: 0.05, magnitude: 30.0}]", "observer.told_kicks=false"],
+        ["output.log_period=0.005"],
+    ],
+)
+def test_estimates_after_the_run_are_the_observers_online(overrides):
+    """The estimates computed after the run from the logged states (observer.after_run,
+    the default) are those of the observers as systems in the diagram, column by
+    column, to round-off (1e-10 of the column's largest value): with contact, sensor
+    noise, a told and an untold kick, and logs coarser than the plant step."""
+    tables = {}
+    for after_run in (True, False):
+        config = load_scenario(SCENARIO, ["duration=0.4", "output.recording=false", *overrides])
+        config.observer.after_run = after_run
+        result = run_scenario(config, record=False)
+        assert result.station.addon("observers").after_run == after_run
+        assert result.station.diagram.HasSubsystemNamed("centroidal_observer") != after_run
+        tables[after_run] = result.timeseries
+    fast, online = tables[True], tables[False]
+    columns = [c for c in online.columns if c.startswith(("est_", "gm_est_"))]
+    assert len(columns) == 10 + 17 and list(fast.columns) == list(online.columns)
+    for c in columns:
+        a, b = fast[c].to_numpy(float), online[c].to_numpy(float)
+        np.testing.assert_array_equal(np.isnan(a), np.isnan(b), err_msg=c)
+        scale = np.nanmax(np.abs(b)) if np.isfinite(b).any() else 0.0
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale + 1e-12, err_msg=c)
+    assert fast["est_grf_z"].abs().max() > 10  # there was contact to estimate

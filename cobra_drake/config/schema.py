@@ -520,6 +520,10 @@ class ObserverConfig:
     seed: int = 0  # of that noise
     told_kicks: bool = True  # the configured kicks are known to the centroidal observer
     contact_threshold: float = 2.0  # N of normal force that counts as contact
+    # In their discrete form (once per plant step) the estimates are computed after the
+    # run from the states logged at every step: the same numbers, at a fraction of the
+    # cost of the observers as systems in the diagram (false: as systems, online).
+    after_run: bool = True
 
     def validate(self, integrator: IntegratorConfig, prefix: str = "observer.") -> None:
         """Raises ConfigError for an impossible observer setting."""

@@ -27,7 +27,13 @@ class Observers(AddOn):
     `estimates_from`), "observer_state_log" (with sensor noise: the state the observers
     saw), "gm_observer_log" (the generalised observer's estimate) and
     "generalized_contact_log" (the plant's generalised contact forces, its truth).
-    Columns: `observer_columns`."""
+
+    In their discrete form with `observer.after_run` (the default) the observers are
+    not systems of the diagram: what they would see at each update (the state, the
+    actuation, the known kick) is logged at every plant step ("observer_input_log",
+    "observer_actuation_log", "observer_kick_log"), and their estimates are computed
+    from those logs after the run (`wrench_after_run`, `force_after_run`), the same
+    arithmetic vectorized over the samples. Columns: `observer_columns`."""
 
     name = "observers"
 
@@ -47,41 +53,80 @@ class Observers(AddOn):
             LogVectorOutput(state, builder, dt).set_name("observer_state_log")
         dynamics = PlantDynamics(plant, instance)
         shapes = [(m.length, m.diameter / 2) for m in modules(config.model)]
-        centroidal = builder.AddNamedSystem(
-            "centroidal_observer",
-            CentroidalMomentumObserver(
-                plant,
-                instance,
-                station.X_WG,
-                shapes,
-                o.gain,
-                rate,
-                o.contact_threshold,
-                time_step=plant.time_step(),
-                dynamics=dynamics,
-            ),
+        self.centroidal = CentroidalMomentumObserver(
+            plant,
+            instance,
+            station.X_WG,
+            shapes,
+            o.gain,
+            rate,
+            o.contact_threshold,
+            time_step=plant.time_step(),
+            dynamics=dynamics,
         )
-        builder.Connect(state, centroidal.GetInputPort("state"))
-        if o.told_kicks and "kick_force" in station.ports:
-            builder.Connect(station.ports["kick_force"], centroidal.GetInputPort("kick_force"))
-        LogVectorOutput(centroidal.GetOutputPort("contact_wrench"), builder, dt).set_name(
-            "observer_log"
+        self.gm = (
+            GeneralizedMomentumObserver(plant, o.gain, rate, plant.time_step(), dynamics=dynamics)
+            if o.generalized
+            else None
         )
-        if o.generalized:
-            gm = builder.AddNamedSystem(
-                "generalized_observer",
-                GeneralizedMomentumObserver(
-                    plant, o.gain, rate, plant.time_step(), dynamics=dynamics
-                ),
+        kick = station.ports.get("kick_force") if o.told_kicks else None
+        self.after_run = o.after_run and self.centroidal.discrete_form
+        if self.after_run:
+            period = 1.0 / rate  # every update of the discrete form
+            LogVectorOutput(state, builder, period).set_name("observer_input_log")
+            if kick is not None:
+                LogVectorOutput(kick, builder, period).set_name("observer_kick_log")
+            if self.gm is not None:
+                LogVectorOutput(station.ports["joint_torques"], builder, period).set_name(
+                    "observer_actuation_log"
+                )
+        else:
+            centroidal = builder.AddNamedSystem("centroidal_observer", self.centroidal)
+            builder.Connect(state, centroidal.GetInputPort("state"))
+            if kick is not None:
+                builder.Connect(kick, centroidal.GetInputPort("kick_force"))
+            LogVectorOutput(centroidal.GetOutputPort("contact_wrench"), builder, dt).set_name(
+                "observer_log"
             )
-            builder.Connect(state, gm.GetInputPort("state"))
-            builder.Connect(station.ports["joint_torques"], gm.GetInputPort("actuation"))
-            LogVectorOutput(gm.GetOutputPort("generalized_force"), builder, dt).set_name(
-                "gm_observer_log"
-            )
+            if self.gm is not None:
+                gm = builder.AddNamedSystem("generalized_observer", self.gm)
+                builder.Connect(state, gm.GetInputPort("state"))
+                builder.Connect(station.ports["joint_torques"], gm.GetInputPort("actuation"))
+                LogVectorOutput(gm.GetOutputPort("generalized_force"), builder, dt).set_name(
+                    "gm_observer_log"
+                )
+        if self.gm is not None:
             LogVectorOutput(
                 plant.get_generalized_contact_forces_output_port(instance), builder, dt
             ).set_name("generalized_contact_log")
+
+    def estimates(self, station, root_context, times) -> tuple[np.ndarray, np.ndarray | None]:
+        """(wrench (6, n), generalised force (nv, n) or None) at the log `times` (n, s):
+        from the observers' loggers, or computed from the logged inputs (`after_run`)."""
+        diagram = station.diagram
+        if not self.after_run:
+            n = len(times)
+            wrench = diagram.GetSubsystemByName("observer_log").FindLog(root_context).data()
+            gm = None
+            if self.gm is not None:
+                gm = diagram.GetSubsystemByName("gm_observer_log").FindLog(root_context).data()
+                gm = gm[:, :n]
+            return wrench[:, :n], gm
+        log = station.log("observer_input_log", root_context)
+        t, states = log.sample_times(), log.data().T
+        # The update at each log time: both loggers publish at the plant's steps.
+        k = np.clip(np.searchsorted(t, times - 1e-9), 0, len(t) - 1)
+        if len(t) and np.abs(t[k] - times).max() > 1e-9:
+            raise ValueError("observers after the run: log_period is not whole plant steps")
+        kicks = None
+        if diagram.HasSubsystemNamed("observer_kick_log"):
+            kicks = station.log("observer_kick_log", root_context).data().T
+        wrench = self.centroidal.wrench_after_run(t, states, kicks)[k].T
+        gm = None
+        if self.gm is not None:
+            u = station.log("observer_actuation_log", root_context).data().T
+            gm = self.gm.force_after_run(t, states, u)[k].T
+        return wrench, gm
 
     def columns(self, station, root_context, n, columns, kinematics) -> dict:
         seen = (kinematics.com, kinematics.positions, kinematics.long_axes)
@@ -112,11 +157,12 @@ def observer_columns(station, root, n: int, columns: dict, seen) -> dict:
     and gm_true_<v> per generalised velocity v (the estimate and the plant's
     generalised contact forces)."""
     diagram = station.diagram
-    if not diagram.HasSubsystemNamed("observer_log"):
+    observers = station.addon("observers")
+    if observers is None:
         return {}
     out = {}
-    est = diagram.GetSubsystemByName("observer_log").FindLog(root).data()[:, :n]
-    observer = diagram.GetSubsystemByName("centroidal_observer")
+    est, gm = observers.estimates(station, root, np.asarray(columns["t"])[:n])
+    observer = observers.centroidal
     threshold = observer.contact_threshold
     cop, module = observer.estimates_from(est.T, *seen)
     for i, a in enumerate(XYZ):
@@ -134,9 +180,8 @@ def observer_columns(station, root, n: int, columns: dict, seen) -> dict:
     fn = contact[CF.FN]
     out["est_contact_module"] = module.astype(int)
     out["true_contact_module"] = np.where(fn.max(axis=0) > threshold, fn.argmax(axis=0) + 1, 0)
-    if diagram.HasSubsystemNamed("gm_observer_log"):
+    if gm is not None:
         names = _velocity_names(station.plant, station.instance)
-        gm = diagram.GetSubsystemByName("gm_observer_log").FindLog(root).data()[:, :n]
         truth = diagram.GetSubsystemByName("generalized_contact_log").FindLog(root).data()[:, :n]
         for i, name in enumerate(names):
             out[f"gm_est_{name}"] = gm[i]

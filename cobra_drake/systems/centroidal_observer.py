@@ -11,7 +11,11 @@ from cobra_drake.config.schema import require
 from cobra_drake.kinematics import cross
 from cobra_drake.robot.model import MODULE_NAMES
 from cobra_drake.systems.plant_dynamics import PlantDynamics
-from cobra_drake.systems.residual_observer import ResidualObserver
+from cobra_drake.systems.residual_observer import (
+    ResidualObserver,
+    residuals_after_run,
+    step_differences,
+)
 
 # Layout of the centroidal observer's "estimate" output.
 FORCE = slice(0, 3)  # contact force on the robot, world frame, N
@@ -184,6 +188,31 @@ class CentroidalMomentumObserver(ResidualObserver):
         w = (M_base @ dyn.velocities() - sample[:6]) / dt - sample[6:12]
         force = w[3:]
         return np.concatenate([force, w[:3] - cross(dyn.com() - sample[-3:], force)])
+
+    def wrench_after_run(self, times, states, kicks=None) -> np.ndarray:
+        """The `contact_wrench` rows (n, 6) the observer gives at each of `times` (n, s:
+        its every update, from its initialization on), computed after the run from the
+        states it saw then (n, nx) and the known kick (n, 6, as `kick_force`; None when
+        it is not told): the arithmetic of `_sample`, `_external` and `residual`,
+        vectorized over the samples. The discrete form only."""
+        if not self.discrete_form:
+            raise ValueError("wrench_after_run: the observer is not in its discrete form")
+        a = self._dyn.along(states)
+        v, p_Bo = a["v"], a["p_Bo"]
+        M_base = a["M"][:, self._base_v, :]
+        known = a["g-Cv"][:, self._base_v].copy()
+        if kicks is not None:
+            force, point = kicks[:, :3], kicks[:, 3:]
+            known[:, :3] += cross(point - p_Bo, force)
+            known[:, 3:] += force
+        h = np.einsum("nij,nj->ni", M_base, v)
+        w = (np.einsum("nij,nj->ni", M_base[:-1], v[1:]) - h[:-1]) / step_differences(
+            times
+        ) - known[:-1]
+        external = np.zeros((len(times), 6))
+        external[1:, :3] = w[:, 3:]
+        external[1:, 3:] = w[:, :3] - cross(a["com"][1:] - p_Bo[:-1], w[:, 3:])
+        return residuals_after_run(times, external, self.gain)
 
     def estimates_from(self, wrench, p_cm, positions, axes):
         """(centre of pressure rows (n, 3), module (n,)) for wrench rows (n, 6: force,

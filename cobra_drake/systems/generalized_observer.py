@@ -9,7 +9,11 @@ from cobra_drake.systems.plant_dynamics import (
     PlantDynamics,
     coriolis_transpose_times_v,
 )
-from cobra_drake.systems.residual_observer import ResidualObserver
+from cobra_drake.systems.residual_observer import (
+    ResidualObserver,
+    residuals_after_run,
+    step_differences,
+)
 
 
 class GeneralizedMomentumObserver(ResidualObserver):
@@ -88,3 +92,23 @@ class GeneralizedMomentumObserver(ResidualObserver):
         M_k = sample[2 * n :].reshape(n, n)
         # Joint damping acts implicitly, on the new velocity.
         return (M_k @ v - sample[:n]) / dt - sample[n : 2 * n] + self._damping * v
+
+    def force_after_run(self, times, states, actuation) -> np.ndarray:
+        """The `generalized_force` rows (n, nv) the observer gives at each of `times`
+        (n, s: its every update, from its initialization on), computed after the run
+        from the states it saw then (n, nx) and the actuation (n, actuators, N m): the
+        arithmetic of `_sample`, `_external` and `residual`, vectorized over the
+        samples. The discrete form only."""
+        if not self.discrete_form:
+            raise ValueError("force_after_run: the observer is not in its discrete form")
+        a = self._dyn.along(states)
+        M, v = a["M"], a["v"]
+        known = actuation @ self._B.T + a["g-Cv"]
+        Mv = np.einsum("nij,nj->ni", M, v)
+        external = np.zeros_like(Mv)
+        external[1:] = (
+            (np.einsum("nij,nj->ni", M[:-1], v[1:]) - Mv[:-1]) / step_differences(times)
+            - known[:-1]
+            + self._damping * v[1:]
+        )
+        return residuals_after_run(times, external, self.gain)

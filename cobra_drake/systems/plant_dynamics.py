@@ -29,6 +29,7 @@ class PlantDynamics:
         self._instances = None if instance is None else [instance]
         self.key = None
         self.memo: dict = {}  # values at the selected state, cleared when it changes
+        self._along = None  # (key, arrays) of the last `along`
 
     def at(self, x: np.ndarray) -> PlantDynamics:
         key = x.tobytes()
@@ -36,6 +37,12 @@ class PlantDynamics:
             self.plant.SetPositionsAndVelocities(self.context, x)
             self.key, self.memo = key, {}
         return self
+
+    def base(self):
+        """The floating base body (the instance's, if given)."""
+        if self._instances is not None:
+            return self.plant.GetUniqueFloatingBaseBodyOrThrow(self._instances[0])
+        return self.plant.get_body(sorted(self.plant.GetFloatingBaseBodies())[0])
 
     def mass_matrix(self) -> np.ndarray:
         memo = self.memo
@@ -68,6 +75,41 @@ class PlantDynamics:
                 else self.plant.CalcCenterOfMassPositionInWorld(self.context, self._instances)
             )
         return memo["com"]
+
+    def along(self, states: np.ndarray) -> dict[str, np.ndarray]:
+        """The quantities above at every row of `states` (n, nq + nv), as arrays: "M"
+        (n, nv, nv), "g-Cv" (n, nv), "com" (n, 3), "v" (n, nv) and "p_Bo" (n, 3), the
+        origin of the floating base body (of the instance, if given), m. The same Drake
+        calls as the getters, in one loop (the observers computed after a run). The
+        last answer is kept: both observers ask for the same states."""
+        key = (states.shape, hash(states.tobytes()))
+        if self._along is not None and self._along[0] == key:
+            return self._along[1]
+        plant, context = self.plant, self.context
+        base = self.base()
+        n, nv = len(states), plant.num_velocities()
+        out = {
+            "M": np.empty((n, nv, nv)),
+            "g-Cv": np.empty((n, nv)),
+            "com": np.empty((n, 3)),
+            "p_Bo": np.empty((n, 3)),
+            "v": np.ascontiguousarray(states[:, plant.num_positions() :]),
+        }
+        M, gcv, com, p_Bo = out["M"], out["g-Cv"], out["com"], out["p_Bo"]
+        instances = self._instances
+        for k, x in enumerate(states):
+            plant.SetPositionsAndVelocities(context, x)
+            M[k] = plant.CalcMassMatrix(context)
+            gcv[k] = plant.CalcGravityGeneralizedForces(context) - plant.CalcBiasTerm(context)
+            com[k] = (
+                plant.CalcCenterOfMassPositionInWorld(context)
+                if instances is None
+                else plant.CalcCenterOfMassPositionInWorld(context, instances)
+            )
+            p_Bo[k] = plant.EvalBodyPoseInWorld(context, base).translation()
+        self.key, self.memo = None, {}  # the context has moved on
+        self._along = (key, out)
+        return out
 
 
 def mdot_times_v(plant, context, scratch, relative_step: float = 1e-6) -> np.ndarray:

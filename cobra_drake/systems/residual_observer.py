@@ -42,6 +42,26 @@ from cobra_drake.config.schema import check_gain_rate
 from cobra_drake.systems.plant_dynamics import PlantDynamics
 
 
+def residuals_after_run(times: np.ndarray, external: np.ndarray, gain: float) -> np.ndarray:
+    """The residual r_k at every update time t_k (`times`, n) given `external` (n, size),
+    row k the mean unknown rate of change of p from t_k-1 to t_k (row 0 unused): the
+    recursion of `ResidualObserver.residual`, r_0 = 0."""
+    r = np.zeros_like(external)
+    for k in range(1, len(times)):
+        dt = times[k] - times[k - 1]
+        if dt <= 1e-12:
+            r[k] = r[k - 1]
+            continue
+        beta = -math.expm1(-gain * dt)  # 1 - exp(-K dt), accurate for small K dt
+        r[k] = r[k - 1] + beta * (external[k] - r[k - 1])
+    return r
+
+
+def step_differences(times: np.ndarray) -> np.ndarray:
+    """t_k - t_k-1 for k >= 1, as a column (n - 1, 1)."""
+    return np.diff(times)[:, None]
+
+
 class ResidualObserver(LeafSystem):
     """The residual filter shared by both observers. A subclass provides the momentum
     p(x) (`_momentum`) and the known rate of change (`_known`), or overrides `_sample`
