@@ -159,7 +159,10 @@ def run(quick: bool = False) -> dict:
     # Where the workbench's time goes, as microseconds per plant step.
     no_observers = full_wall(["observer.enabled=false"])
     no_logs = full_wall(["observer.enabled=false", f"output.log_period={duration}"])
-    no_gm = full_wall(["observer.generalized=false"])
+    # The observers as systems in the diagram (observer.after_run=false), to see what
+    # each costs per step; by default they are computed after the run ("observers").
+    online = full_wall(["observer.after_run=false"])
+    no_gm = full_wall(["observer.generalized=false", "observer.after_run=false"])
     tree = statistics.median(
         bare_plant_wall_time(config, latch=False, ground=False) for _ in range(repeats)
     )
@@ -172,8 +175,9 @@ def run(quick: bool = False) -> dict:
         "plant_ground_contact_and_gravity": (bare_t - tree_weld) / steps * 1e6,
         "bare_plant": bare_t / steps * 1e6,
         "full_diagram": full_t / steps * 1e6,
-        "centroidal_observer": (no_gm - no_observers) / steps * 1e6,
-        "generalized_observer": (full_t - no_gm) / steps * 1e6,
+        "centroidal_observer_online": (no_gm - no_observers) / steps * 1e6,
+        "generalized_observer_online": (online - no_gm) / steps * 1e6,
+        "observers_after_run_loggers": (full_t - no_observers) / steps * 1e6,
         "loggers_and_contact_summary_at_log_period": (no_observers - no_logs) / steps * 1e6,
         "kick_monitor_and_rest": (no_logs - bare_t) / steps * 1e6,
     }

@@ -4,11 +4,11 @@
   half-sine sideways kick at the top module after 1 s, toppled = 60 deg within 1.5 s,
   2 % tolerance; and how many simulations it took. One process.
 - `map`: the README's 12-case map (spins 0, 2, ..., 10 rad/s at the start; pulses of 50
-  and 200 ms) on 2 local workers, searched as main searched it (every case from
-  `initial_force`, the probes sampling the spin) and as the sweep searches it now (each
-  case from a finished neighbour's threshold; the probes sample the tilt alone), the two
-  alternating in this one process run so that both see the same machine load. The
-  thresholds of the two are compared case by case against the search tolerance.
+  and 200 ms) on 2 local workers, searched as on main (the probes sampling the spin
+  too), as now by default (the same searches, the probes sampling the tilt alone), and
+  seeded (each case from a finished neighbour's threshold), the three alternating in
+  this one process run so that all see the same machine load. The thresholds are
+  compared case by case with main's.
 """
 
 from __future__ import annotations
@@ -71,40 +71,49 @@ def threshold_map(quick: bool, repeats: int) -> dict:
         ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"] if quick else []
     )
     base = read_tree(SCENARIO)
-    old_cases = sweeps.make_cases(
-        base, grid, "topple", overrides + ["topple.seed_from_neighbours=false"]
-    )
-    new_cases = sweeps.make_cases(base, grid, "topple", overrides)
-    walls = {"main": [], "now": []}
+    variants = {
+        # as on main: every case from initial_force, the probes sampling the spin
+        "main": (sweeps.make_cases(base, grid, "topple", overrides), mains_case),
+        # the default now: the same searches, the probes sampling the tilt alone
+        "now": (sweeps.make_cases(base, grid, "topple", overrides), sweeps.run_case),
+        # and each case seeded from a finished neighbour (topple.seed_from_neighbours)
+        "seeded": (
+            sweeps.make_cases(
+                base, grid, "topple", overrides + ["topple.seed_from_neighbours=true"]
+            ),
+            sweeps.run_case,
+        ),
+    }
+    walls = {name: [] for name in variants}
+    cpus = {name: [] for name in variants}
     records = {}
     for _ in range(repeats):
-        for name, cases, fn in (
-            ("main", old_cases, mains_case),
-            ("now", new_cases, sweeps.run_case),
-        ):
+        for name, (cases, fn) in variants.items():
             wall, records[name] = map_once(cases, fn, workers=2)
             walls[name].append(wall)
+            # CPU time of the worker processes, summed over the cases: the work itself,
+            # steadier than wall time on a machine shared with other work.
+            cpus[name].append(sum(r.get("cpu_time") or 0.0 for r in records[name]))
     rel_tol = 0.3 if quick else 0.02
     cases = []
-    for old, new in zip(records["main"], records["now"]):
-        a, b = old.get("result") or {}, new.get("result") or {}
-        ta, tb = a.get("threshold_force"), b.get("threshold_force")
-        both = isinstance(ta, float) and isinstance(tb, float)
-        cases.append(
-            {
-                "params": old["params"],
-                "status_main": a.get("status", old.get("status")),
-                "status_now": b.get("status", new.get("status")),
-                "threshold_main_N": ta,
-                "threshold_now_N": tb,
-                "seed_N": b.get("seed_force"),
-                "rel_difference": abs(tb - ta) / ta if both and ta else None,
-                "within_tolerance": (abs(tb - ta) <= rel_tol * max(ta, tb)) if both else ta == tb,
-                "simulations_main": a.get("n_simulations"),
-                "simulations_now": b.get("n_simulations"),
-            }
-        )
-    main_wall, now_wall = statistics.median(walls["main"]), statistics.median(walls["now"])
+    for rows in zip(*(records[n] for n in variants)):
+        row = {"params": rows[0]["params"]}
+        results = {n: r.get("result") or {} for n, r in zip(variants, rows)}
+        main = results["main"].get("threshold_force")
+        for name, result in results.items():
+            force = result.get("threshold_force")
+            row[f"threshold_{name}_N"] = force
+            row[f"status_{name}"] = result.get("status")
+            row[f"simulations_{name}"] = result.get("n_simulations")
+            if name != "main":
+                both = isinstance(main, float) and isinstance(force, float)
+                row[f"{name}_within_tolerance"] = (
+                    abs(force - main) <= rel_tol * max(force, main) if both else force == main
+                )
+        row["seed_N"] = results["seeded"].get("seed_force")
+        cases.append(row)
+    median = {n: statistics.median(v) for n, v in walls.items()}
+    median_cpu = {n: statistics.median(v) for n, v in cpus.items()}
     return {
         "settings": {
             "grid": grid,
@@ -112,15 +121,18 @@ def threshold_map(quick: bool, repeats: int) -> dict:
             "workers": 2,
             "repeats": repeats,
             "rel_tol": rel_tol,
-            "order": "main, now, main, now, ... in one process run",
+            "order": "main, now, seeded, main, now, seeded, ... in one process run",
         },
-        "wall_main_s": walls["main"],
-        "wall_now_s": walls["now"],
-        "wall_ratio_now_over_main": now_wall / main_wall,
+        "wall_s": walls,
+        "worker_cpu_s": cpus,
+        "wall_ratio_over_main": {n: median[n] / median["main"] for n in variants},
+        "cpu_ratio_over_main": {n: median_cpu[n] / median_cpu["main"] for n in variants},
         "target_ratio_max": 1 / 3,
-        "simulations_main": sum(c["simulations_main"] or 0 for c in cases),
-        "simulations_now": sum(c["simulations_now"] or 0 for c in cases),
-        "all_within_tolerance": all(c["within_tolerance"] for c in cases),
+        "simulations": {n: sum(c[f"simulations_{n}"] or 0 for c in cases) for n in variants},
+        "now_same_thresholds_as_main": all(
+            c["threshold_now_N"] == c["threshold_main_N"] for c in cases
+        ),
+        "seeded_all_within_tolerance": all(c["seeded_within_tolerance"] for c in cases),
         "cases": cases,
     }
 

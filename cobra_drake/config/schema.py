@@ -708,9 +708,11 @@ class ToppleConfig:
     rel_tol: float = 0.02  # bisection stops when (upper - lower) <= rel_tol * upper
     initial_force: float = 20.0  # N, peak magnitude of the first probe
     bracket_factor: float = 2.0  # the bracket grows (or shrinks) by this factor a probe
-    # A sweep starts each case's search at a finished neighbour's threshold (the case
-    # that differs in one numeric field, nearest in it), first stepping by seed_factor.
-    seed_from_neighbours: bool = True
+    # true: a sweep starts each case's search at a finished neighbour's threshold (the
+    # case that differs in one numeric field, nearest in it), first stepping by
+    # seed_factor. Off by default: where the outcome is not monotonic in the force, a
+    # search from elsewhere finds another of its flips (docs/performance.md).
+    seed_from_neighbours: bool = False
     seed_factor: float = 1.25
     max_force: float = 5000.0  # N; no topple up to here is reported as no threshold
     min_force: float = 0.05  # N; below this the search tries a zero kick
