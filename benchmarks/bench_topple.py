@@ -22,7 +22,7 @@ from topple_as_on_main import mains_case  # importable by the spawned workers
 
 from cobra_drake.config import read_tree
 from cobra_drake.studies import sweeps
-from cobra_drake.studies.topple import find_threshold, load_topple
+from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
@@ -54,6 +54,38 @@ def single(quick: bool) -> dict:
         "simulated_s_total": simulated,
         "wall_s": r.wall_time,
         "wall_per_simulated_s": r.wall_time / simulated,
+    }
+
+
+def probe_cost(quick: bool, repeats: int) -> dict:
+    """CPU time of single probes as on main (sampling the spin, integrating the kick
+    force to the end) and now (the tilt alone), alternating on one KickProbe's saved
+    state in this process: the same simulations (the results are compared), so the
+    ratio is that of the probes' own work."""
+    overrides = ["initial.spin_rate=4.0"]
+    if quick:
+        overrides += ["topple.kick_time=0.2", "topple.horizon=0.3"]
+    config, topple = load_topple(SCENARIO, overrides)
+    runner = KickProbe(config, topple)
+    forces = [40.0] if quick else [40.0, 120.0, 160.0]  # upright, upright, toppled
+    cpu = {"main": [], "now": []}
+    same = True
+    for _ in range(repeats):
+        for force in forces:
+            got = {}
+            for name, spin in (("main", True), ("now", False)):
+                runner.spin_in_probes = spin
+                start = time.process_time()
+                got[name] = runner.probe(force)
+                cpu[name].append(time.process_time() - start)
+            same = same and got["main"] == got["now"]
+    total = {n: sum(v) for n, v in cpu.items()}
+    return {
+        "forces_N": forces,
+        "repeats": repeats,
+        "cpu_s": cpu,
+        "cpu_ratio_now_over_main": total["now"] / total["main"],
+        "same_probes": same,
     }
 
 
@@ -140,5 +172,7 @@ def threshold_map(quick: bool, repeats: int) -> dict:
 def run(quick: bool = False) -> dict:
     return {
         "single": single(quick),
-        "map": threshold_map(quick, repeats=1 if quick else 2),
+        "probe_cost": probe_cost(quick, repeats=1 if quick else 3),
+        # One round: on this shared machine a 12-case map takes about 10 minutes.
+        "map": threshold_map(quick, repeats=1),
     }
