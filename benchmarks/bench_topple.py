@@ -1,38 +1,22 @@
-"""Wall time of topple thresholds (cobra_drake.studies.topple).
-
-- `single`: one threshold, the paper's tumble on 10 deg from a 4 rad/s start, a 50 ms
-  half-sine sideways kick at the top module after 1 s, toppled = 60 deg within 1.5 s,
-  2 % tolerance; and how many simulations it took. One process.
-- `map`: the README's 12-case map (spins 0, 2, ..., 10 rad/s at the start; pulses of 50
-  and 200 ms) on 2 local workers, searched as on main (the probes sampling the spin
-  too), as now by default (the same searches, the probes sampling the tilt alone), and
-  seeded (each case from a finished neighbour's threshold), the three alternating in
-  this one process run so that all see the same machine load. The thresholds are
-  compared case by case with main's.
-"""
+"""Wall time of one topple threshold (cobra_drake.studies.topple.find_threshold): the
+paper's tumble on 10 deg from a 4 rad/s start, a 50 ms half-sine sideways kick at the
+top module after 1 s, toppled = 60 deg within 1.5 s, 2 % tolerance; and how many
+simulations it took. One process (Drake is single-threaded)."""
 
 from __future__ import annotations
 
-import statistics
-import tempfile
-import time
 from pathlib import Path
 
-from topple_as_on_main import mains_case  # importable by the spawned workers
-
-from cobra_drake.config import read_tree
-from cobra_drake.studies import sweeps
-from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
+from cobra_drake.studies.topple import find_threshold, load_topple
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
 
 
-def single(quick: bool) -> dict:
+def run(quick: bool = False) -> dict:
     overrides = ["initial.spin_rate=4.0"]
     if quick:
         overrides += ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"]
-    config, topple = load_topple(SCENARIO, overrides)
+    config, topple = load_topple(REPO_ROOT / "scenarios" / "topple_paper.yaml", overrides)
     r = find_threshold(config, topple)
     sims = r.n_simulations
     simulated = topple.kick_time + sum(
@@ -54,125 +38,4 @@ def single(quick: bool) -> dict:
         "simulated_s_total": simulated,
         "wall_s": r.wall_time,
         "wall_per_simulated_s": r.wall_time / simulated,
-    }
-
-
-def probe_cost(quick: bool, repeats: int) -> dict:
-    """CPU time of single probes as on main (sampling the spin, integrating the kick
-    force to the end) and now (the tilt alone), alternating on one KickProbe's saved
-    state in this process: the same simulations (the results are compared), so the
-    ratio is that of the probes' own work."""
-    overrides = ["initial.spin_rate=4.0"]
-    if quick:
-        overrides += ["topple.kick_time=0.2", "topple.horizon=0.3"]
-    config, topple = load_topple(SCENARIO, overrides)
-    runner = KickProbe(config, topple)
-    forces = [40.0] if quick else [40.0, 120.0, 160.0]  # upright, upright, toppled
-    cpu = {"main": [], "now": []}
-    same = True
-    for _ in range(repeats):
-        for force in forces:
-            got = {}
-            for name, spin in (("main", True), ("now", False)):
-                runner.spin_in_probes = spin
-                start = time.process_time()
-                got[name] = runner.probe(force)
-                cpu[name].append(time.process_time() - start)
-            same = same and got["main"] == got["now"]
-    total = {n: sum(v) for n, v in cpu.items()}
-    return {
-        "forces_N": forces,
-        "repeats": repeats,
-        "cpu_s": cpu,
-        "cpu_ratio_now_over_main": total["now"] / total["main"],
-        "same_probes": same,
-    }
-
-
-def map_once(cases, fn, workers: int) -> tuple[float, list[dict]]:
-    with tempfile.TemporaryDirectory() as tmp:
-        start = time.perf_counter()
-        records = sweeps.run_sweep(cases, Path(tmp) / "results.jsonl", workers=workers, fn=fn)
-        return time.perf_counter() - start, records
-
-
-def threshold_map(quick: bool, repeats: int) -> dict:
-    grid = {"spin": [0.0, 4.0] if quick else [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]}
-    grid["duration"] = [0.05, 0.2]
-    overrides = (
-        ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"] if quick else []
-    )
-    base = read_tree(SCENARIO)
-    variants = {
-        # as on main: every case from initial_force, the probes sampling the spin
-        "main": (sweeps.make_cases(base, grid, "topple", overrides), mains_case),
-        # the default now: the same searches, the probes sampling the tilt alone
-        "now": (sweeps.make_cases(base, grid, "topple", overrides), sweeps.run_case),
-        # and each case seeded from a finished neighbour (topple.seed_from_neighbours)
-        "seeded": (
-            sweeps.make_cases(
-                base, grid, "topple", overrides + ["topple.seed_from_neighbours=true"]
-            ),
-            sweeps.run_case,
-        ),
-    }
-    walls = {name: [] for name in variants}
-    cpus = {name: [] for name in variants}
-    records = {}
-    for _ in range(repeats):
-        for name, (cases, fn) in variants.items():
-            wall, records[name] = map_once(cases, fn, workers=2)
-            walls[name].append(wall)
-            # CPU time of the worker processes, summed over the cases: the work itself,
-            # steadier than wall time on a machine shared with other work.
-            cpus[name].append(sum(r.get("cpu_time") or 0.0 for r in records[name]))
-    rel_tol = 0.3 if quick else 0.02
-    cases = []
-    for rows in zip(*(records[n] for n in variants)):
-        row = {"params": rows[0]["params"]}
-        results = {n: r.get("result") or {} for n, r in zip(variants, rows)}
-        main = results["main"].get("threshold_force")
-        for name, result in results.items():
-            force = result.get("threshold_force")
-            row[f"threshold_{name}_N"] = force
-            row[f"status_{name}"] = result.get("status")
-            row[f"simulations_{name}"] = result.get("n_simulations")
-            if name != "main":
-                both = isinstance(main, float) and isinstance(force, float)
-                row[f"{name}_within_tolerance"] = (
-                    abs(force - main) <= rel_tol * max(force, main) if both else force == main
-                )
-        row["seed_N"] = results["seeded"].get("seed_force")
-        cases.append(row)
-    median = {n: statistics.median(v) for n, v in walls.items()}
-    median_cpu = {n: statistics.median(v) for n, v in cpus.items()}
-    return {
-        "settings": {
-            "grid": grid,
-            "overrides": overrides,
-            "workers": 2,
-            "repeats": repeats,
-            "rel_tol": rel_tol,
-            "order": "main, now, seeded, main, now, seeded, ... in one process run",
-        },
-        "wall_s": walls,
-        "worker_cpu_s": cpus,
-        "wall_ratio_over_main": {n: median[n] / median["main"] for n in variants},
-        "cpu_ratio_over_main": {n: median_cpu[n] / median_cpu["main"] for n in variants},
-        "target_ratio_max": 1 / 3,
-        "simulations": {n: sum(c[f"simulations_{n}"] or 0 for c in cases) for n in variants},
-        "now_same_thresholds_as_main": all(
-            c["threshold_now_N"] == c["threshold_main_N"] for c in cases
-        ),
-        "seeded_all_within_tolerance": all(c["seeded_within_tolerance"] for c in cases),
-        "cases": cases,
-    }
-
-
-def run(quick: bool = False) -> dict:
-    return {
-        "single": single(quick),
-        "probe_cost": probe_cost(quick, repeats=1 if quick else 3),
-        # One round: on this shared machine a 12-case map takes about 10 minutes.
-        "map": threshold_map(quick, repeats=1),
     }

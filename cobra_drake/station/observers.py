@@ -112,20 +112,32 @@ class Observers(AddOn):
                 gm = diagram.GetSubsystemByName("gm_observer_log").FindLog(root_context).data()
                 gm = gm[:, :n]
             return wrench[:, :n], gm
-        log = station.log("observer_input_log", root_context)
-        t, states = log.sample_times(), log.data().T
-        # The update at each log time: both loggers publish at the plant's steps.
-        k = np.clip(np.searchsorted(t, times - 1e-9), 0, len(t) - 1)
-        if len(t) and np.abs(t[k] - times).max() > 1e-9:
-            raise ValueError("observers after the run: log_period is not whole plant steps")
-        kicks = None
-        if diagram.HasSubsystemNamed("observer_kick_log"):
-            kicks = station.log("observer_kick_log", root_context).data().T
-        wrench = self.centroidal.wrench_after_run(t, states, kicks)[k].T
-        gm = None
+        logs = {"states": "observer_input_log", "kicks": "observer_kick_log"}
         if self.gm is not None:
-            u = station.log("observer_actuation_log", root_context).data().T
-            gm = self.gm.force_after_run(t, states, u)[k].T
+            logs["actuation"] = "observer_actuation_log"
+        logs = {
+            k: station.log(v, root_context) for k, v in logs.items() if diagram.HasSubsystemNamed(v)
+        }
+        # A run stopped mid-publish can leave one logger a sample ahead of another.
+        m = min(log.sample_times().size for log in logs.values())
+        t = logs["states"].sample_times()[:m]
+        data = {k: log.data()[:, :m].T for k, log in logs.items()}
+        # The update at each log time: both loggers publish at the plant's steps. A log
+        # time past the last update (the same interrupted publish) gets NaN.
+        known = times <= (t[-1] + 1e-9 if m else -np.inf)
+        k = np.clip(np.searchsorted(t, times[known] - 1e-9), 0, max(m - 1, 0))
+        if m and np.abs(t[k] - times[known]).max(initial=0.0) > 1e-9:
+            raise ValueError("observers after the run: log_period is not whole plant steps")
+        wrench = np.full((6, len(times)), np.nan)
+        gm = None
+        if m:
+            wrench[:, known] = self.centroidal.wrench_after_run(
+                t, data["states"], data.get("kicks")
+            )[k].T
+        if self.gm is not None:
+            gm = np.full((station.plant.num_velocities(), len(times)), np.nan)
+            if m:
+                gm[:, known] = self.gm.force_after_run(t, data["states"], data["actuation"])[k].T
         return wrench, gm
 
     def columns(self, station, root_context, n, columns, kinematics) -> dict:
