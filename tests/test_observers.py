@@ -407,20 +407,25 @@ def test_observe_command_writes_metrics(tmp_path):
         ["kicks=[{start: 0.1, duration: 0.05, magnitude: 30.0}]"],
         ["kicks=[{start: 0.1, duration: 0.05, magnitude: 30.0}]", "observer.told_kicks=false"],
         ["output.log_period=0.005"],
+        ["output.log_period=0.0005"],  # finer than the step: the systems, online
     ],
 )
 def test_estimates_after_the_run_are_the_observers_online(overrides):
     """The estimates computed after the run from the logged states (observer.after_run,
     the default) are those of the observers as systems in the diagram, column by
     column, to round-off (1e-10 of the column's largest value): with contact, sensor
-    noise, a told and an untold kick, and logs coarser than the plant step."""
+    noise, a told and an untold kick, and logs coarser than the plant step (finer
+    logs keep the systems: between updates an estimate depends on the time since the
+    last)."""
     tables = {}
+    finer = "output.log_period=0.0005" in overrides
     for after_run in (True, False):
         config = load_scenario(SCENARIO, ["duration=0.4", "output.recording=false", *overrides])
         config.observer.after_run = after_run
         result = run_scenario(config, record=False)
-        assert result.station.addon("observers").after_run == after_run
-        assert result.station.diagram.HasSubsystemNamed("centroidal_observer") != after_run
+        used = after_run and not finer
+        assert result.station.addon("observers").after_run == used
+        assert result.station.diagram.HasSubsystemNamed("centroidal_observer") != used
         tables[after_run] = result.timeseries
     fast, online = tables[True], tables[False]
     columns = [c for c in online.columns if c.startswith(("est_", "gm_est_"))]

@@ -713,7 +713,7 @@ class ToppleConfig:
     # seed_factor. Off by default: where the outcome is not monotonic in the force, a
     # search from elsewhere finds another of its flips (docs/performance.md).
     seed_from_neighbours: bool = False
-    seed_factor: float = 1.25
+    seed_factor: float = 1.25  # > 1: the first step of a seeded bracket, up or down
     max_force: float = 5000.0  # N; no topple up to here is reported as no threshold
     min_force: float = 0.05  # N; below this the search tries a zero kick
     check_period: float = 2.0e-3  # s between tilt checks while simulating

@@ -28,12 +28,13 @@ class Observers(AddOn):
     saw), "gm_observer_log" (the generalised observer's estimate) and
     "generalized_contact_log" (the plant's generalised contact forces, its truth).
 
-    In their discrete form with `observer.after_run` (the default) the observers are
-    not systems of the diagram: what they would see at each update (the state, the
-    actuation, the known kick) is logged at every plant step ("observer_input_log",
-    "observer_actuation_log", "observer_kick_log"), and their estimates are computed
-    from those logs after the run (`wrench_after_run`, `force_after_run`), the same
-    arithmetic vectorized over the samples. Columns: `observer_columns`."""
+    In their discrete form with `observer.after_run` (the default), and logs a whole
+    number of plant steps apart, the observers are not systems of the diagram: what
+    they would see at each update (the state, the actuation, the known kick) is logged
+    at every plant step ("observer_input_log", "observer_actuation_log",
+    "observer_kick_log"), and their estimates are computed from those logs after the
+    run (`wrench_after_run`, `force_after_run`), the same arithmetic vectorized over
+    the samples. Columns: `observer_columns`."""
 
     name = "observers"
 
@@ -70,7 +71,15 @@ class Observers(AddOn):
             else None
         )
         kick = station.ports.get("kick_force") if o.told_kicks else None
-        self.after_run = o.after_run and self.centroidal.discrete_form
+        # After the run needs every log time to be an update (a whole number of steps):
+        # between updates an estimate depends on the time since the last one.
+        steps = dt * rate
+        self.after_run = bool(
+            o.after_run
+            and self.centroidal.discrete_form
+            and round(steps) >= 1
+            and abs(steps - round(steps)) < 1e-6
+        )
         if self.after_run:
             period = 1.0 / rate  # every update of the discrete form
             LogVectorOutput(state, builder, period).set_name("observer_input_log")
