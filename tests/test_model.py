@@ -55,6 +55,60 @@ def test_mass_and_inertias_are_the_papers():
         np.testing.assert_allclose(body.default_com(), 0, atol=1e-15)
 
 
+def test_module_lengths_and_diameters_are_the_papers():
+    """The parsed SDF's shells (Drake's collision cylinders) and joint spacing against the
+    paper's text ("Results and Discussion"), typed here: modules 19.1 cm long, the head
+    17.5 cm, the tail 26.4 cm; 10 cm in diameter, the tail 14 cm. Each joint sits at the
+    interface of its two modules, so consecutive joints are one module length apart."""
+    from pydrake.systems.framework import DiagramBuilder
+
+    robot = make_plant(builder=DiagramBuilder())
+    plant, inspector = robot.plant, robot.scene_graph.model_inspector()
+    bodies, joints = cobra_parts(plant, robot.instance)
+    lengths = [0.175] + [0.191] * 10 + [0.264]
+    diameters = [0.10] * 11 + [0.14]
+    for body, length, diameter in zip(bodies, lengths, diameters, strict=True):
+        shape = inspector.GetShape(plant.GetCollisionGeometriesForBody(body)[0])
+        assert shape.length() == pytest.approx(length, abs=1e-12), body.name()
+        assert 2 * shape.radius() == pytest.approx(diameter, abs=1e-12), body.name()
+    # joint J_i-1 and J_i on module L_i: their frames are one module length apart
+    for i in range(1, 11):
+        inboard = joints[i - 1].frame_on_child().GetFixedPoseInBodyFrame().translation()
+        outboard = joints[i].frame_on_parent().GetFixedPoseInBodyFrame().translation()
+        assert np.linalg.norm(outboard - inboard) == pytest.approx(0.191, abs=1e-12)
+    # the head and the tail: their joint is at the end of the module facing the body
+    head_end = joints[0].frame_on_parent().GetFixedPoseInBodyFrame().translation()
+    tail_end = joints[-1].frame_on_child().GetFixedPoseInBodyFrame().translation()
+    assert np.linalg.norm(head_end) == pytest.approx(0.175 / 2, abs=1e-12)
+    assert np.linalg.norm(tail_end) == pytest.approx(0.264 / 2, abs=1e-12)
+
+
+@pytest.mark.parametrize("posture", ["straight", "bent"])
+def test_closure_error_is_the_plug_to_socket_distance_and_angle(posture):
+    """closure_error against the same gap computed in the world frame: the distance
+    between the plug and socket origins and the angle of R_WS^T R_WP."""
+    from cobra_drake.robot.plant import latch_frames
+
+    robot = make_plant()
+    plant, instance = robot.plant, robot.instance
+    context = plant.CreateDefaultContext()
+    _, joints = cobra_parts(plant, instance)
+    q = np.zeros(11) if posture == "straight" else np.array(hexagon_posture(ModelConfig()).q)
+    if posture == "bent":
+        q[[3, 10]] += [0.2, -0.1]  # open the loop: a pitch and a yaw joint off
+    for joint, angle in zip(joints, q):
+        joint.set_angle(context, float(angle))
+    socket, plug = latch_frames(plant, instance)
+    X_WS, X_WP = socket.CalcPoseInWorld(context), plug.CalcPoseInWorld(context)
+    distance = np.linalg.norm(X_WP.translation() - X_WS.translation())
+    R = X_WS.rotation().inverse().multiply(X_WP.rotation()).matrix()
+    angle = math.acos(np.clip((np.trace(R) - 1) / 2, -1, 1))
+    position_error, angle_error = closure_error(plant, context, instance)
+    assert position_error == pytest.approx(distance, rel=1e-12)
+    assert angle_error == pytest.approx(angle, rel=1e-9, abs=1e-12)
+    assert distance > 0.05  # the loop really is open
+
+
 def test_joints_alternate_yaw_and_pitch_with_limits():
     robot = make_plant()
     plant, instance = robot.plant, robot.instance

@@ -178,9 +178,12 @@ def test_paper_ground_config_presets_and_errors():
     config = load_scenario(
         data="contact: {model: paper, paper: {preset: paper}}\nintegrator: {scheme: cenic}\n"
     )
-    assert config.contact.paper.k1 == C.PAPER_GROUND_STIFFNESS
-    assert config.contact.paper.k2 == C.PAPER_GROUND_DAMPING
-    assert config.contact.paper.transition_width == C.PAPER_TRANSITION_WIDTH
+    # The paper's printed values, typed here ("100 Nm", "1e-3 N/(m/s)", transition
+    # region width 1e-4 m), not the constants that fill the preset.
+    assert config.contact.paper.k1 == 100.0
+    assert config.contact.paper.k2 == 1e-3
+    assert config.contact.paper.transition_width == 1e-4
+    assert config.contact.paper.friction_axes == "per_axis"  # the equation as printed
     # Given fields win over the preset.
     config = load_scenario(
         data="contact: {model: paper, paper: {preset: paper, k1: 500}}\n"
@@ -229,7 +232,7 @@ def test_resting_module_settles_at_the_predicted_penetration(scheme):
 
 
 def test_paper_stiffness_sinks_a_module_by_mg_over_k1():
-    """The paper's k1 = 100 N/m: one 0.5 kg module sinks 4.8 cm into the ground."""
+    """The paper's k1 = 100 N/m: one 0.5 kg module sinks m g / k1 = 4.9 cm into flat ground."""
     params = load_scenario(data="contact: {paper: {preset: paper}}\n").contact.paper
     t, p, v, f = run_block(0.0, params, 3.0, depth0=0.0, accuracy=1e-5)
     assert RADIUS - p[-1, 2] == pytest.approx(MASS * G / 100.0, rel=2e-3)  # 0.049 m
@@ -237,7 +240,7 @@ def test_paper_stiffness_sinks_a_module_by_mg_over_k1():
 
 def test_below_the_friction_angle_a_module_only_creeps():
     """10 deg < atan(mu_s) = 38.7 deg: static friction holds it, up to the creep of the
-    regularized sgn, sign_velocity * atanh(tan(slope) / mu_s) = 0.22 mm/s."""
+    regularized sgn, sign_velocity * atanh(tan(slope) / mu_s) = 0.022 mm/s."""
     params = PaperGroundConfig()
     slope = 10.0
     t, p, v, f = run_block(slope, params, 1.0)
@@ -349,7 +352,7 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     config.duration = 0.3
     config.controller.kp = config.controller.kd = config.controller.ki = 0.0
     # The bare clamp: under CENIC the voltage drive's joint damping shows energy rises
-    # of about a quarter of what is lost here, not yet understood (README, "Actuators").
+    # of about a quarter of what is lost here, not yet understood (docs/actuators.md).
     config.model.actuator = ActuatorConfig(
         preset="clamp", rotor_inertia=0.0, drive="none", coulomb_friction=0.0
     )

@@ -16,7 +16,12 @@ from cobra_drake.config import load_scenario, read_tree
 from cobra_drake.run.runner import run_scenario
 from cobra_drake.run.summary import lean_growth
 from cobra_drake.studies import sweeps
-from cobra_drake.studies.stability import boundaries, stability_cases, stability_table
+from cobra_drake.studies.stability import (
+    boundaries,
+    stability_cases,
+    stability_figure,
+    stability_table,
+)
 
 G = 9.81
 
@@ -89,7 +94,7 @@ def test_simulated_boundary_lies_within_a_factor_of_omega_c():
     """The hexagon needs more spin than the disk of the law: between vertex impacts its
     spin varies about the mean measured here, and every impact kicks the lean. On Earth,
     2 deg of lean, 6 s: the boundary lies between 1.0 and 1.6 Omega_c (1.37 measured in
-    the README's study)."""
+    the study in docs/actuators.md)."""
     base = read_tree(SCENARIOS / "paper_tumble.yaml")
     cases = stability_cases(base, {"slope": [10, 12, 14, 16]}, duration=6.0)
     table = stability_table([sweeps.run_case(c) for c in cases], base)
@@ -122,3 +127,19 @@ def test_stability_command_writes_its_table_figure_and_boundaries(tmp_path):
     )
     for name in ("stability.csv", "stability.json", "results.jsonl", "figures/lean_growth.png"):
         assert (out / name).exists(), name
+
+
+def test_figure_is_drawn_when_no_case_has_a_growth_rate(tmp_path):
+    """A study too short to fit any growth rate still gets its figure (Omega_c alone)."""
+    import pandas as pd
+
+    table = pd.DataFrame(
+        {
+            "gravity_m_s2": [9.81, 9.81],
+            "slope_deg": [4.0, 8.0],
+            "spin_in_lean_window": [None, None],
+            "lean_growth_rate": [None, None],
+            "omega_c": [2.65, 2.65],
+        }
+    )
+    assert stability_figure(table, tmp_path / "lean.png").stat().st_size > 0

@@ -75,14 +75,14 @@ ACTUATOR_DRIVES = ("voltage", "current")
 
 @dc.dataclass
 class ActuatorConfig:
-    """The joints' gearmotors (README, "Actuators"). The stall torque is
+    """The joints' gearmotors (docs/actuators.md). The stall torque is
     `model.effort_limit`. `preset` fills every field not given: "xh540" (these defaults:
     the Dynamixel XH540-W270 at 12 V, published numbers and documented estimates) or
     "clamp" (a bare torque source clamped at the effort limit, nothing behind it: the
     model before issue 13)."""
 
-    preset: str = "xh540"
-    gear_ratio: float = C.ACTUATOR_GEAR_RATIO  # published
+    preset: str = "xh540"  # fills every field not given: "xh540" or "clamp"
+    gear_ratio: float = C.ACTUATOR_GEAR_RATIO  # motor turns per joint turn (published)
     rotor_inertia: float = C.ACTUATOR_ROTOR_INERTIA  # kg m^2 (estimate); 0: none
     no_load_speed: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s at the output (published)
     # "voltage": Position Control Mode, the PID sets the motor's voltage (clamped at the
@@ -131,22 +131,24 @@ ACTUATOR_PRESETS = {
 class ModelConfig:
     """Geometry, mass and actuation of the 12-module robot (defaults: the paper's)."""
 
-    head_length: float = C.HEAD_LENGTH  # m
-    body_length: float = C.BODY_LENGTH  # m
-    tail_length: float = C.TAIL_LENGTH  # m
-    head_diameter: float = C.HEAD_DIAMETER  # m
-    body_diameter: float = C.BODY_DIAMETER  # m
-    tail_diameter: float = C.TAIL_DIAMETER  # m
-    head_mass: float = C.MODULE_MASS  # kg
-    body_mass: float = C.MODULE_MASS  # kg
-    tail_mass: float = C.MODULE_MASS  # kg
+    head_length: float = C.HEAD_LENGTH  # m, the head module's length (L01)
+    body_length: float = C.BODY_LENGTH  # m, each body module's length (L02..L11)
+    tail_length: float = C.TAIL_LENGTH  # m, the tail (payload) module's length (L12)
+    head_diameter: float = C.HEAD_DIAMETER  # m, of the head's cylinder (fits in the tail)
+    body_diameter: float = C.BODY_DIAMETER  # m, of each body module's cylinder
+    tail_diameter: float = C.TAIL_DIAMETER  # m, of the tail's cylinder
+    head_mass: float = C.MODULE_MASS  # kg, of the head module
+    body_mass: float = C.MODULE_MASS  # kg, of each body module
+    tail_mass: float = C.MODULE_MASS  # kg, of the tail module
     # (Ixx, Iyy, Izz) about the module CoM, kg m^2; z is the module's long axis.
     head_inertia: list[float] = dc.field(default_factory=lambda: list(C.HEAD_INERTIA))
+    # (Ixx, Iyy, Izz) of each body module, kg m^2, same frame as the head's.
     body_inertia: list[float] = dc.field(default_factory=lambda: list(C.BODY_INERTIA))
+    # (Ixx, Iyy, Izz) of the tail module, kg m^2, same frame as the head's.
     tail_inertia: list[float] = dc.field(default_factory=lambda: list(C.TAIL_INERTIA))
     latch_insertion: float = C.LATCH_INSERTION  # m the head sits inside the tail
     joint_limit_deg: float = math.degrees(C.JOINT_LIMIT)  # symmetric, deg
-    effort_limit: float = C.ACTUATOR_EFFORT_LIMIT  # N m
+    effort_limit: float = C.ACTUATOR_EFFORT_LIMIT  # N m, the actuators' stall torque
     velocity_limit: float = C.ACTUATOR_VELOCITY_LIMIT  # rad/s (not enforced in simulation)
     joint_damping: float = 0.0  # N m s/rad, viscous friction in each joint
     actuator: ActuatorConfig = dc.field(default_factory=ActuatorConfig)
@@ -229,19 +231,19 @@ class PaperGroundConfig:
     contact's stiffness and SAP damping, so the models compare like for like; isotropic
     friction) or "paper" (the paper's k1 = 100 N/m, k2 = 1e-3 N s/m, transition width
     1e-4 m and per-axis friction, which let the robot sink tens of centimetres; see
-    README, "The paper's ground model"). The paper gives no friction values or Stribeck
+    docs/ground-models.md). The paper gives no friction values or Stribeck
     velocity: both presets use ours.
     """
 
-    preset: str = "measured"
+    preset: str = "measured"  # fills every field not given: "measured" or "paper"
     k1: float = 2.0e5  # N/m, ground stiffness
     k2: float = 400.0  # N s/m, ground damping (= k1 x SAP's 2 ms relaxation time)
     mu_s: float = 0.8  # static friction coefficient (the Stribeck curve at rest)
     mu_c: float = 0.6  # Coulomb (dynamic) friction coefficient
     mu_v: float = 0.0  # N s/m, viscous friction
     v_s: float = 0.01  # m/s, Stribeck velocity
-    # m/s, sgn(v) is taken as tanh(v / sign_velocity). 1e-3 lets a module creep
-    # sideways enough that the rolling loop capsizes within 5 s (README); 1e-4 does not.
+    # m/s, sgn(v) is taken as tanh(v / sign_velocity). 1e-3 lets a module creep sideways
+    # enough that the rolling loop capsizes within 5 s; 1e-4 does not (docs/ground-models.md).
     sign_velocity: float = 1.0e-4
     transition_width: float = 0.0  # m, normal force ramps in over this depth (0: bare law)
     # "isotropic" (the law on the tangential velocity vector) or "per_axis" (the paper's
@@ -296,11 +298,11 @@ class ContactConfig:
     """
 
     model: str = "point"  # "point", "hydroelastic" or "paper"
-    mu_static: float = 0.8
-    mu_dynamic: float = 0.6
+    mu_static: float = 0.8  # static friction coefficient, robot on ground
+    mu_dynamic: float = 0.6  # dynamic friction coefficient (the discrete solvers' only one)
     point_stiffness: float = 2.0e5  # N/m, per contact point
     hunt_crossley_dissipation: float = 5.0  # s/m (TAMSI, CENIC)
-    relaxation_time: float = 2.0e-3  # s (SAP)
+    relaxation_time: float = 2.0e-3  # s, SAP's contact dissipation time scale
     hydroelastic_modulus: float = 5.0e6  # Pa, of the compliant ground
     ground_slab_thickness: float = 0.5  # m, depth of the compliant ground layer
     mesh_resolution_hint: float = 0.02  # m, tessellation of the rigid robot cylinders
@@ -395,9 +397,9 @@ class PostureConfig:
 class ControllerConfig:
     """PID posture controller on all 11 joints (Drake's PidController)."""
 
-    kp: float = 60.0  # N m/rad
-    ki: float = 0.0  # N m/(rad s)
-    kd: float = 1.5  # N m s/rad
+    kp: float = 60.0  # N m/rad, proportional gain
+    ki: float = 0.0  # N m/(rad s), integral gain (0: no integrator state)
+    kd: float = 1.5  # N m s/rad, derivative gain
 
     def validate(self, prefix: str = "controller.") -> None:
         finite_fields(self, prefix)
@@ -439,9 +441,9 @@ class KickConfig:
     """A force pulse on one module. Direction "lateral" is the loop normal at the
     moment of the kick; otherwise three world components."""
 
-    start: float = 1.0  # s
-    duration: float = 0.05  # s
-    magnitude: float = 0.0  # N, peak
+    start: float = 1.0  # s, time the pulse starts
+    duration: float = 0.05  # s, length of the pulse
+    magnitude: float = 0.0  # N, the pulse's peak force
     shape: str = "half_sine"  # "half_sine" or "constant"
     direction: list[float] = dc.field(default_factory=list)  # [] means lateral
     module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
@@ -482,7 +484,7 @@ class OutputConfig:
     log_period: float = 1.0e-3  # s between rows of timeseries.csv
     recording: bool = True  # Meshcat recording.html
     recording_fps: float = 30.0  # frames per second of the recording
-    figures: bool = True
+    figures: bool = True  # write the figures/ folder
     # The time series' file: "csv", "parquet", or "auto" (Parquet above 200 000 rows).
     table_format: str = "auto"
 
@@ -504,9 +506,10 @@ class OutputConfig:
 
 @dc.dataclass
 class ObserverConfig:
-    """Momentum observers of the contact (systems/observers.py; README, "Contact
-    estimation"): a centroidal one (contact wrench, centre of pressure, contacting
-    module; works latched) and a joint-space one (generalised forces, open chain)."""
+    """Momentum observers of the contact (systems/centroidal_observer.py,
+    generalized_observer.py; docs/contact-estimation.md): a centroidal one (contact
+    wrench, centre of pressure, contacting module; works latched) and a joint-space one
+    (generalised forces, open chain)."""
 
     enabled: bool = True  # add the observers and their log columns
     generalized: bool = True  # also the joint-space (De Luca) observer
@@ -556,7 +559,7 @@ class ObserverConfig:
         return self.rate
 
 
-# --- From snake to wheel (cobra_drake/maneuver.py; README, "From snake to wheel") ---
+# --- From snake to wheel (station/maneuver.py; docs/snake-to-wheel.md) ---
 
 MANEUVER_MODES = (
     "open_chain",
@@ -577,8 +580,8 @@ class ManeuverCommand:
     """Start `mode` at `at` s, or as soon after as the supervisor is in a mode it can
     come from (initiating and unlatching wait for the latch)."""
 
-    mode: str = "curling"
-    at: float = 0.0  # s
+    mode: str = "curling"  # the mode to start: curling, initiating or unlatching
+    at: float = 0.0  # s, earliest time of the command
 
 
 @dc.dataclass
@@ -600,10 +603,10 @@ class ManeuverConfig:
     # joints (J05, J07) then lift a compact half; then lift to the approach posture with
     # the plug `approach_offset` outside the socket on its axis; then insert.
     fold_deg: float = 80.0  # bend of the outer yaw joints after the fold
-    fold_duration: float = 1.0  # s
-    lift_duration: float = 2.0  # s
+    fold_duration: float = 1.0  # s, of the fold
+    lift_duration: float = 2.0  # s, of the lift to the approach posture
     approach_offset: float = 0.08  # m, > latch_insertion: the head's tip is outside
-    insert_duration: float = 0.6  # s
+    insert_duration: float = 0.6  # s, of the insertion along the socket's axis
     # Latch: the fins engage only with the plug within these of the socket pose.
     latch_tolerance: float = 0.01  # m, plug position in the socket frame
     latch_angle_tolerance_deg: float = 5.0  # deg, plug axis-angle from the socket's
@@ -614,13 +617,13 @@ class ManeuverConfig:
     # then back to the hexagon once the spin passes `return_spin`.
     shift_vertex_deg: float = 30.0  # deg (hexagon: 60)
     shift_opposite_deg: float = 85.0  # deg (hexagon: 60)
-    shift_duration: float = 0.6  # s
+    shift_duration: float = 0.6  # s, of the lean downhill
     return_spin: float = 1.0  # rad/s, rolling downhill
-    return_duration: float = 0.3  # s
+    return_duration: float = 0.3  # s, of the return to the hexagon
     # Unlatch: the fins retract (`engagement_time`), then the loop opens to
     # `open_yaw_deg` on every yaw joint.
     open_yaw_deg: float = 40.0  # deg
-    open_duration: float = 1.0  # s
+    open_duration: float = 1.0  # s, of the opening after unlatching
 
     def validate(self, joint_limit_deg: float, prefix: str = "maneuver.") -> None:
         """Raises ConfigError for a bad manoeuvre: tolerances, durations, set-points
@@ -701,8 +704,8 @@ class ToppleConfig:
     shape: str = "half_sine"  # "half_sine" or "constant"
     direction: list[float] = dc.field(default_factory=list)  # [] = loop normal at the kick
     module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
-    # s after the kick's start within which the tilt must pass tilt_deg (README, "Topple
-    # thresholds": why the horizon is finite).
+    # s after the kick's start within which the tilt must pass tilt_deg (docs/topple.md:
+    # why the horizon is finite).
     horizon: float = 1.5
     tilt_deg: float = 60.0  # loop plane's tilt from upright that counts as toppled
     rel_tol: float = 0.02  # bisection stops when (upper - lower) <= rel_tol * upper
@@ -759,11 +762,144 @@ class ToppleConfig:
         )
 
 
+# --- Steering and balancing by posture (station/steering.py; docs/steering.md) ---
+
+STEERING_FAMILIES = ("lateral_shift", "closed_bend", "fold")
+
+
+@dc.dataclass
+class ImuConfig:
+    """The IMU on one module (systems/robot_sensors.py, NoisyImu): attitude and gyro."""
+
+    module: str = "L01"  # the module carrying it
+    rate: float = 200.0  # Hz, a new noise sample each 1/rate s
+    orientation_noise_deg: float = 0.5  # std per axis of the attitude's error
+    rate_noise: float = 0.02  # rad/s, std per axis of the gyro's noise
+    # deg per axis, a constant error of the attitude
+    orientation_bias_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    # rad/s per axis, the gyro's constant bias
+    rate_bias: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 0.0])
+    seed: int = 0  # of the IMU's noise (same seed, same noise)
+
+    def validate(self, prefix: str = "steering.imu.") -> None:
+        finite_fields(self, prefix)
+        require(
+            self.module in MODULES,
+            f"{prefix}module: unknown '{self.module}' (choose L01..L12)",
+        )
+        require(self.rate > 0, f"{prefix}rate: must be > 0 Hz, got {self.rate}")
+        for name in ("orientation_noise_deg", "rate_noise"):
+            value = getattr(self, name)
+            require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        for name in ("orientation_bias_deg", "rate_bias"):
+            value = getattr(self, name)
+            require(len(value) == 3, f"{prefix}{name}: expected 3 values, got {value}")
+        require(self.seed >= 0, f"{prefix}seed: must be >= 0, got {self.seed}")
+
+
+@dc.dataclass
+class HeadingStep:
+    """Command `heading_deg` (from the fall line, about the slope normal) from `at` s on."""
+
+    at: float = 0.0  # s, when this command starts
+    heading_deg: float = 0.0  # deg from the fall line, about the slope normal
+
+
+@dc.dataclass
+class SteeringConfig:
+    """The tumbling controller (systems/tumble_controller.py): a heading or a path of
+    waypoints, lean regulation inside, posture set-points of one bend family solved for
+    closure, fed to the posture PID. Sees only the IMU, the encoders (and what it
+    estimates from them)."""
+
+    enabled: bool = False  # off: the constant posture (or the manoeuvre's)
+    family: str = "lateral_shift"  # the bend it commands (robot/posture.py, BEND_FAMILIES)
+    period: float = 0.01  # s between its updates
+    start: float = 0.0  # s; before, it holds the rolling posture (u = 0)
+    # "closed_loop" (the feedback below) or "open_loop": the fixed bend `bend_deg` from
+    # `start` on (ramped at u_rate_max_deg), no feedback (`cobra-drake steer-map`).
+    mode: str = "closed_loop"
+    bend_deg: float = 0.0  # deg, the open-loop bend amplitude
+    # u = -K . [lean rad, lean rate rad/s, heading error rad, heading rate rad/s,
+    # integral of the heading error rad s] (u: the bend amplitude, rad). The default:
+    # the best balance measured (docs/steering.md), no heading feedback.
+    gains: list[float] = dc.field(default_factory=lambda: [12.0, 5.0, 0.0, 0.0, 0.0])
+    # Optional gain schedule: `gains_near` (5 values) for |lean| <= schedule_lean_deg[0],
+    # `gains` beyond schedule_lean_deg[1], blended linearly between; [] is no schedule.
+    gains_near: list[float] = dc.field(default_factory=list)
+    # deg, the lean band [a, b] of that schedule
+    schedule_lean_deg: list[float] = dc.field(default_factory=lambda: [2.0, 5.0])
+    u_max_deg: float = 60.0  # largest bend amplitude
+    u_rate_max_deg: float = 200.0  # deg/s, the bend's fastest change
+    integral_limit: float = 1.0  # rad s, the heading integral's clamp
+    torque_margin: float = 0.8  # the predicted PID command is kept under this x effort limit
+    table_knots: int = 17  # closed postures solved across [-u_max, u_max]
+    heading_deg: float = 0.0  # the commanded heading (when no steps, no waypoints)
+    heading_steps: list[HeadingStep] = dc.field(default_factory=list)
+    # Waypoints [x, y] m on the slope plane from the start (x downhill, y across); when
+    # given, they replace the heading command.
+    waypoints: list[list[float]] = dc.field(default_factory=list)
+    waypoint_radius: float = 1.0  # m, a waypoint within this distance counts as passed
+    encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
+    encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
+    imu: ImuConfig = dc.field(default_factory=ImuConfig)
+
+    def validate(self, joint_limit_deg: float, prefix: str = "steering.") -> None:
+        finite_fields(self, prefix)
+        require(
+            self.family in STEERING_FAMILIES,
+            f"{prefix}family: unknown '{self.family}' (choose from {', '.join(STEERING_FAMILIES)})",
+        )
+        require(self.period > 0, f"{prefix}period: must be > 0 s, got {self.period}")
+        require(
+            self.mode in ("closed_loop", "open_loop"),
+            f"{prefix}mode: unknown '{self.mode}' (choose closed_loop or open_loop)",
+        )
+        require(
+            abs(self.bend_deg) <= self.u_max_deg,
+            f"{prefix}bend_deg: {self.bend_deg} deg is beyond u_max_deg = {self.u_max_deg}",
+        )
+        require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
+        require(len(self.gains) == 5, f"{prefix}gains: expected 5 values, got {self.gains}")
+        require(
+            len(self.gains_near) in (0, 5),
+            f"{prefix}gains_near: expected [] or 5 values, got {self.gains_near}",
+        )
+        a = self.schedule_lean_deg
+        require(
+            len(a) == 2 and 0 <= a[0] <= a[1],
+            f"{prefix}schedule_lean_deg: expected [a, b] deg with 0 <= a <= b, got {a}",
+        )
+        require(
+            0 < self.u_max_deg < joint_limit_deg,
+            f"{prefix}u_max_deg: must be in (0, {joint_limit_deg}) deg, got {self.u_max_deg}",
+        )
+        for name in ("u_rate_max_deg", "integral_limit", "waypoint_radius"):
+            value = getattr(self, name)
+            require(value > 0, f"{prefix}{name}: must be > 0, got {value}")
+        require(
+            0 < self.torque_margin <= 1,
+            f"{prefix}torque_margin: must be in (0, 1], got {self.torque_margin}",
+        )
+        require(
+            self.table_knots >= 3 and self.table_knots % 2 == 1,
+            f"{prefix}table_knots: must be odd and >= 3 (0 is a knot), got {self.table_knots}",
+        )
+        for name in ("encoder_resolution_deg", "encoder_velocity_resolution"):
+            value = getattr(self, name)
+            require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        for k, step in enumerate(self.heading_steps):
+            require(step.at >= 0, f"{prefix}heading_steps[{k}].at: must be >= 0 s, got {step.at}")
+        for k, w in enumerate(self.waypoints):
+            require(len(w) == 2, f"{prefix}waypoints[{k}]: expected [x, y] m, got {w}")
+        self.imu.validate(f"{prefix}imu.")
+
+
 @dc.dataclass
 class ScenarioConfig:
     """A whole tumbling scenario: robot, ground, control, start, kicks and outputs."""
 
-    name: str = "scenario"
+    name: str = "scenario"  # shown in progress lines and summaries
     duration: float = 10.0  # s of simulated time
     model: ModelConfig = dc.field(default_factory=ModelConfig)
     environment: EnvironmentConfig = dc.field(default_factory=EnvironmentConfig)
@@ -778,6 +914,7 @@ class ScenarioConfig:
     observer: ObserverConfig = dc.field(default_factory=ObserverConfig)
     maneuver: ManeuverConfig = dc.field(default_factory=ManeuverConfig)
     topple: ToppleConfig = dc.field(default_factory=ToppleConfig)
+    steering: SteeringConfig = dc.field(default_factory=SteeringConfig)
 
     def validate(self) -> None:
         """Raises ConfigError naming the first field whose value is impossible."""
@@ -807,3 +944,9 @@ class ScenarioConfig:
         self.observer.validate(self.integrator)
         self.maneuver.validate(self.model.joint_limit_deg)
         self.topple.validate()
+        self.steering.validate(self.model.joint_limit_deg)
+        require(
+            not (self.steering.enabled and self.maneuver.enabled),
+            "steering.enabled: the controller steers the latched loop; it cannot run with "
+            "maneuver.enabled (both would set the posture)",
+        )
