@@ -78,9 +78,9 @@ nav:
   - Ground models: ground-models.md
   - Actuators and the stability law: actuators.md
   - Steering by posture: steering.md
+  - Performance: performance.md
   # The lead adds here, when merging the other branches:
   #   - Terrain: terrain.md
-  #   - Performance: performance.md
   - Benchmarks: benchmarks.md
   - Physics checks: physics-checks.md
   - Claims audit: claims-audit.md
