@@ -79,8 +79,7 @@ nav:
   - Actuators and the stability law: actuators.md
   - Steering by posture: steering.md
   - Rough crater slopes: terrain.md
-  # The lead adds here, when merging the other branches:
-  #   - Performance: performance.md
+  - Performance: performance.md
   - Benchmarks: benchmarks.md
   - Physics checks: physics-checks.md
   - Claims audit: claims-audit.md

@@ -675,6 +675,10 @@ class ObserverConfig:
     seed: int = 0  # of that noise
     told_kicks: bool = True  # the configured kicks are known to the centroidal observer
     contact_threshold: float = 2.0  # N of normal force that counts as contact
+    # In their discrete form (once per plant step) the estimates are computed after the
+    # run from the states logged at every step: the same numbers, at a fraction of the
+    # cost of the observers as systems in the diagram (false: as systems, online).
+    after_run: bool = True
 
     def validate(self, integrator: IntegratorConfig, prefix: str = "observer.") -> None:
         """Raises ConfigError for an impossible observer setting."""
@@ -881,6 +885,12 @@ class ToppleConfig:
     rel_tol: float = 0.02  # bisection stops when (upper - lower) <= rel_tol * upper
     initial_force: float = 20.0  # N, peak magnitude of the first probe
     bracket_factor: float = 2.0  # the bracket grows (or shrinks) by this factor a probe
+    # true: a sweep starts each case's search at a finished neighbour's threshold (the
+    # case that differs in one numeric field, nearest in it), first stepping by
+    # seed_factor. Off by default: where the outcome is not monotonic in the force, a
+    # search from elsewhere finds another of its flips (docs/performance.md).
+    seed_from_neighbours: bool = False
+    seed_factor: float = 1.25  # > 1: the first step of a seeded bracket, up or down
     max_force: float = 5000.0  # N; no topple up to here is reported as no threshold
     min_force: float = 0.05  # N; below this the search tries a zero kick
     check_period: float = 2.0e-3  # s between tilt checks while simulating
@@ -906,6 +916,10 @@ class ToppleConfig:
         require(
             self.bracket_factor > 1,
             f"{prefix}bracket_factor: must be > 1, got {self.bracket_factor}",
+        )
+        require(
+            self.seed_factor > 1,
+            f"{prefix}seed_factor: must be > 1, got {self.seed_factor}",
         )
         require(
             self.max_force >= self.initial_force,
