@@ -208,11 +208,11 @@ def test_a_sweep_seeds_a_case_from_its_finished_neighbour_one_field_apart():
     # The nearest finished neighbour with a threshold, relatively (4 rad/s: 33 % of 6
     # apart), not the one without a threshold.
     assert sweeps.seed_case(case, finished)["seed_force"] == 160.0
-    assert "seed" not in sweeps.seed_case(dict(case, kind="simulate"), finished)
+    assert "seed_force" not in sweeps.seed_case(dict(case, kind="simulate"), finished)
     lone = dict(case, params={"spin": 5.0, "duration": 0.1})  # two fields from each
-    assert "seed" not in sweeps.seed_case(lone, finished)
+    assert "seed_force" not in sweeps.seed_case(lone, finished)
     # Not from a standing loop to a spinning one.
     moving = dict(case, params={"spin": 2.0, "duration": 0.05})
-    assert "seed" not in sweeps.seed_case(
+    assert "seed_force" not in sweeps.seed_case(
         moving, {"0": finished[str({"spin": 0.0, "duration": 0.05})]}
     )
