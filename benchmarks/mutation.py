@@ -218,6 +218,22 @@ def summarize(rows: list[dict], accepted: dict) -> dict:
     return modules
 
 
+def kept_from_last_report(skip_code: bool, skip_constants: bool) -> list:
+    """(module, counts, survivors) of the part not rerun, from the last mutation.json:
+    code and constants can be run separately and still give one report."""
+    path = RESULTS / "mutation.json"
+    if not (skip_code or skip_constants) or not path.exists():
+        return []
+    last = json.loads(path.read_text()).get("results", {})
+    constants = "cobra_drake/constants.py"
+    keep = (lambda m: m == constants) if skip_constants else (lambda m: m != constants)
+    return [
+        (module, counts, [s for s in last.get("survivors", []) if s["module"] == module])
+        for module, counts in last.get("modules", {}).items()
+        if keep(module)
+    ]
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--children", type=int, default=os.cpu_count() or 1)
@@ -254,6 +270,16 @@ def main(argv=None) -> int:
         if r["status"] == "survived"
     ]
     modules = summarize(rows, accepted)
+    kept = kept_from_last_report(skip_code=args.skip_code, skip_constants=args.skip_constants)
+    for module, counts, module_survivors in kept:
+        for survivor in module_survivors:  # the accepted list may have grown since
+            survivor["accepted"] = accepted.get(survivor["name"])
+        counts["accepted_equivalent"] = sum(1 for x in module_survivors if x["accepted"])
+        checked = counts["mutants"] - counts.get("no tests", 0) - counts.get("not checked", 0)
+        real = counts.get("survived", 0) - counts["accepted_equivalent"]
+        counts["kill_rate"] = round((checked - real) / checked, 4) if checked else None
+        modules[module] = counts
+        survivors += module_survivors
     total = {
         k: sum(m.get(k, 0) for m in modules.values())
         for k in ("mutants", "killed", "survived", "timeout", "no tests", "accepted_equivalent")
