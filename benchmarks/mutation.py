@@ -25,6 +25,7 @@ import argparse
 import ast
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -202,6 +203,24 @@ def mutant_diff(name: str) -> str:
 
 # ------------------------------------------------------------------ report
 
+STRING = re.compile(r"""("[^"]*"|'[^']*')""")
+
+
+def text_only(diff: str) -> bool:
+    """True when a mutant changes nothing but the text of string literals outside any
+    comparison: an error message, a label, a summary's key or description (no physical
+    result can change; a test may still want the text)."""
+    minus = [ln[1:] for ln in diff.splitlines() if ln.startswith("-")]
+    plus = [ln[1:] for ln in diff.splitlines() if ln.startswith("+")]
+    if not minus or len(minus) != len(plus):
+        return False
+    for a, b in zip(minus, plus):
+        if a == b or STRING.sub('""', a) != STRING.sub('""', b):
+            return False
+        if any(op in a for op in ("==", "!=", " in ", ".startswith(", ".endswith(")):
+            return False
+    return True
+
 
 def summarize(rows: list[dict], accepted: dict) -> dict:
     modules = {}
@@ -280,15 +299,26 @@ def main(argv=None) -> int:
         counts["kill_rate"] = round((checked - real) / checked, 4) if checked else None
         modules[module] = counts
         survivors += module_survivors
+    for survivor in survivors:
+        survivor["text_only"] = text_only(survivor["diff"])
     total = {
         k: sum(m.get(k, 0) for m in modules.values())
         for k in ("mutants", "killed", "survived", "timeout", "no tests", "accepted_equivalent")
     }
     checked = total["mutants"] - total["no tests"]
+    total["survived_text_only"] = sum(1 for x in survivors if x["text_only"])
+    total["survived_code_not_accepted"] = sum(
+        1 for x in survivors if not x["text_only"] and not x["accepted"]
+    )
     total["kill_rate"] = (
         round((checked - total["survived"] + total["accepted_equivalent"]) / checked, 4)
         if checked
         else None
+    )
+    # what can change a physical result: the text-only mutants left out
+    code = checked - total["survived_text_only"]
+    total["kill_rate_code"] = (
+        round((code - total["survived_code_not_accepted"]) / code, 4) if code else None
     )
     report = {  # the layout of run_all.py's results files
         "benchmark": "mutation",

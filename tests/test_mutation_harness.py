@@ -59,3 +59,13 @@ def test_a_changed_inertia_is_killed_and_an_unchanged_file_survives(workdir):
     )
     # the copy is restored after each mutant
     assert (workdir / "cobra_drake/constants.py").read_text() == CONSTANTS
+
+
+def test_text_only_mutants_are_told_from_those_that_change_code():
+    assert mutation.text_only(
+        '-    raise ConfigError("spin: bad")\n+    raise ConfigError("XXspin: badXX")'
+    )
+    # a string in a comparison picks a branch: it can change a result
+    assert not mutation.text_only("-    if lever == 'com':\n+    if lever == 'XXcomXX':")
+    assert not mutation.text_only("-    up = -(a + b) / 2\n+    up = -(a + b) * 2")
+    assert not mutation.text_only('-    x = f("a", 1)\n+    x = f("a", 2)')
