@@ -377,3 +377,28 @@ def test_energy_is_never_gained_by_the_passive_robot(paper_config):
     assert energy.max() <= energy[0] + 1e-3 * abs(energy[0])
     assert rises[rises > 0].sum() < 0.1 * lost
     assert (result.timeseries[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy() >= 0).all()
+
+
+@pytest.mark.parametrize("axes", ["isotropic", "per_axis"])
+def test_sliding_friction_by_hand_for_two_points_one_sliding_diagonally(axes):
+    """ground_law on two penetrating points, by hand: normal force k1 d - k2 dz/dt; far
+    past v_s and sign_velocity the Stribeck factor is mu_c and tanh is 1, so isotropic
+    friction is mu_c N against the velocity (whatever its direction) and per-axis friction
+    is mu_c N against each axis' sign: sqrt(2) mu_c N for a diagonal slide. Plus the
+    viscous -mu_v v. A point above the plane carries nothing."""
+    params = PaperGroundConfig(
+        k1=1.0e4, k2=50.0, mu_s=0.9, mu_c=0.5, mu_v=0.3, v_s=0.01, friction_axes=axes
+    )
+    height = np.array([-0.002, -0.001, 0.01])
+    v = np.array([[0.4, 0.4, -0.01], [0.0, -0.7, 0.02], [1.0, 0.0, -1.0]])
+    f = ground_law(height, v, params)
+    normal = np.array([1.0e4 * 0.002 + 50.0 * 0.01, 1.0e4 * 0.001 - 50.0 * 0.02])
+    np.testing.assert_allclose(f[:2, 2], normal, rtol=1e-12)
+    np.testing.assert_allclose(f[2], 0.0, atol=0)
+    if axes == "isotropic":
+        diagonal = -0.5 * normal[0] * np.array([1.0, 1.0]) / math.sqrt(2)
+    else:
+        diagonal = -0.5 * normal[0] * np.array([1.0, 1.0])
+    np.testing.assert_allclose(f[0, :2], diagonal - 0.3 * v[0, :2], rtol=1e-9)
+    # the second slides along y only: both laws agree
+    np.testing.assert_allclose(f[1, :2], [0.0, 0.5 * normal[1]] - 0.3 * v[1, :2], atol=1e-12)
