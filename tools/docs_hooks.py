@@ -253,6 +253,14 @@ def cell(text: str) -> str:
     return html.escape(" ".join(text.split()), quote=False).replace("|", "\\|")
 
 
+def value_cell(v) -> str:
+    """A results value for a table cell: text (a message, a mutant's diff) as code, so
+    Markdown reads none of it."""
+    if isinstance(v, str) and v:
+        return "`" + " ".join(v.split()).replace("`", "'").replace("|", "\\|") + "`"
+    return cell(number(v))
+
+
 def command_reference(page) -> str:
     os.environ["COLUMNS"] = "100"  # argparse wraps the help at the terminal's width
     from cobra_drake.cli.main import build_parser
@@ -378,7 +386,7 @@ def benchmark_results(page) -> str:
             lines += CURATED[name](data["results"])
         lines += ["", f'??? note "Every number in {path.name}"', ""]
         lines += ["    | quantity | value |", "    |---|---|"]
-        lines += [f"    | `{k}` | {cell(number(v))} |" for k, v in flat("", data["results"])]
+        lines += [f"    | `{k}` | {value_cell(v)} |" for k, v in flat("", data["results"])]
     return "\n".join(lines).strip() + "\n"
 
 
