@@ -23,18 +23,13 @@ QUICK_TOPPLE = ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.
 MODELS = {"gearmotor": [], "clamp": ["model.actuator.preset=clamp"]}
 
 
-def run(quick: bool = False) -> dict:
-    overrides = ["initial.spin_rate=4.0"]
-    if quick:
-        overrides += ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"]
-    config, topple = load_topple(REPO_ROOT / "scenarios" / "topple_paper.yaml", overrides)
-    r = find_threshold(config, topple)
-    sims = r.n_simulations
+def threshold_record(r, topple) -> dict:
+    """One search's threshold, its cost in simulations and seconds, and its settings."""
     simulated = topple.kick_time + sum(
         (p.topple_time if p.toppled and p.topple_time == p.topple_time else topple.horizon)
         for p in r.probes
     )
-    out = {
+    return {
         "settings": {
             "kick_time_s": topple.kick_time,
             "pulse_s": topple.duration,
@@ -45,11 +40,20 @@ def run(quick: bool = False) -> dict:
         "threshold_N": r.threshold,
         "threshold_impulse_Ns": r.threshold_impulse,
         "status": r.status,
-        "n_simulations": sims,
+        "n_simulations": r.n_simulations,
         "simulated_s_total": simulated,
         "wall_s": r.wall_time,
         "wall_per_simulated_s": r.wall_time / simulated,
     }
+
+
+def run(quick: bool = False) -> dict:
+    overrides = ["initial.spin_rate=4.0"]
+    if quick:
+        overrides += ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"]
+    config, topple = load_topple(REPO_ROOT / "scenarios" / "topple_paper.yaml", overrides)
+    r = find_threshold(config, topple)
+    out = threshold_record(r, topple)
     out["grid"] = {
         name: grid_table(extra + (QUICK_TOPPLE if quick else []), quick)
         for name, extra in (MODELS.items() if not quick else [("gearmotor", [])])

@@ -18,6 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_topple import threshold_record
 from topple_as_on_main import mains_case  # importable by the spawned workers
 
 from cobra_drake.config import read_tree
@@ -34,27 +35,7 @@ def single(quick: bool) -> dict:
         overrides += ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.3"]
     config, topple = load_topple(SCENARIO, overrides)
     r = find_threshold(config, topple)
-    sims = r.n_simulations
-    simulated = topple.kick_time + sum(
-        (p.topple_time if p.toppled and p.topple_time == p.topple_time else topple.horizon)
-        for p in r.probes
-    )
-    return {
-        "settings": {
-            "kick_time_s": topple.kick_time,
-            "pulse_s": topple.duration,
-            "horizon_s": topple.horizon,
-            "rel_tol": topple.rel_tol,
-        },
-        "spin_at_kick_rad_s": r.spin_at_kick,
-        "threshold_N": r.threshold,
-        "threshold_impulse_Ns": r.threshold_impulse,
-        "status": r.status,
-        "n_simulations": sims,
-        "simulated_s_total": simulated,
-        "wall_s": r.wall_time,
-        "wall_per_simulated_s": r.wall_time / simulated,
-    }
+    return threshold_record(r, topple)
 
 
 def probe_cost(quick: bool, repeats: int) -> dict:

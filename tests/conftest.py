@@ -35,3 +35,19 @@ def paper_config() -> ScenarioConfig:
     config.output.recording = False
     config.output.figures = False
     return config
+
+
+@pytest.fixture(scope="module")
+def cobra():
+    """The free COBRA plant and its tumbling posture (analysis.energy.cobra)."""
+    from cobra_drake.analysis import energy
+
+    return energy.cobra()
+
+
+@pytest.fixture(scope="module")
+def chain(cobra):
+    """The generated symbolic full-chain programs of `cobra`."""
+    from cobra_drake.analysis import energy
+
+    return energy.generate_chain(cobra)

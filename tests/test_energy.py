@@ -16,16 +16,6 @@ from cobra_drake.robot.plant import make_plant
 
 
 @pytest.fixture(scope="module")
-def cobra():
-    return energy.cobra()
-
-
-@pytest.fixture(scope="module")
-def chain(cobra):
-    return energy.generate_chain(cobra)
-
-
-@pytest.fixture(scope="module")
 def fixed(cobra):
     return energy.fixed_posture_expressions(cobra.data, cobra.posture)
 

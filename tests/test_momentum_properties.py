@@ -5,12 +5,11 @@ the chain does its own kinematics and energy from each link's mass, CoM, inertia
 frame; Drake uses its multibody algorithms on the same parsed SDF."""
 
 import numpy as np
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pydrake.common.eigen_geometry import Quaternion
 
-from cobra_drake.analysis import energy, momentum
+from cobra_drake.analysis import momentum
 
 LAWS = settings(
     max_examples=30,
@@ -21,16 +20,6 @@ unit = st.floats(-1.0, 1.0, allow_nan=False)
 rates = st.lists(st.floats(-6.0, 6.0, allow_nan=False), min_size=17, max_size=17)
 quaternions = st.lists(unit, min_size=4, max_size=4).filter(lambda x: np.linalg.norm(x) > 0.1)
 fractions = st.lists(unit, min_size=11, max_size=11)  # of the joint limit
-
-
-@pytest.fixture(scope="module")
-def cobra():
-    return energy.cobra()
-
-
-@pytest.fixture(scope="module")
-def chain(cobra):
-    return energy.generate_chain(cobra)
 
 
 def state(cobra, fraction, quat, position, v):
