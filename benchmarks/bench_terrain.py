@@ -6,7 +6,7 @@
   interleaved) and of building the diagram. Target: 500 rocks <= 2x the smooth plane.
 - `study`: the terrain study of 5 slopes x 2 gravities x 20 seeds (200 runs of 10 s) on
   2 local workers (target < 30 min on 2 cores), and the same subset of cases on 1 and
-  on 2 workers (target >= 1.8x).
+  on 2 workers, local processes and a local Dask cluster (target >= 1.8x).
 The machine may be shared: the load average is reported; CPU time is the fairer cost.
 """
 
@@ -83,19 +83,48 @@ def cost(duration: float, repeats: int) -> dict:
     return out
 
 
-def _study(grid: dict, seeds: int, duration: float, workers: int, limit: int | None = None):
+def _study(
+    grid: dict,
+    seeds: int,
+    duration: float,
+    workers: int,
+    limit: int | None = None,
+    scheduler=None,
+):
     base = yaml.safe_load((REPO_ROOT / "scenarios" / "crater_slope.yaml").read_text())
     overrides = [f"duration={duration}", *QUIET]
     cases = study_cases(base, grid, seeds, overrides)[:limit]
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()
         records = sweeps.run_sweep(
-            cases, Path(tmp) / "results.jsonl", workers=workers, fn=run_terrain_case
+            cases,
+            Path(tmp) / "results.jsonl",
+            scheduler=scheduler,
+            workers=workers,
+            fn=run_terrain_case,
         )
         wall = time.perf_counter() - start
     failed = [r.get("error") for r in records if r["status"] != "ok"]
     table = case_table(records)
     return cases, records, table, wall, failed
+
+
+def _dask_study(grid, seeds, duration, workers, subset) -> tuple[float, list]:
+    """Wall time of `subset` cases on a local Dask cluster of `workers` single-threaded
+    worker processes (started before the clock starts)."""
+    from distributed import Client, LocalCluster
+
+    with (
+        LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        client.wait_for_workers(workers)
+        _, _, _, wall, failed = _study(
+            grid, seeds, duration, workers, limit=subset, scheduler=client
+        )
+    return wall, failed
 
 
 def study(quick: bool) -> dict:
@@ -110,6 +139,10 @@ def study(quick: bool) -> dict:
     for workers in (1, 2):
         _, _, _, w, f = _study(grid, seeds, duration, workers, limit=subset)
         scaling[f"workers_{workers}_wall_s"] = w
+        failed += f
+    for workers in (1, 2):  # the same cases on a Dask cluster of `workers` processes
+        w, f = _dask_study(grid, seeds, duration, workers, subset)
+        scaling[f"dask_workers_{workers}_wall_s"] = w
         failed += f
     return {
         "cases": len(cases),
@@ -134,6 +167,8 @@ def study(quick: bool) -> dict:
         "scaling_cases": subset,
         **scaling,
         "speedup_2_over_1": scaling["workers_1_wall_s"] / scaling["workers_2_wall_s"],
+        "dask_speedup_2_over_1": scaling["dask_workers_1_wall_s"]
+        / scaling["dask_workers_2_wall_s"],
         "target_speedup": 1.8,
     }
 
