@@ -2,6 +2,7 @@
 torque budget, and what it does to the rolling loop (docs/steering.md)."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -322,3 +323,24 @@ def test_from_a_5_deg_lean_the_controller_outlasts_the_passive_loop():
     assert np.abs(passive.tilt_deg).max() > 45
     controlled = run_scenario(config(4.0)).timeseries
     assert np.abs(controlled.lean_deg).max() < 45
+
+
+def test_a_steering_run_writes_its_path_and_heading_figures(tmp_path):
+    """`simulate` of the waypoint course writes figures/path.png and
+    figures/heading_and_lean.png beside the table, which carries the columns they plot."""
+    import pandas as pd
+
+    from cobra_drake.cli.main import main
+
+    scenario = Path(__file__).resolve().parents[1] / "scenarios" / "waypoints.yaml"
+    out = tmp_path / "run"
+    code = main(
+        ["simulate", str(scenario), "--out", str(out), "--quiet"]
+        + ["--set", "duration=0.5", "--set", "output.recording=false"]
+    )
+    assert code == 0
+    for name in ("path.png", "heading_and_lean.png"):
+        assert (out / "figures" / name).stat().st_size > 10_000, name
+    df = pd.read_csv(out / "timeseries.csv")
+    for column in ("path_x", "path_y", "est_x", "heading_deg", "heading_command_deg", "lean_deg"):
+        assert df[column].notna().all(), column

@@ -85,14 +85,15 @@ def rolling(df: pd.DataFrame, path: str | Path) -> Path:
     return save_figure(fig, path)
 
 
-def steering_path(df: pd.DataFrame, path: str | Path, waypoints=()) -> Path:
+def steering_path(df: pd.DataFrame, path: str | Path, waypoints=(), radius: float = 1.0) -> Path:
     """The CoM's path on the slope plane (x downhill, y across, m) with the waypoints
-    (circles of 1 m radius) and the controller's dead-reckoned path beside it."""
+    (circles of `radius` m, the distance that counts as passed) and the controller's
+    dead-reckoned path beside it."""
     fig, ax = plt.subplots(figsize=(9, 4.5))
     ax.plot(df.path_x, df.path_y, label="CoM (truth)")
     ax.plot(df.est_x, df.est_y, "--", label="controller's dead reckoning")
     for k, (x, y) in enumerate(waypoints):
-        ax.add_patch(plt.Circle((x, y), 1.0, fill=False, color="C3"))
+        ax.add_patch(plt.Circle((x, y), radius, fill=False, color="C3"))
         ax.plot([x], [y], "+", color="C3")
         ax.annotate(f"W{k + 1}", (x, y), textcoords="offset points", xytext=(6, 6))
     ax.set_xlabel("downhill (m)")

@@ -175,7 +175,10 @@ def write_run(result: RunResult, out_dir: str | Path, extra: dict | None = None)
             (
                 "figure_path",
                 lambda: figures.steering_path(
-                    result.timeseries, out / "figures" / "path.png", config.steering.waypoints
+                    result.timeseries,
+                    out / "figures" / "path.png",
+                    config.steering.waypoints,
+                    config.steering.waypoint_radius,
                 ),
             )
         )
