@@ -175,6 +175,7 @@ def mutate_constants(children: int, only: list[str] | None = None, timeout=1800.
 
 def mutate_code(children: int) -> int:
     cmd = [str(Path(sys.executable).with_name("mutmut")), "run", "--max-children", str(children)]
+    (REPO / "out").mkdir(exist_ok=True)
     with open(REPO / "out" / "mutmut.log", "w") as log:
         return subprocess.run(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT).returncode
 
