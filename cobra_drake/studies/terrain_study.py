@@ -214,6 +214,17 @@ def _series(summary, grid_names):
     return x, out
 
 
+def _finish(fig, ax, series, xlabel: str, ylabel: str, title: str) -> None:
+    """Labels, grid and (when the series have labels) the legend of a study figure."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(alpha=0.3)
+    if any(label for label, _ in series):
+        ax.legend()
+    fig.tight_layout()
+
+
 def study_figures(summary, table, grid_names: list[str], out: Path) -> dict:
     """figures/topple_fraction.png (with Wilson intervals) and figures/distance.png
     (every case, the median with its interval)."""
@@ -229,15 +240,10 @@ def study_figures(summary, table, grid_names: list[str], out: Path) -> dict:
         p = g["topple_fraction"].to_numpy(dtype=float)
         err = [p - g["topple_fraction_low"], g["topple_fraction_high"] - p]
         ax.errorbar(g[x], p, yerr=err, marker="o", capsize=4, color=f"C{i}", label=label or None)
-    ax.set_xlabel(x)
-    ax.set_ylabel("topple fraction")
     ax.set_ylim(-0.02, 1.02)
     n = int(summary["ran"].max()) if len(summary) else 0
-    ax.set_title(f"Toppled within the run ({n} terrains a point, {CONFIDENCE:.0%} Wilson)")
-    ax.grid(alpha=0.3)
-    if any(label for label, _ in series):
-        ax.legend()
-    fig.tight_layout()
+    title = f"Toppled within the run ({n} terrains a point, {CONFIDENCE:.0%} Wilson)"
+    _finish(fig, ax, series, x, "topple fraction", title)
     paths["topple_fraction"] = save_figure(fig, out / "figures" / "topple_fraction.png")
 
     fig, ax = plt.subplots(figsize=(7, 4.5))
@@ -263,12 +269,7 @@ def study_figures(summary, table, grid_names: list[str], out: Path) -> dict:
             color=f"C{i}",
             marker=".",
         )
-    ax.set_xlabel(x)
-    ax.set_ylabel("distance downhill (m)")
-    ax.set_title(f"Distance in the run (dots: cases; bars: median, {CONFIDENCE:.0%} interval)")
-    ax.grid(alpha=0.3)
-    if any(label for label, _ in series):
-        ax.legend()
-    fig.tight_layout()
+    title = f"Distance in the run (dots: cases; bars: median, {CONFIDENCE:.0%} interval)"
+    _finish(fig, ax, series, x, "distance downhill (m)", title)
     paths["distance"] = save_figure(fig, out / "figures" / "distance.png")
     return paths
