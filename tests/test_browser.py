@@ -31,7 +31,8 @@ def screenshot(page, path, budget_ms: int, size: str = "800,600") -> np.ndarray:
 
     assert CHROMIUM, "chromium is not installed"
     for _ in range(3):  # headless Chromium now and then hangs at exit: try again
-        with tempfile.TemporaryDirectory() as profile:
+        # a hung Chromium's helpers may still write into the profile as it is removed
+        with tempfile.TemporaryDirectory(ignore_cleanup_errors=True) as profile:
             try:
                 subprocess.run(
                     [
