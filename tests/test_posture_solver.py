@@ -1,0 +1,165 @@
+"""The closure solver and the closure error, against geometry computed apart from them.
+
+The basis: a revolute joint turned by delta rotates everything beyond it rigidly about
+its axis, so from a closed posture the plug leaves the socket by the chord
+2 r sin(delta/2) (r: the latch point's distance from the axis) and turns by |delta|.
+The axis and the latch point come from Drake's forward kinematics of the joint's own
+frames, not from `closure_error`.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from cobra_drake.config import ModelConfig, PostureConfig
+from cobra_drake.errors import ConfigError
+from cobra_drake.robot.model import PITCH_JOINTS, YAW_JOINTS
+from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
+from cobra_drake.robot.posture import (
+    hexagon_posture,
+    latch_residual,
+    posture_angles,
+    solve_closed_posture,
+    solve_latch_pose,
+)
+
+
+def kinematics(model, q):
+    """(plant, context, instance, joints) with the joints at q (rad)."""
+    robot = make_plant(model)
+    plant, instance = robot.plant, robot.instance
+    context = plant.CreateDefaultContext()
+    _, joints = cobra_parts(plant, instance)
+    for joint, angle in zip(joints, q):
+        joint.set_angle(context, angle)
+    return plant, context, instance, joints
+
+
+def chord_and_turn(model, q_closed, k, delta):
+    """The rigid-rotation prediction (m, rad) for turning joint k by delta from q_closed."""
+    plant, context, instance, joints = kinematics(model, q_closed)
+    X_WC = joints[k].frame_on_child().CalcPoseInWorld(context)
+    axis = X_WC.rotation().matrix() @ joints[k].revolute_axis()
+    socket, _ = latch_frames(plant, instance)
+    d = socket.CalcPoseInWorld(context).translation() - X_WC.translation()
+    r = np.linalg.norm(d - (d @ axis) * axis)
+    return 2 * r * abs(math.sin(delta / 2)), abs(delta)
+
+
+@pytest.mark.parametrize("k, delta_deg", [(YAW_JOINTS[2], 3.0), (PITCH_JOINTS[1], -5.0)])
+def test_explicit_angles_report_the_closure_error_of_a_rigid_rotation(k, delta_deg):
+    model = ModelConfig()
+    q = np.array(hexagon_posture(model).q)
+    q[k] += math.radians(delta_deg)
+    posture = PostureConfig(shape="explicit", joint_positions_deg=list(np.degrees(q)))
+    got = posture_angles(posture, model)
+    chord, turn = chord_and_turn(model, hexagon_posture(model).q, k, math.radians(delta_deg))
+    np.testing.assert_allclose(got.q, q, rtol=0, atol=1e-12)  # measured, not corrected
+    assert got.position_error == pytest.approx(chord, rel=1e-6)
+    assert got.angle_error == pytest.approx(turn, rel=1e-6)
+
+
+def test_the_solver_closes_to_round_off_with_its_defaults():
+    model = ModelConfig()
+    seed = np.zeros(11)
+    seed[YAW_JOINTS] = math.radians(55.0)
+    q, r = solve_latch_pose(model, seed)
+    plant, context, instance, _ = kinematics(model, q)
+    assert np.linalg.norm(latch_residual(plant, context, instance)) < 1e-11
+    np.testing.assert_allclose(
+        np.linalg.norm(r), np.linalg.norm(latch_residual(plant, context, instance)), atol=1e-15
+    )
+    # only the yaw joints moved (the default free set)
+    np.testing.assert_array_equal(q[PITCH_JOINTS], seed[PITCH_JOINTS])
+
+
+def test_a_target_residual_is_met_not_its_negative():
+    model = ModelConfig()
+    target = np.array([0.01, -0.004, 0.0, 0.0, 0.0, 0.0])  # plug 1 cm out of the socket
+    free = list(range(11))
+    q, _ = solve_latch_pose(model, np.array(hexagon_posture(model).q), target=target, free=free)
+    plant, context, instance, _ = kinematics(model, q)
+    np.testing.assert_allclose(latch_residual(plant, context, instance), target, atol=1e-10)
+
+
+def test_joints_left_out_of_free_keep_their_seed_angles():
+    model = ModelConfig()
+    seed = np.array(hexagon_posture(model).q)
+    seed[YAW_JOINTS[0]] += 0.05
+    free = YAW_JOINTS[1:]
+    q, r = solve_latch_pose(model, seed, free=free)
+    assert np.linalg.norm(r) < 1e-11
+    held = [j for j in range(11) if j not in free]
+    np.testing.assert_array_equal(q[held], seed[held])
+
+
+def test_the_closed_posture_is_the_one_nearest_the_seed():
+    """First-order optimality: with every joint free, q - seed has no component along the
+    closure constraint's null space (any closed neighbour is farther from the seed)."""
+    model = ModelConfig()
+    seed = np.array(hexagon_posture(model).q) + np.radians(np.linspace(-4, 4, 11))
+    free = list(range(11))
+    q, r = solve_latch_pose(model, seed, free=free)
+    assert np.linalg.norm(r) < 1e-11
+    plant, context, instance, joints = kinematics(model, q)
+    h = 1e-6
+    J = np.empty((6, 11))
+    for j in range(11):
+        rows = []
+        for sign in (1, -1):
+            joints[j].set_angle(context, q[j] + sign * h)
+            rows.append(latch_residual(plant, context, instance))
+        joints[j].set_angle(context, q[j])
+        J[:, j] = (rows[0] - rows[1]) / (2 * h)
+    null = np.eye(11) - np.linalg.pinv(J) @ J
+    step = q - seed
+    # The solver stops once closed, with the pull towards the seed converged to about
+    # 1e-5 of the step: a distance from the seed larger than the minimum by ~1e-10.
+    assert np.linalg.norm(null @ step) < 1e-3 * np.linalg.norm(step)
+
+
+def test_a_loop_that_cannot_close_names_the_closure_error():
+    # One yaw joint alone cannot fold a nearly straight chain into a loop.
+    model = ModelConfig()
+    seed = np.zeros(11)
+    seed[YAW_JOINTS] = math.radians(20.0)
+    with pytest.raises(ConfigError, match=r"does not close.*closure error .* m, .* deg"):
+        solve_closed_posture(model, seed, free=[YAW_JOINTS[0]])
+
+
+@pytest.mark.parametrize(
+    "residual",
+    [[0, 0, 0, 0.01, 0, 0], [0, 0, 2e-6, 0, 0, 0], [0, 0, 0, 0, 0, 0]],
+    ids=["turned_only", "apart_only", "closed"],
+)
+def test_closure_needs_the_position_and_the_angle(monkeypatch, residual):
+    """The plug at the mouth but turned 0.6 deg, or aligned but 2 um away, is not closed:
+    each of the two is a condition (the solver is replaced to pose exactly these)."""
+    q = np.array(hexagon_posture().q)
+    monkeypatch.setattr(
+        "cobra_drake.robot.posture.solve_latch_pose",
+        lambda *args, **kwargs: (q, np.array(residual, dtype=float)),
+    )
+    if any(residual):
+        with pytest.raises(ConfigError, match="does not close"):
+            solve_closed_posture(ModelConfig(), q)
+    else:
+        assert solve_closed_posture(ModelConfig(), q).q == tuple(q)
+
+
+def test_a_closed_loop_beyond_the_joint_limit_is_refused():
+    model = ModelConfig(joint_limit_deg=59.0)  # the hexagon needs about 60 deg
+    seed = np.zeros(11)
+    seed[YAW_JOINTS] = math.radians(60.0)
+    with pytest.raises(ConfigError, match="beyond the joint limit"):
+        solve_closed_posture(model, seed)
+
+
+def test_a_solved_posture_closes_and_reports_it():
+    seed = np.array(hexagon_posture().q)
+    seed[YAW_JOINTS] += 0.01
+    closed = solve_closed_posture(ModelConfig(), seed)
+    plant, context, instance, _ = kinematics(ModelConfig(), closed.q)
+    assert np.linalg.norm(latch_residual(plant, context, instance)) < 1e-11
+    assert 0 <= closed.position_error < 1e-11 and 0 <= closed.angle_error < 1e-11
