@@ -1,0 +1,128 @@
+"""The observers' geometry on a wrench, from constructions whose answer is known: the
+centre of pressure of forces placed at chosen points of an offset, inclined plane, and
+the module nearest a point placed on, inside or beyond a chosen shell."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from cobra_drake.systems.centroidal_observer import center_of_pressure, nearest_module
+
+X_WG = RigidTransform(RotationMatrix.MakeYRotation(math.radians(15.0)), [0.4, -0.3, 0.2])
+R, O = X_WG.rotation().matrix(), X_WG.translation()
+RNG = np.random.default_rng(11)
+
+
+def plane_point(x, y):
+    return O + x * R[:, 0] + y * R[:, 1]
+
+
+def test_two_forces_on_the_plane_act_at_their_normal_weighted_mean():
+    points = [plane_point(0.3, -0.1), plane_point(-0.2, 0.25)]
+    forces = [R @ [1.0, -2.0, 30.0], R @ [-3.0, 0.5, 10.0]]
+    p_cm = np.array([1.0, 2.0, 0.7])  # anywhere: the moment is taken about it
+    force = sum(forces)
+    moment = sum(np.cross(p - p_cm, f) for p, f in zip(points, forces))
+    expected = (30.0 * points[0] + 10.0 * points[1]) / 40.0
+    cop = center_of_pressure(force, moment, p_cm, X_WG, threshold=2.0)[0]
+    np.testing.assert_allclose(cop, expected, atol=1e-12)
+
+
+def test_a_moment_about_the_normal_does_not_move_it():
+    point = plane_point(0.1, 0.2)
+    f = R @ [0.0, 0.0, 20.0]
+    p_cm = np.array([0.0, 0.0, 1.0])
+    twist = 3.0 * R[:, 2]  # friction's torque about the plane normal
+    cop = center_of_pressure(f, np.cross(point - p_cm, f) + twist, p_cm, X_WG, 2.0)[0]
+    np.testing.assert_allclose(cop, point, atol=1e-12)
+
+
+def test_below_the_threshold_there_is_no_point_and_at_it_there_is():
+    f = np.array([R @ [0, 0, 1.999], R @ [0, 0, 2.0], R @ [0, 0, -5.0]])
+    moment = np.zeros((3, 3))
+    p_cm = np.tile(O, (3, 1))
+    cop = center_of_pressure(f, moment, p_cm, X_WG, threshold=2.0)
+    assert np.isnan(cop[0]).all() and np.isnan(cop[2]).all()
+    np.testing.assert_allclose(cop[1], O, atol=1e-12)
+
+
+def shells():
+    """Three modules: along x at the origin, along y at (1, 0, 0), along z at (0, 1, 0)."""
+    positions = np.array([[0.0, 0, 0], [1.0, 0, 0], [0.0, 1.0, 0]])
+    axes = np.array([[1.0, 0, 0], [0.0, 1, 0], [0.0, 0, 1]])
+    half_lengths = np.array([0.1, 0.2, 0.15])
+    radii = np.array([0.05, 0.04, 0.06])
+    return positions, axes, half_lengths, radii
+
+
+def ask(points):
+    positions, axes, half_lengths, radii = shells()
+    n = len(points)
+    return nearest_module(
+        np.array(points),
+        np.tile(positions, (n, 1, 1)),
+        np.tile(axes, (n, 1, 1)),
+        half_lengths,
+        radii,
+    )
+
+
+def test_points_on_inside_and_beyond_a_shell_belong_to_it():
+    assert ask([[0.05, 0.0, -0.05]]).tolist() == [1]  # on module 1's side surface
+    assert ask([[1.0, 0.0, 0.0]]).tolist() == [2]  # module 2's centre, inside
+    assert ask([[0.0, 1.0, 0.4]]).tolist() == [3]  # beyond module 3's end face
+    assert ask([[np.nan, 0, 0]]).tolist() == [0]  # no contact point, no module
+
+
+def test_a_point_between_two_shells_goes_to_the_nearer_surface_not_centre():
+    # 0.55 m along x: 0.45 beyond module 1's end face, 0.41 from module 2's side
+    # (radius 0.04 about its axis through x = 1), so module 2 although its centre is
+    # 0.45 away and module 1's 0.55.
+    assert ask([[0.55, 0.0, 0.0]]).tolist() == [2]
+    # beyond module 1's end, off its axis: the gap is the hypotenuse of the radial and
+    # axial excesses; module 3's side is farther
+    assert ask([[0.25, 0.2, 0.0]]).tolist() == [1]
+
+
+def test_inside_a_shell_the_deepest_wins():
+    """Two shells overlapping: a point inside both belongs to the one it is deeper in."""
+    positions = np.array([[0.0, 0, 0], [0.0, 0.05, 0]])
+    axes = np.array([[1.0, 0, 0], [1.0, 0, 0]])
+    point = np.array([[0.0, 0.04, 0.0]])  # 0.04 off axis 1 (radius 0.06), 0.01 off axis 2
+    got = nearest_module(
+        point, positions[None], axes[None], np.array([0.2, 0.2]), np.array([0.06, 0.06])
+    )
+    assert got.tolist() == [2]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_nearest_module_is_the_brute_force_nearest_surface(seed):
+    """Against distances to points sampled densely on each closed cylinder's surface."""
+    rng = np.random.default_rng(seed)
+    positions, axes, half_lengths, radii = shells()
+    points = rng.uniform(-0.3, 1.3, size=(60, 3))
+    d = points[:, None, :] - positions
+    along = np.einsum("nmk,mk->nm", d, axes)
+    off_axis = np.linalg.norm(d - along[..., None] * axes, axis=2)
+    inside = ((np.abs(along) <= half_lengths) & (off_axis <= radii)).any(axis=1)
+    points = points[~inside]  # inside a shell the deepest wins (the test above)
+    surfaces = []
+    for c, a, h, r in zip(positions, axes, half_lengths, radii):
+        e1 = np.cross(a, [0.3, 0.5, 0.8])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(a, e1)
+        phi = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+        rim = np.outer(np.cos(phi), e1) + np.outer(np.sin(phi), e2)
+        side = [c + s * a + r * rim for s in np.linspace(-h, h, 60)]
+        caps = [c + s * a + rr * rim for s in (-h, h) for rr in np.linspace(0, r, 20)]
+        surfaces.append(np.concatenate(side + caps))
+    distance = np.array(
+        [[np.min(np.linalg.norm(surf - p, axis=1)) for surf in surfaces] for p in points]
+    )
+    got = ask(points.tolist())
+    best = distance.argmin(axis=1) + 1
+    clear = np.sort(distance, axis=1)[:, 1] - distance.min(axis=1) > 0.02  # not a near tie
+    assert clear.sum() > 20
+    np.testing.assert_array_equal(got[clear], best[clear])
