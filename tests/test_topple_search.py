@@ -1,0 +1,134 @@
+"""The threshold search on synthetic outcomes whose threshold is known, so every branch
+runs in microseconds: toppling above a step, at any force, never, diverging, and an
+outcome that is not monotonic in the force. The contract any search must keep: a
+toppling upper and an upright lower probe, `upper - lower <= rel_tol * upper`, only
+magnitudes within [0, max_force], and no probe wasted on a magnitude already known."""
+
+import math
+
+import pytest
+
+from cobra_drake.config import ToppleConfig
+from cobra_drake.errors import SimulationDiverged
+from cobra_drake.studies.topple import Probe, ThresholdResult, bracket_and_bisect, threshold_row
+
+
+class Outcome:
+    """probe(magnitude) for a loop that topples where `topples(f)` says; records calls."""
+
+    def __init__(self, topples, diverges_above=math.inf):
+        self.topples, self.diverges_above, self.calls = topples, diverges_above, []
+
+    def __call__(self, f):
+        self.calls.append(f)
+        if f > self.diverges_above:
+            raise SimulationDiverged(f"diverged at {f} N", time=1.2)
+        toppled = bool(self.topples(f))
+        return Probe(f, toppled, 60.0 if toppled else 10.0, 0.3 if toppled else math.nan, f)
+
+
+def check_contract(lower, upper, topple, probe):
+    assert upper.toppled and not lower.toppled
+    assert upper.magnitude - lower.magnitude <= topple.rel_tol * upper.magnitude
+    assert all(0 <= f <= topple.max_force for f in probe.calls)
+    assert len(set(probe.calls)) == len(probe.calls)  # no magnitude probed twice
+
+
+@pytest.mark.parametrize("true", [0.7, 13.0, 20.0, 33.3, 140.0, 1999.0])
+@pytest.mark.parametrize("rel_tol", [0.02, 0.1])
+def test_a_step_is_found_to_the_tolerance_from_either_side(true, rel_tol):
+    topple = ToppleConfig(rel_tol=rel_tol, initial_force=20.0, max_force=2000.0)
+    probe = Outcome(lambda f: f >= true)
+    lower, upper, status, _ = bracket_and_bisect(probe, topple)
+    assert status == "ok"
+    check_contract(lower, upper, topple, probe)
+    assert lower.magnitude < true <= upper.magnitude
+    # bracketing by a factor 2 then halving: a handful of probes, not a scan
+    bound = abs(math.log2(true / 20.0)) + math.log2(1 / rel_tol) + 4
+    assert len(probe.calls) <= bound
+
+
+def test_a_loop_that_topples_unkicked_is_reported_so():
+    topple = ToppleConfig(initial_force=20.0, min_force=0.5)
+    probe = Outcome(lambda f: True)
+    lower, upper, status, note = bracket_and_bisect(probe, topple)
+    assert status == "topples_without_kick" and lower is None and upper.magnitude == 0.0
+    assert probe.calls[-1] == 0.0 and min(f for f in probe.calls if f > 0) >= topple.min_force
+    assert note
+
+
+def test_below_min_force_the_lower_bound_is_the_zero_kick():
+    topple = ToppleConfig(initial_force=20.0, min_force=0.5, rel_tol=0.05)
+    probe = Outcome(lambda f: f >= 0.1)  # topples at 0.1 N, below min_force
+    lower, upper, status, _ = bracket_and_bisect(probe, topple)
+    assert status == "ok" and 0.0 in probe.calls
+    check_contract(lower, upper, topple, probe)
+
+
+def test_no_topple_up_to_max_force_is_not_a_threshold():
+    topple = ToppleConfig(initial_force=20.0, max_force=300.0)
+    probe = Outcome(lambda f: False)
+    lower, upper, status, note = bracket_and_bisect(probe, topple)
+    assert status == "no_topple_up_to_max_force" and upper is None
+    assert max(probe.calls) == 300.0 and lower.magnitude == 300.0 and "300" in note
+
+
+def test_a_divergence_while_growing_ends_the_search_below_it():
+    topple = ToppleConfig(initial_force=20.0, max_force=2000.0)
+    probe = Outcome(lambda f: f >= 500.0, diverges_above=100.0)
+    lower, upper, status, note = bracket_and_bisect(probe, topple)
+    assert status == "diverged_above" and upper is None
+    assert lower.magnitude <= 100.0 and "diverged" in note
+
+
+def test_a_non_monotonic_outcome_still_gives_a_bracketing_pair():
+    """Topples in [137.5, 150) and from 160 on, not between: the search must still end
+    with a toppling and an upright probe within the tolerance of each other."""
+    topple = ToppleConfig(initial_force=20.0, rel_tol=0.02)
+    probe = Outcome(lambda f: 137.5 <= f < 150.0 or f >= 160.0)
+    lower, upper, status, _ = bracket_and_bisect(probe, topple)
+    assert status == "ok"
+    check_contract(lower, upper, topple, probe)
+
+
+@pytest.mark.parametrize("seed", [25.0, 100.0, 400.0])
+def test_a_seed_near_the_threshold_saves_probes_and_keeps_the_contract(seed):
+    topple = ToppleConfig(initial_force=20.0, rel_tol=0.02)
+    unseeded = Outcome(lambda f: f >= 101.0)
+    bracket_and_bisect(unseeded, topple)
+    seeded = Outcome(lambda f: f >= 101.0)
+    lower, upper, status, _ = bracket_and_bisect(seeded, topple, seed=seed)
+    assert status == "ok" and seeded.calls[0] == seed
+    check_contract(lower, upper, topple, seeded)
+    # the first step from a seed is by seed_factor, up from an upright seed or down from a
+    # toppling one; after that the bracket grows by bracket_factor
+    step = topple.seed_factor
+    assert seeded.calls[1] == pytest.approx(seed * step if seed < 101.0 else seed / step)
+    if seed == 100.0:
+        assert len(seeded.calls) < len(unseeded.calls)
+
+
+def test_a_row_reports_the_relative_gap_and_the_case():
+    result = ThresholdResult(
+        threshold=100.0,
+        below=98.5,
+        threshold_impulse=3.18,
+        tilt_below_deg=40.0,
+        spin_at_kick=3.0,
+        mean_spin_before_kick=3.1,
+        speed_at_kick=1.0,
+        tilt_at_kick_deg=0.5,
+        n_simulations=9,
+        status="ok",
+        note="",
+        probes=[],
+        wall_time=1.0,
+    )
+    topple = ToppleConfig(duration=0.2)
+    row = threshold_row(result, topple, {"spin": 4.0})
+    assert row["spin"] == 4.0 and row["pulse_duration"] == 0.2
+    assert row["rel_gap"] == pytest.approx(0.015)
+    none = threshold_row(ThresholdResult(**{**result.__dict__, "threshold": math.nan}), topple, {})
+    assert math.isnan(none["rel_gap"])
+    zero = threshold_row(ThresholdResult(**{**result.__dict__, "threshold": 0.0}), topple, {})
+    assert math.isnan(zero["rel_gap"])
