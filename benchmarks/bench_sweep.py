@@ -37,6 +37,7 @@ def _throughput(cases, workers: int) -> dict:
         records = sweeps.run_sweep(cases, Path(tmp) / "results.jsonl", workers=workers)
         wall = time.perf_counter() - start
     assert all(r["status"] == "ok" for r in records), [r.get("error") for r in records]
+    physics = {r["id"]: physical_results(r["result"]) for r in records}
     per_case = [r["wall_time"] for r in records]
     cpu = [r["cpu_time"] for r in records]
     # The runner's own cost: wall time beyond the cases' own, spread over the workers
@@ -49,6 +50,16 @@ def _throughput(cases, workers: int) -> dict:
         "mean_case_wall_s": sum(per_case) / len(per_case),
         "mean_case_cpu_s": sum(cpu) / len(cpu),
         "runner_overhead_s": wall - sum(per_case) / workers,
+        "physics": physics,
+    }
+
+
+def physical_results(result: dict) -> dict:
+    """A case's results without its timings (what must not depend on the workers)."""
+    return {
+        k: v
+        for k, v in result.items()
+        if isinstance(v, (int, float)) and not any(t in k for t in ("wall", "cpu", "realtime"))
     }
 
 
@@ -56,6 +67,9 @@ def _compare(n: int, duration: float) -> dict:
     cases = _cases(n, duration)
     one = _throughput(cases, 1)
     two = _throughput(cases, 2)
+    # Invariant (quick and full): a discrete plant is deterministic, so the workers
+    # change only the time, never a result.
+    assert one.pop("physics") == two.pop("physics"), "1 and 2 workers gave different results"
     return {
         "cases": n,
         "simulated_s_per_case": duration,

@@ -47,6 +47,8 @@ def run(quick: bool = False) -> dict:
     start = time.perf_counter()
     report = energy_checks.energy_checks(c, g, samples=3 if quick else 100, seed=1)
     checks_s = time.perf_counter() - start
+    # Invariant (quick and full): the generated chain agrees with Drake's plant.
+    assert report["all_passed"], [ch["name"] for ch in report["checks"] if not ch["passed"]]
     start = time.perf_counter()
     fixed = energy.fixed_posture_expressions(c.data, c.posture)
     fixed_s = time.perf_counter() - start

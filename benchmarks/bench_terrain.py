@@ -109,7 +109,17 @@ def _study(
     return cases, records, table, wall, failed
 
 
-def _dask_study(grid, seeds, duration, workers, subset) -> tuple[float, list]:
+def physical_results(result: dict) -> dict:
+    """A case's results without its timings (what must not depend on the runner)."""
+    return {
+        k: v
+        for k, v in result.items()
+        if isinstance(v, (int, float, bool))
+        and not any(t in k for t in ("wall", "cpu", "realtime"))
+    }
+
+
+def _dask_study(grid, seeds, duration, workers, subset) -> tuple[float, list, list]:
     """Wall time of `subset` cases on a local Dask cluster of `workers` single-threaded
     worker processes (started before the clock starts)."""
     from distributed import Client, LocalCluster
@@ -121,10 +131,10 @@ def _dask_study(grid, seeds, duration, workers, subset) -> tuple[float, list]:
         Client(cluster) as client,
     ):
         client.wait_for_workers(workers)
-        _, _, _, wall, failed = _study(
+        _, records, _, wall, failed = _study(
             grid, seeds, duration, workers, limit=subset, scheduler=client
         )
-    return wall, failed
+    return wall, failed, records
 
 
 def study(quick: bool) -> dict:
@@ -136,14 +146,23 @@ def study(quick: bool) -> dict:
     cases, records, table, wall, failed = _study(grid, seeds, duration, workers=2)
     summary = aggregate(table, list(grid))
     scaling = {}
+    reruns = []
     for workers in (1, 2):
-        _, _, _, w, f = _study(grid, seeds, duration, workers, limit=subset)
+        _, again, _, w, f = _study(grid, seeds, duration, workers, limit=subset)
         scaling[f"workers_{workers}_wall_s"] = w
         failed += f
+        reruns.append(again)
     for workers in (1, 2):  # the same cases on a Dask cluster of `workers` processes
-        w, f = _dask_study(grid, seeds, duration, workers, subset)
+        w, f, again = _dask_study(grid, seeds, duration, workers, subset)
         scaling[f"dask_workers_{workers}_wall_s"] = w
         failed += f
+        reruns.append(again)
+    # Invariant (quick and full): a seeded terrain and a discrete plant repeat a case
+    # exactly, however many workers or whichever runner ran it.
+    first = {r["id"]: physical_results(r.get("result", {})) for r in records}
+    for again in reruns:
+        for r in again:
+            assert physical_results(r.get("result", {})) == first[r["id"]], r["id"]
     return {
         "cases": len(cases),
         "simulated_s_per_case": duration,
