@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import fnmatch
 import json
 import os
 import re
@@ -38,7 +39,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parent
 RESULTS = HERE / "results"
-ACCEPTED = HERE / "mutation_accepted.json"
+ACCEPTED = HERE / "mutation_accepted.json"  # one mutant by name: its reason
+RULES = HERE / "mutation_equivalent_rules.json"  # a kind of mutant in named functions
 SDF_TEST = "tests/test_model.py::test_checked_in_sdf_is_the_generators_default_output"
 COPIED = ("cobra_drake", "tests", "scenarios", "models", "notebooks", "benchmarks")
 
@@ -207,6 +209,24 @@ def mutant_diff(name: str) -> str:
 STRING = re.compile(r"""("[^"]*"|'[^']*')""")
 
 
+def accepted_reason(name: str, diff: str, accepted: dict, rules: list) -> str | None:
+    """Why a surviving mutant is accepted as equivalent, or None. By name first; then the
+    first rule whose `mutants` glob matches the name and whose `change` regex matches
+    every added line of the diff (rules outlive mutmut's renumbering of a function's
+    mutants; each names its functions and the exact kind of change)."""
+    if name in accepted:
+        return accepted[name]
+    added = [ln[1:] for ln in diff.splitlines() if ln.startswith("+")]
+    for rule in rules:
+        if (
+            added
+            and fnmatch.fnmatchcase(name, rule["mutants"])
+            and all(re.search(rule["change"], ln) for ln in added)
+        ):
+            return rule["reason"]
+    return None
+
+
 def text_only(diff: str) -> bool:
     """True when a mutant changes nothing but the text of string literals outside any
     comparison: an error message, a label, a summary's key or description (no physical
@@ -223,7 +243,7 @@ def text_only(diff: str) -> bool:
     return True
 
 
-def summarize(rows: list[dict], accepted: dict) -> dict:
+def summarize(rows: list[dict], accepted: set | dict) -> dict:
     modules = {}
     for row in rows:
         m = modules.setdefault(row["module"], {"mutants": 0})
@@ -271,6 +291,7 @@ def main(argv=None) -> int:
 
     start = time.perf_counter()
     accepted = json.loads(ACCEPTED.read_text()) if ACCEPTED.exists() else {}
+    rules = json.loads(RULES.read_text()) if RULES.exists() else []
     rows = []
     if not args.skip_code:
         if not args.code_report_only:
@@ -279,21 +300,27 @@ def main(argv=None) -> int:
     if not args.skip_constants:
         for r in mutate_constants(args.children, args.constants):
             rows.append({"module": "cobra_drake/constants.py", **r})
-    survivors = [
-        {
-            "module": r["module"],
-            "name": r["name"],
-            "diff": mutant_diff(r["name"]) if "old" not in r else f"-{r['old']}\n+{r['new']}",
-            "accepted": accepted.get(r["name"]),
-        }
-        for r in rows
-        if r["status"] == "survived"
-    ]
-    modules = summarize(rows, accepted)
+    survivors = []
+    for r in rows:
+        if r["status"] != "survived":
+            continue
+        diff = mutant_diff(r["name"]) if "old" not in r else f"-{r['old']}\n+{r['new']}"
+        survivors.append(
+            {
+                "module": r["module"],
+                "name": r["name"],
+                "diff": diff,
+                "accepted": accepted_reason(r["name"], diff, accepted, rules),
+            }
+        )
+    accepted_names = {x["name"] for x in survivors if x["accepted"]}
+    modules = summarize(rows, accepted_names)
     kept = kept_from_last_report(skip_code=args.skip_code, skip_constants=args.skip_constants)
     for module, counts, module_survivors in kept:
         for survivor in module_survivors:  # the accepted list may have grown since
-            survivor["accepted"] = accepted.get(survivor["name"])
+            survivor["accepted"] = accepted_reason(
+                survivor["name"], survivor["diff"], accepted, rules
+            )
         counts["accepted_equivalent"] = sum(1 for x in module_survivors if x["accepted"])
         checked = counts["mutants"] - counts.get("no tests", 0) - counts.get("not checked", 0)
         real = counts.get("survived", 0) - counts["accepted_equivalent"]

@@ -69,3 +69,28 @@ def test_text_only_mutants_are_told_from_those_that_change_code():
     assert not mutation.text_only("-    if lever == 'com':\n+    if lever == 'XXcomXX':")
     assert not mutation.text_only("-    up = -(a + b) / 2\n+    up = -(a + b) * 2")
     assert not mutation.text_only('-    x = f("a", 1)\n+    x = f("a", 2)')
+
+
+def test_equivalents_are_accepted_by_name_or_by_a_rule_for_their_function_and_change():
+    rules = [
+        {
+            "mutants": "cobra_drake.analysis.energy.x__drake_variables__mutmut_*",
+            "change": r'^\s*for i, name in enumerate\(\("[^"]*"(, "[^"]*")*\)\):$',
+            "reason": "display names",
+        }
+    ]
+    name = "cobra_drake.analysis.energy.x__drake_variables__mutmut_15"
+    rename = (
+        '-    for i, name in enumerate(("qw", "qx")):\n'
+        '+    for i, name in enumerate(("XXqwXX", "qx")):'
+    )
+    assert mutation.accepted_reason(name, rename, {}, rules) == "display names"
+    # the same change in another function, or another change in that function: not accepted
+    other = "cobra_drake.analysis.energy.x_generate_chain__mutmut_3"
+    assert mutation.accepted_reason(other, rename, {}, rules) is None
+    reorder = (
+        '-    for i, name in enumerate(("qw", "qx")):\n+    for i, name in enumerate(("qx",)):'
+    )
+    assert mutation.accepted_reason(name, reorder + "\n+    x = 1", {}, rules) is None
+    assert mutation.accepted_reason(name, "", {name: "by name"}, rules) == "by name"
+    assert mutation.accepted_reason(name, "", {}, rules) is None
