@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
+from cobra_drake.config import ModelConfig
 from cobra_drake.systems.centroidal_observer import center_of_pressure, nearest_module
 
 X_WG = RigidTransform(RotationMatrix.MakeYRotation(math.radians(15.0)), [0.4, -0.3, 0.2])
@@ -126,3 +127,54 @@ def test_the_nearest_module_is_the_brute_force_nearest_surface(seed):
     clear = np.sort(distance, axis=1)[:, 1] - distance.min(axis=1) > 0.02  # not a near tie
     assert clear.sum() > 20
     np.testing.assert_array_equal(got[clear], best[clear])
+
+
+@pytest.mark.parametrize(
+    "time_step, rate, discrete",
+    [
+        (1e-3, 1000.0, True),
+        (2.0, 0.5, True),
+        (1e-3, 500.0, False),
+        (1e-3, 1500.0, False),
+        (0.0, 1000.0, False),
+    ],
+)
+def test_the_discrete_form_is_used_exactly_when_it_samples_once_per_plant_step(
+    time_step, rate, discrete
+):
+    """The discrete form measures the balance the plant integrates over one of its steps:
+    it applies only when the observer's period is the plant's step."""
+    from cobra_drake.robot.model import modules
+    from cobra_drake.robot.plant import make_plant
+    from cobra_drake.systems.centroidal_observer import CentroidalMomentumObserver
+    from cobra_drake.systems.generalized_observer import GeneralizedMomentumObserver
+
+    robot = make_plant()
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    cm = CentroidalMomentumObserver(
+        robot.plant, robot.instance, X_WG, shapes, 300.0, rate, time_step=time_step
+    )
+    gm = GeneralizedMomentumObserver(robot.plant, 300.0, rate, time_step)
+    assert cm.discrete_form is discrete and gm.discrete_form is discrete
+
+
+@pytest.mark.parametrize("threshold, ok", [(0.5, True), (1e-6, True), (0.0, False), (-1.0, False)])
+def test_the_contact_threshold_must_be_a_positive_force(threshold, ok):
+    from cobra_drake.errors import ConfigError
+    from cobra_drake.robot.model import modules
+    from cobra_drake.robot.plant import make_plant
+    from cobra_drake.systems.centroidal_observer import CentroidalMomentumObserver
+
+    robot = make_plant()
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+
+    def build():
+        return CentroidalMomentumObserver(
+            robot.plant, robot.instance, X_WG, shapes, 300.0, 1000.0, threshold
+        )
+
+    if ok:
+        build()
+    else:
+        with pytest.raises(ConfigError, match="contact_threshold"):
+            build()
