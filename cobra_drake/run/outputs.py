@@ -170,26 +170,15 @@ def write_run(result: RunResult, out_dir: str | Path, extra: dict | None = None)
                 lambda: figures.rolling(result.timeseries, out / "figures" / "rolling.png"),
             )
         )
-    if config.output.figures and "heading_deg" in result.timeseries:  # the steering add-on's
-        steps.append(
-            (
-                "figure_path",
-                lambda: figures.steering_path(
-                    result.timeseries,
-                    out / "figures" / "path.png",
-                    config.steering.waypoints,
-                    config.steering.waypoint_radius,
-                ),
-            )
-        )
-        steps.append(
-            (
-                "figure_heading_lean",
-                lambda: figures.heading_and_lean(
-                    result.timeseries, out / "figures" / "heading_and_lean.png"
-                ),
-            )
-        )
+    if config.output.figures and len(result.timeseries) > 1 and result.station is not None:
+        for addon in result.station.addons:  # each add-on's own figures
+            for name, draw in addon.figures(config, result.timeseries):
+                steps.append(
+                    (
+                        f"figure_{Path(name).stem}",
+                        lambda n=name, d=draw: figures.save_figure(d(), out / "figures" / n),
+                    )
+                )
     if result.recording_html is not None:
         steps.append(
             ("recording", lambda: write_text(out / "recording.html", result.recording_html))

@@ -6,7 +6,8 @@ station's named ports, its loggers; it may fill the station's slots: the posture
 set-point source, applied forces, the per-module ground forces), `set_initial_state`
 (after the station's own), then while running `between_steps` (every `step_period` s,
 if it has one) and `monitor` (after every step), and after the run `columns` (its
-columns of the time series) and `summary` (its fields of summary.json).
+columns of the time series), `summary` (its fields of summary.json) and, when the run's
+outputs are written, `figures` (its figures of the time series).
 
 Add-ons depend on the station, never the reverse: the station builder only loops over
 the add-ons it is given (`cobra_drake.station.addons_for` picks them from a config).
@@ -49,6 +50,12 @@ class AddOn:
     def summary(self, station, root_context, df) -> dict:
         """Fields of the run's summary, from its time series `df`."""
         return {}
+
+    def figures(self, config, df) -> list:
+        """Figures of the run's time series `df`: (file name under figures/, a function
+        returning a matplotlib Figure). The run's writer saves and closes each, in order,
+        as it does its own; one that fails is skipped with the others."""
+        return []
 
 
 def overrides(addon: AddOn, method: str) -> bool:

@@ -16,6 +16,7 @@ from cobra_drake.kinematics import loop_normals
 from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES, YAW_JOINTS, modules
 from cobra_drake.robot.posture import closed_bend_table
 from cobra_drake.station.addon import AddOn
+from cobra_drake.station.steering_figures import heading_and_lean_figure, path_figure
 from cobra_drake.systems import tumble_controller as TC
 from cobra_drake.systems import tumble_estimator as TE
 from cobra_drake.systems.heading_marker import HeadingMarker
@@ -164,6 +165,15 @@ class Steering(AddOn):
 
     def summary(self, station, root_context, df) -> dict:
         return steering_summary(station.config, df)
+
+    def figures(self, config, df) -> list:
+        """figures/path.png (the CoM's path with the waypoints) and
+        figures/heading_and_lean.png."""
+        s = config.steering
+        return [
+            ("path.png", lambda: path_figure(df, s.waypoints, s.waypoint_radius)),
+            ("heading_and_lean.png", lambda: heading_and_lean_figure(df)),
+        ]
 
 
 def steering_columns(station, root, n: int, columns: dict, kinematics) -> dict:
