@@ -354,3 +354,131 @@ def test_continuous_plant_keeps_the_free_chains_com_at_rest():
     fine = _free_open_chain_com_drift(1e-8)
     assert fine < 1e-8
     assert fine < coarse / 30
+
+
+def _shell_extents(up):
+    """The loop's extent (m) from the CoM along the in-plane unit vector `up` and
+    against it: the farthest shell point of any module, each a cylinder of the paper's
+    length and diameter (reach along u: L/2 |a.u| + r sqrt(1 - (a.u)^2)), by hand."""
+    centres, axes, tables = _hexagon_by_hand()
+    _, com, _ = _locked_inertia_by_hand()
+    radius = {HEAD: BODY_RADIUS, BODY: BODY_RADIUS, TAIL: TAIL_RADIUS}
+    top, bottom = [], []
+    for c, a, table in zip(centres, axes, tables):
+        along = abs(a @ up)
+        reach = table[0] / 2 * along + radius[table] * math.sqrt(max(0.0, 1 - along**2))
+        top.append((c - com) @ up + reach)
+        bottom.append(-(c - com) @ up + reach)
+    return max(top), max(bottom)
+
+
+def test_kick_levers_are_the_loops_extent_along_its_up_direction_by_hand():
+    """docs/energy-and-kick.md (the kick): the force acts at the top of the loop, 0.402 m
+    from the CoM along the kick frame's up (`--lever com`); about the contact point the
+    lever is the loop's height along it, 0.785 m (`--lever contact`). The kick frame's
+    up runs from the middle of the resting modules (L6, L7) through the CoM, which lies
+    3.7 mm along the side from the hexagon's centre, so it is 0.64 deg off the resting
+    side's normal; with the resting side flat on the ground the top is 0.401 m above
+    the CoM and the height 0.782 m (the docs state both). Basis: the hexagon and the
+    shells by hand (`_shell_extents`), against `analysis.kick.make_loop` and the
+    analysis' lever arms. Tolerances: the docs' last digit; the code to 1e-6."""
+    from cobra_drake.analysis import kick
+
+    centres, _, _ = _hexagon_by_hand()
+    _, com, _ = _locked_inertia_by_hand()
+    assert abs(com[0]) == pytest.approx(0.0037, abs=5e-5)
+    middle = (centres[5] + centres[6]) / 2  # L6, L7
+    up = (com - middle) / np.linalg.norm(com - middle)
+    assert math.degrees(math.atan2(abs(up[0]), up[1])) == pytest.approx(0.64, abs=5e-3)
+    top, bottom = _shell_extents(up)
+    assert top == pytest.approx(0.402, abs=5e-4)
+    assert top + bottom == pytest.approx(0.785, abs=5e-4)
+    flat_top, flat_bottom = _shell_extents(np.array([0.0, 1.0]))
+    assert flat_top == pytest.approx(0.401, abs=5e-4)
+    assert flat_top + flat_bottom == pytest.approx(0.782, abs=5e-4)
+
+    loop = kick.make_loop()
+    assert loop.top == pytest.approx(top, rel=1e-6)
+    assert loop.bottom == pytest.approx(bottom, rel=1e-6)
+    for lever, length in (("com", top), ("contact", top + bottom)):
+        result = kick.kick_analysis(kick.KickSettings(k=[5.0], lever=lever))
+        assert result.summary["lever_arm"]["length_m"] == pytest.approx(length, rel=1e-6)
+
+
+def _shifted_hexagon_by_hand(bends_deg):
+    """Corners and module centres (2-D, the loop plane; x along the resting side from
+    J05 to J07, y up from the ground, the modules' axes 5 cm above it) of the planar
+    loop with the given yaw bends (deg, by joint name), the modules point masses at
+    their centres: the body sides two body modules, the last the tail from J11 then
+    the head, inserted so that the side is two body modules long."""
+    s = 2 * BODY[0]
+    order = ["J05", "J07", "J09", "J11", "J01", "J03", "J05"]
+    corners = {"J05": np.array([0.0, BODY_RADIUS])}
+    heading, centres, masses = 0.0, [], []
+    for a, b in zip(order[:-1], order[1:]):
+        t = np.array([math.cos(heading), math.sin(heading)])
+        if a == "J11":
+            at = [(TAIL[0] / 2, TAIL[1]), (s - HEAD[0] / 2, HEAD[1])]
+        else:
+            at = [(BODY[0] / 2, BODY[1]), (1.5 * BODY[0], BODY[1])]
+        for d, m in at:
+            centres.append(corners[a] + d * t)
+            masses.append(m)
+        end = corners[a] + s * t
+        if b == "J05":
+            assert np.abs(end - corners["J05"]).max() < 1e-12  # it closes
+        else:
+            corners[b] = end
+        heading += math.radians(bends_deg[b])
+    masses = np.array(masses)
+    com = masses @ np.array(centres) / masses.sum()
+    return corners, com
+
+
+def test_shifted_loop_com_lies_beyond_the_downhill_edge_by_hand():
+    """docs/snake-to-wheel.md (starting the tumble): leaning into the centrally
+    symmetric closed hexagon with J07 and J01 at 30 deg, J05 and J11 at 85 deg and J03,
+    J09 at 65 deg (closing it), the CoM on 10 deg lies 13 mm beyond the vertical through
+    the downhill edge of the resting side (the end of L07's shell on the ground, below
+    J07) and 4.4 mm beyond the vertical through J07's axis; standing as the hexagon it is
+    126 mm short of that edge. Basis: point masses at the module centres of the planar
+    polygon by hand (`_shifted_hexagon_by_hand`), against Drake's CoM and J05, J07 of the
+    plant in the posture `maneuver.shift_targets` commands. Tolerance: the docs' last
+    digit (0.5 mm; 0.05 mm for the 4.4); Drake against the hand to 0.1 mm."""
+    from cobra_drake.analysis.energy import cobra
+    from cobra_drake.station.maneuver import shift_targets
+
+    slope = math.radians(10.0)
+    horizontal = np.array([math.cos(slope), math.sin(slope)])  # downhill, in (x, y)
+
+    def beyond(com, pivot):
+        return float((com - pivot) @ horizontal)
+
+    shifted = {"J07": 30, "J01": 30, "J05": 85, "J11": 85, "J03": 65, "J09": 65}
+    corners, com = _shifted_hexagon_by_hand(shifted)
+    edge = np.array([corners["J07"][0], 0.0])
+    assert beyond(com, edge) == pytest.approx(0.013, abs=5e-4)
+    assert beyond(com, corners["J07"]) == pytest.approx(0.0044, abs=5e-5)
+    hexagon = {name: 60 for name in shifted}
+    corners_hex, com_hex = _shifted_hexagon_by_hand(hexagon)
+    assert beyond(com_hex, np.array([corners_hex["J07"][0], 0.0])) == pytest.approx(
+        -0.126, abs=5e-4
+    )
+
+    c = cobra()
+    q = shift_targets(c.posture, math.radians(30.0), math.radians(85.0), 1.0)
+    context = c.context_at(q)
+    plant = c.plant
+    joint = {j.name(): j for j in c.joints}
+
+    def at(name):
+        return joint[name].frame_on_child().CalcPoseInWorld(context).translation()
+
+    j05, j07 = at("J05"), at("J07")
+    com_W = plant.CalcCenterOfMassPositionInWorld(context, [c.instance])
+    x = (j07 - j05) / np.linalg.norm(j07 - j05)
+    y = (com_W - j05) - ((com_W - j05) @ x) * x
+    y /= np.linalg.norm(y)
+    drake_com = np.array([(com_W - j05) @ x, (com_W - j05) @ y + BODY_RADIUS])
+    assert np.linalg.norm(j07 - j05) == pytest.approx(2 * BODY[0], abs=1e-9)
+    assert drake_com == pytest.approx(com, abs=1e-4)
