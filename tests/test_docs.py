@@ -113,3 +113,22 @@ def test_optional_groups_and_new_fields_are_picked_up():
     assert fields["terrain"].default == "None"
     assert fields["terrain.height"].doc == "m, the bump's height above the plane"
     assert fields["inner.height"].default == "0.1"
+
+
+def test_every_test_the_docs_name_exists():
+    """Every `test_<file>.py::<function>` a docs page names (the physics-checks table's
+    "test" column, the pages' notes; abbreviated names ending in "..." aside) is a test
+    function in tests/, and every row of the physics-checks table names at least one."""
+    named = set()
+    for page in DOCS.glob("*.md"):
+        named |= set(re.findall(r"(test_\w+\.py)::(test_\w+)(?!\w|\.\.\.)", page.read_text()))
+    assert named
+    for file, function in sorted(named):
+        path = REPO_ROOT / "tests" / file
+        assert path.exists(), file
+        assert re.search(rf"^def {function}\(", path.read_text(), re.M), f"{file}::{function}"
+    table = (DOCS / "physics-checks.md").read_text().split("| check | tolerance |")[1]
+    rows = [r for r in table.split("\n\n")[0].splitlines()[2:] if r.startswith("|")]
+    assert len(rows) > 30
+    for row in rows:
+        assert re.search(r"test_\w+\.py", row.rsplit("|", 2)[-2]), row
