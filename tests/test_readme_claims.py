@@ -482,3 +482,32 @@ def test_shifted_loop_com_lies_beyond_the_downhill_edge_by_hand():
     drake_com = np.array([(com_W - j05) @ x, (com_W - j05) @ y + BODY_RADIUS])
     assert np.linalg.norm(j07 - j05) == pytest.approx(2 * BODY[0], abs=1e-9)
     assert drake_com == pytest.approx(com, abs=1e-4)
+
+
+@pytest.mark.parametrize("gravity", ["earth", "moon"])
+def test_on_the_moon_the_rolling_loop_hops_on_earth_it_mostly_touches(paper_config, gravity):
+    """docs/actuators.md (Lateral stability, the Moon): on 16 deg, leaning 2 deg, the
+    loop's spin exceeds sqrt(g / a) on the Moon, so the centripetal acceleration of its
+    rolling CoM passes gravity and it is off the ground (no module carrying any normal
+    force) more than 90 % of the time after the first second; on Earth it stays below
+    sqrt(g / a) and is off the ground less than half the time (it bounces after each
+    vertex impact). Basis: the rolling-body argument, a = 0.415 m and g typed here;
+    3 s of the paper scenario (8 s runs give 97 % and 40 %)."""
+    from cobra_drake.run.runner import run_scenario
+
+    g = {"earth": G_EARTH, "moon": G_MOON}[gravity]
+    a = (6 * 2 * BODY[0] + 2 * math.pi * BODY_RADIUS) / (2 * math.pi)
+    paper_config.duration = 3.0
+    paper_config.environment.slope_deg = 16.0
+    paper_config.environment.gravity = g
+    paper_config.initial.lateral_tilt_deg = 2.0
+    paper_config.observer.enabled = False
+    df = run_scenario(paper_config).timeseries
+    after = df["t"].to_numpy() > 1.0
+    normal = df[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy()[after]
+    airborne = float(np.mean(normal.max(axis=1) <= 0.0))
+    spin = float(df["spin"][after].mean())
+    if gravity == "moon":
+        assert spin > math.sqrt(g / a) and airborne > 0.9, (spin, airborne)
+    else:
+        assert spin < math.sqrt(g / a) and airborne < 0.5, (spin, airborne)
