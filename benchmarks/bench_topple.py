@@ -105,26 +105,28 @@ def _num(value):
 
 
 def check(grid: dict) -> None:
-    """The table's conclusions (README), in full mode: every case ran; standing still,
-    a kick of under 20 N topples the loop (about a newton); spinning, every threshold
-    (or, where none was found, the largest upright force) is at least 10x the standing
-    one of the same pulse; with the bare clamp, the table's model, 30-1000x, and a
-    200 ms pulse needs at least 3x less peak force than a 50 ms one at the same spin."""
+    """The table's conclusions (docs/topple.md), in full mode, for the gearmotor (the
+    default) and the bare clamp alike: every case ran; standing still, a kick of under
+    20 N topples the loop (about a newton); spinning, every threshold (or, where none
+    was found, the largest upright force) is 30 to 1000 times the standing one of the
+    same pulse; a 200 ms pulse needs at least 3x less peak force than a 50 ms one at the
+    same spin; and just below some threshold the loop's tilt stays far below the 60 deg
+    (under 50 deg): near the threshold it recovers or falls."""
     for name, rows in grid.items():
         assert all(r["case_status"] == "ok" for r in rows), (name, rows)
         by = {(r["spin_rad_s"], r["pulse_s"]): r for r in rows}
         for pulse in (0.05, 0.2):
             still = by[(0.0, pulse)]["threshold_N"]
             assert still is not None and still < 20.0, (name, by[(0.0, pulse)])
-            low, high = (30.0, 1000.0) if name == "clamp" else (10.0, math.inf)
             for spin in (2.0, 4.0, 6.0, 8.0, 10.0):
                 r = by[(spin, pulse)]
                 force = r["threshold_N"] if r["threshold_N"] is not None else r["force_below_N"]
-                assert force is not None and low * still <= force, (name, r, still)
+                assert force is not None and 30.0 * still <= force, (name, r, still)
                 if r["threshold_N"] is not None:
-                    assert force <= high * still, (name, r, still)
-        if name == "clamp":
-            for spin in (2.0, 4.0, 6.0, 10.0):
-                short, long_ = by[(spin, 0.05)]["threshold_N"], by[(spin, 0.2)]["threshold_N"]
-                if short is not None and long_ is not None:
-                    assert short >= 3.0 * long_, (spin, short, long_)
+                    assert force <= 1000.0 * still, (name, r, still)
+        for spin in (2.0, 4.0, 6.0, 8.0, 10.0):
+            short, long_ = by[(spin, 0.05)]["threshold_N"], by[(spin, 0.2)]["threshold_N"]
+            if short is not None and long_ is not None:
+                assert short >= 3.0 * long_, (name, spin, short, long_)
+        tilts = [r["tilt_below_deg"] for r in rows if r["tilt_below_deg"] is not None]
+        assert min(tilts) < 50.0, (name, tilts)

@@ -511,3 +511,28 @@ def test_on_the_moon_the_rolling_loop_hops_on_earth_it_mostly_touches(paper_conf
         assert spin > math.sqrt(g / a) and airborne > 0.9, (spin, airborne)
     else:
         assert spin < math.sqrt(g / a) and airborne < 0.5, (spin, airborne)
+
+
+def test_virtual_force_over_the_grids_spins_is_eulers():
+    """docs/topple.md: the paper's virtual force for a 1 deg tilt over the spins at the
+    kick of the threshold grid, k = 1 to 20 /s, is 0.02-1.2 N for the gearmotor
+    (2.72-7.41 rad/s), 0.02-1.4 N for the clamp (2.83-8.82 rad/s), 1.6 N at 10 rad/s.
+    Basis: Euler's equations written out here (`_euler_peak_moment`, the inertia by
+    hand) over the lever by hand (`_shell_extents`); the spins are the grid's
+    (`benchmarks/results/topple.json`). Tolerances: the docs' last digit; the code's
+    kick analysis to 0.5 %."""
+    from cobra_drake.analysis import kick
+
+    centres, _, _ = _hexagon_by_hand()
+    _, com, inertia_plane = _locked_inertia_by_hand()
+    P = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    inertia_body = P @ inertia_plane @ P.T
+    middle = (centres[5] + centres[6]) / 2
+    lever, _ = _shell_extents((com - middle) / np.linalg.norm(com - middle))
+    cases = [(2.72, 1.0, 0.02, 5e-3), (7.41, 20.0, 1.2, 0.05)]  # gearmotor
+    cases += [(2.83, 1.0, 0.02, 5e-3), (8.82, 20.0, 1.4, 0.05), (10.0, 20.0, 1.6, 0.05)]
+    for spin, k, stated, digit in cases:
+        force = _euler_peak_moment(inertia_body, spin, math.radians(1.0), k) / lever
+        assert force == pytest.approx(stated, abs=digit), (spin, k, force)
+        code = kick.kick_analysis(kick.KickSettings(spin=spin, k=[k])).summary["per_k"][0]
+        assert code["peak_force"] == pytest.approx(force, rel=5e-3), (spin, k)
