@@ -7,8 +7,9 @@ clamp (`model.actuator.preset: clamp`, the model before it):
   the last 5 s), largest tilt, whether and when it toppled, distance; with the
   sensitivity table (rotor inertia x0.5 / x1 / x2, gear friction off / estimate / x2);
 - topple thresholds (50 ms sideways kick after 1 s, 4 and 10 rad/s starts);
-- the manoeuvre (latch_and_tumble.yaml, 8.5 s): when it latches and starts rolling,
-  under the voltage drive, the current drive and the clamp (with main's ki = 60).
+- the manoeuvre (latch_and_tumble.yaml, 10 s): when it latches and starts rolling,
+  under the voltage drive (the scenario's ki = 0 and main's ki = 60), the current drive
+  and the clamp (with main's ki = 60), with the per-mode torques.
 
 Every case is one full contact simulation, run one after another in this process."""
 
@@ -77,18 +78,48 @@ def threshold(overrides: list[str]) -> dict:
 
 
 def maneuver(overrides: list[str]) -> dict:
+    """One run of the manoeuvre: when each mode starts (s), per mode the peak |torque|,
+    its joint and the share of samples with a saturated joint, the closure error while
+    latched, the peak joint speed of the curl (rad/s, from the logged angles), the
+    spin over the last second, the distance and the tilt (docs/snake-to-wheel.md)."""
     from cobra_drake.config import load_scenario
+    from cobra_drake.robot.model import JOINT_NAMES
     from cobra_drake.run.runner import run_scenario
 
     config = load_scenario(SCENARIOS / "latch_and_tumble.yaml", QUIET + overrides)
-    s = run_scenario(config).summary
+    result = run_scenario(config)
+    df, s = result.timeseries, result.summary
     start = {m["mode"]: m["t_start"] for m in s["mode_timeline"]}
+    limit = config.model.effort_limit
+    tau = np.abs(df[[f"tau_{j}" for j in JOINT_NAMES]].to_numpy())
+    q = df[[f"q_{j}" for j in JOINT_NAMES]].to_numpy()
+    qdot = np.gradient(q, df["t"].to_numpy(), axis=0)
+    names = df["mode_name"].to_numpy()
+    by_mode = {}
+    for mode, row in s["by_mode"].items():
+        rows = names == mode
+        by_mode[mode] = {
+            "start_s": start.get(mode),
+            "peak_torque_Nm": row["peak_abs_torque"],
+            "peak_torque_joint": row["peak_torque_joint"],
+            "peak_torque_fraction_of_limit": row["peak_torque_fraction_of_limit"],
+            "saturated_fraction": float(np.mean(np.any(tau[rows] >= limit - 1e-6, axis=1))),
+            "max_tracking_error_deg": row["max_tracking_error_deg"],
+        }
+    curl = names == "curling"
     return {
         "latching_s": start.get("latching"),
         "tumbling_s": start.get("tumbling"),
         "spin_last_second_rad_s": s["spin_last_second"],
         "peak_torque_Nm": s["peak_abs_torque"],
         "curling_tracking_error_deg": s["by_mode"].get("curling", {}).get("max_tracking_error_deg"),
+        "curling_peak_joint_speed_rad_s": float(np.abs(qdot[curl]).max()) if curl.any() else None,
+        "max_closure_error_latched_m": s["max_closure_error_latched"],
+        "distance_m": s["downhill_distance"],
+        "max_tilt_deg": s["max_tilt_deg"],
+        "final_tilt_deg": float(abs(df["tilt_deg"].iloc[-1])),
+        "duration_s": float(df["t"].iloc[-1]),
+        "by_mode": by_mode,
     }
 
 
@@ -122,6 +153,7 @@ def run(quick: bool = False) -> dict:
     for name, extra in (
         ("voltage", []),
         ("current", ["model.actuator.drive=current"]),
+        ("voltage_ki60", ["controller.ki=60"]),
         ("clamp_ki60", CLAMP + ["controller.ki=60"]),
     ):
         jobs[f"maneuver/{name}"] = ("maneuver", (["duration=0.5"] if quick else []) + extra)
@@ -181,7 +213,9 @@ def check(out: dict) -> None:
     clamp's and its torque within stall + gear friction; on 16 deg from a 2 deg lean the
     gearmotor stays upright and on the fall line (within 1 deg over the last 5 s) while
     the clamp topples; every rotor x friction combination of the sensitivity table stays
-    upright; the manoeuvre latches and starts rolling under both drives and the clamp."""
+    upright; the manoeuvre latches and starts rolling under both drives and the clamp,
+    and with ki = 60 the gearmotor latches more than a second later than with PD alone;
+    latched, the closure error stays under 1e-5 m."""
     from cobra_drake import constants as C
 
     g, c = out["gearmotor"], out["clamp"]
@@ -198,4 +232,13 @@ def check(out: dict) -> None:
     upright = {k: not v["toppled"] for k, v in out["sensitivity_16deg_30s"].items()}
     assert all(upright.values()), upright
     for name, m in out["maneuver"].items():
-        assert m["latching_s"] is not None and m["tumbling_s"] is not None, (name, m)
+        assert m["latching_s"] is not None, (name, m)
+        if name != "voltage_ki60":
+            assert m["tumbling_s"] is not None, (name, m)
+    # Why the scenario has ki = 0 (docs/snake-to-wheel.md): with the gearmotor, integral
+    # action makes the head hunt around the socket and latch later than PD alone.
+    man = out["maneuver"]
+    assert man["voltage_ki60"]["latching_s"] > man["voltage"]["latching_s"] + 1.0, man
+    # Latched, the weld holds plug to socket within 1e-5 m (docs/snake-to-wheel.md).
+    for name, m in man.items():
+        assert m["max_closure_error_latched_m"] < 1e-5, (name, m["max_closure_error_latched_m"])
