@@ -1,8 +1,9 @@
-"""README numbers that were asserted nowhere (docs/claims-audit.md), each against a basis
-the code under test does not provide: the paper's module table and the hexagon's
-geometry worked out here by hand, Euler's equations written out here, the textbook
-rolling-body law and the rimless-wheel balance typed here. Tolerances are the precision
-the README states (its last digit) unless a docstring says why not."""
+"""Docs numbers (the README's, now on the docs pages) that were asserted nowhere
+(docs/claims-audit.md), each against a basis the code under test does not provide: the
+paper's module table and the hexagon's geometry worked out here by hand, Euler's
+equations written out here, the textbook rolling-body law and the rimless-wheel balance
+typed here. Tolerances are the precision the docs state (their last digit) unless a
+docstring says why not."""
 
 import math
 
