@@ -537,3 +537,50 @@ def test_virtual_force_over_the_grids_spins_is_eulers():
         assert force == pytest.approx(stated, abs=digit), (spin, k, force)
         code = kick.kick_analysis(kick.KickSettings(spin=spin, k=[k])).summary["per_k"][0]
         assert code["peak_force"] == pytest.approx(force, rel=5e-3), (spin, k)
+
+
+def test_continuous_momentum_on_a_discrete_plant_is_off_by_the_time_step():
+    """docs/contact-estimation.md: the continuous momentum balance run on a discrete plant
+    (the observer at 500 Hz, `observer.match_plant_step: false`) is off by O(time step)
+    of the internal forces, the more the harder the joints work, while the discrete
+    balance (the default) has no such error (tests/test_observers.py: 1e-6). Basis: the
+    plant's step is first order, so halving it halves the mismatch; a known constant
+    force on the free-falling robot with its joints pulled back from 15 deg, at 1, 0.5
+    and 0.25 ms. Tolerance: the force error halves per halving to 10 %; the moment error
+    (about the CoM, against the force's moment at the end of each step) falls by over
+    1.5x per halving."""
+    from test_observers import _airborne, _moment_about_com
+
+    from cobra_drake.systems import centroidal_observer as OB
+
+    force = np.array([4.0, -3.0, 6.0])
+
+    def errors(step, kp, kd):
+        config, parts, log, state, _ = _airborne(
+            [
+                f"controller.kp={kp}",
+                f"controller.kd={kd}",
+                f"integrator.time_step={step}",
+                "observer.match_plant_step=false",
+                "observer.rate=500",
+            ],
+            force=force,
+            latched=False,
+            joint_offset_deg=15.0,
+            duration=0.3,
+        )
+        settled = log.sample_times() > 30.0 / config.observer.gain
+        est = log.data()[:, settled]
+        moment = _moment_about_com(parts, state.data()[:, settled], force, "L05")
+        return (
+            float(np.abs(est[OB.FORCE] - force[:, None]).max()),
+            float(np.abs(est[OB.MOMENT].T - moment).max()),
+        )
+
+    soft = [errors(step, 20.0, 0.5) for step in (1e-3, 5e-4, 2.5e-4)]
+    for (f_coarse, m_coarse), (f_fine, m_fine) in zip(soft, soft[1:]):
+        assert f_coarse / f_fine == pytest.approx(2.0, rel=0.1), soft
+        assert m_coarse / m_fine > 1.5, soft
+    assert soft[0][0] > 1e-2 * np.linalg.norm(force)  # a real error, not round-off
+    stiff = errors(1e-3, 300.0, 8.0)
+    assert stiff[0] > 1.5 * soft[0][0], (stiff, soft[0])
