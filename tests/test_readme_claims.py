@@ -1,8 +1,9 @@
-"""README numbers that were asserted nowhere (docs/claims-audit.md), each against a basis
-the code under test does not provide: the paper's module table and the hexagon's
-geometry worked out here by hand, Euler's equations written out here, the textbook
-rolling-body law and the rimless-wheel balance typed here. Tolerances are the precision
-the README states (its last digit) unless a docstring says why not."""
+"""Docs numbers (the README's, now on the docs pages) that were asserted nowhere
+(docs/claims-audit.md), each against a basis the code under test does not provide: the
+paper's module table and the hexagon's geometry worked out here by hand, Euler's
+equations written out here, the textbook rolling-body law and the rimless-wheel balance
+typed here. Tolerances are the precision the docs state (their last digit) unless a
+docstring says why not."""
 
 import math
 
@@ -354,3 +355,232 @@ def test_continuous_plant_keeps_the_free_chains_com_at_rest():
     fine = _free_open_chain_com_drift(1e-8)
     assert fine < 1e-8
     assert fine < coarse / 30
+
+
+def _shell_extents(up):
+    """The loop's extent (m) from the CoM along the in-plane unit vector `up` and
+    against it: the farthest shell point of any module, each a cylinder of the paper's
+    length and diameter (reach along u: L/2 |a.u| + r sqrt(1 - (a.u)^2)), by hand."""
+    centres, axes, tables = _hexagon_by_hand()
+    _, com, _ = _locked_inertia_by_hand()
+    radius = {HEAD: BODY_RADIUS, BODY: BODY_RADIUS, TAIL: TAIL_RADIUS}
+    top, bottom = [], []
+    for c, a, table in zip(centres, axes, tables):
+        along = abs(a @ up)
+        reach = table[0] / 2 * along + radius[table] * math.sqrt(max(0.0, 1 - along**2))
+        top.append((c - com) @ up + reach)
+        bottom.append(-(c - com) @ up + reach)
+    return max(top), max(bottom)
+
+
+def test_kick_levers_are_the_loops_extent_along_its_up_direction_by_hand():
+    """docs/energy-and-kick.md (the kick): the force acts at the top of the loop, 0.402 m
+    from the CoM along the kick frame's up (`--lever com`); about the contact point the
+    lever is the loop's height along it, 0.785 m (`--lever contact`). The kick frame's
+    up runs from the middle of the resting modules (L6, L7) through the CoM, which lies
+    3.7 mm along the side from the hexagon's centre, so it is 0.64 deg off the resting
+    side's normal; with the resting side flat on the ground the top is 0.401 m above
+    the CoM and the height 0.782 m (the docs state both). Basis: the hexagon and the
+    shells by hand (`_shell_extents`), against `analysis.kick.make_loop` and the
+    analysis' lever arms. Tolerances: the docs' last digit; the code to 1e-6."""
+    from cobra_drake.analysis import kick
+
+    centres, _, _ = _hexagon_by_hand()
+    _, com, _ = _locked_inertia_by_hand()
+    assert abs(com[0]) == pytest.approx(0.0037, abs=5e-5)
+    middle = (centres[5] + centres[6]) / 2  # L6, L7
+    up = (com - middle) / np.linalg.norm(com - middle)
+    assert math.degrees(math.atan2(abs(up[0]), up[1])) == pytest.approx(0.64, abs=5e-3)
+    top, bottom = _shell_extents(up)
+    assert top == pytest.approx(0.402, abs=5e-4)
+    assert top + bottom == pytest.approx(0.785, abs=5e-4)
+    flat_top, flat_bottom = _shell_extents(np.array([0.0, 1.0]))
+    assert flat_top == pytest.approx(0.401, abs=5e-4)
+    assert flat_top + flat_bottom == pytest.approx(0.782, abs=5e-4)
+
+    loop = kick.make_loop()
+    assert loop.top == pytest.approx(top, rel=1e-6)
+    assert loop.bottom == pytest.approx(bottom, rel=1e-6)
+    for lever, length in (("com", top), ("contact", top + bottom)):
+        result = kick.kick_analysis(kick.KickSettings(k=[5.0], lever=lever))
+        assert result.summary["lever_arm"]["length_m"] == pytest.approx(length, rel=1e-6)
+
+
+def _shifted_hexagon_by_hand(bends_deg):
+    """Corners and module centres (2-D, the loop plane; x along the resting side from
+    J05 to J07, y up from the ground, the modules' axes 5 cm above it) of the planar
+    loop with the given yaw bends (deg, by joint name), the modules point masses at
+    their centres: the body sides two body modules, the last the tail from J11 then
+    the head, inserted so that the side is two body modules long."""
+    s = 2 * BODY[0]
+    order = ["J05", "J07", "J09", "J11", "J01", "J03", "J05"]
+    corners = {"J05": np.array([0.0, BODY_RADIUS])}
+    heading, centres, masses = 0.0, [], []
+    for a, b in zip(order[:-1], order[1:]):
+        t = np.array([math.cos(heading), math.sin(heading)])
+        if a == "J11":
+            at = [(TAIL[0] / 2, TAIL[1]), (s - HEAD[0] / 2, HEAD[1])]
+        else:
+            at = [(BODY[0] / 2, BODY[1]), (1.5 * BODY[0], BODY[1])]
+        for d, m in at:
+            centres.append(corners[a] + d * t)
+            masses.append(m)
+        end = corners[a] + s * t
+        if b == "J05":
+            assert np.abs(end - corners["J05"]).max() < 1e-12  # it closes
+        else:
+            corners[b] = end
+        heading += math.radians(bends_deg[b])
+    masses = np.array(masses)
+    com = masses @ np.array(centres) / masses.sum()
+    return corners, com
+
+
+def test_shifted_loop_com_lies_beyond_the_downhill_edge_by_hand():
+    """docs/snake-to-wheel.md (starting the tumble): leaning into the centrally
+    symmetric closed hexagon with J07 and J01 at 30 deg, J05 and J11 at 85 deg and J03,
+    J09 at 65 deg (closing it), the CoM on 10 deg lies 13 mm beyond the vertical through
+    the downhill edge of the resting side (the end of L07's shell on the ground, below
+    J07) and 4.4 mm beyond the vertical through J07's axis; standing as the hexagon it is
+    126 mm short of that edge. Basis: point masses at the module centres of the planar
+    polygon by hand (`_shifted_hexagon_by_hand`), against Drake's CoM and J05, J07 of the
+    plant in the posture `maneuver.shift_targets` commands. Tolerance: the docs' last
+    digit (0.5 mm; 0.05 mm for the 4.4); Drake against the hand to 0.1 mm."""
+    from cobra_drake.analysis.energy import cobra
+    from cobra_drake.station.maneuver import shift_targets
+
+    slope = math.radians(10.0)
+    horizontal = np.array([math.cos(slope), math.sin(slope)])  # downhill, in (x, y)
+
+    def beyond(com, pivot):
+        return float((com - pivot) @ horizontal)
+
+    shifted = {"J07": 30, "J01": 30, "J05": 85, "J11": 85, "J03": 65, "J09": 65}
+    corners, com = _shifted_hexagon_by_hand(shifted)
+    edge = np.array([corners["J07"][0], 0.0])
+    assert beyond(com, edge) == pytest.approx(0.013, abs=5e-4)
+    assert beyond(com, corners["J07"]) == pytest.approx(0.0044, abs=5e-5)
+    hexagon = {name: 60 for name in shifted}
+    corners_hex, com_hex = _shifted_hexagon_by_hand(hexagon)
+    assert beyond(com_hex, np.array([corners_hex["J07"][0], 0.0])) == pytest.approx(
+        -0.126, abs=5e-4
+    )
+
+    c = cobra()
+    q = shift_targets(c.posture, math.radians(30.0), math.radians(85.0), 1.0)
+    context = c.context_at(q)
+    plant = c.plant
+    joint = {j.name(): j for j in c.joints}
+
+    def at(name):
+        return joint[name].frame_on_child().CalcPoseInWorld(context).translation()
+
+    j05, j07 = at("J05"), at("J07")
+    com_W = plant.CalcCenterOfMassPositionInWorld(context, [c.instance])
+    x = (j07 - j05) / np.linalg.norm(j07 - j05)
+    y = (com_W - j05) - ((com_W - j05) @ x) * x
+    y /= np.linalg.norm(y)
+    drake_com = np.array([(com_W - j05) @ x, (com_W - j05) @ y + BODY_RADIUS])
+    assert np.linalg.norm(j07 - j05) == pytest.approx(2 * BODY[0], abs=1e-9)
+    assert drake_com == pytest.approx(com, abs=1e-4)
+
+
+@pytest.mark.parametrize("gravity", ["earth", "moon"])
+def test_on_the_moon_the_rolling_loop_hops_on_earth_it_mostly_touches(paper_config, gravity):
+    """docs/actuators.md (Lateral stability, the Moon): on 16 deg, leaning 2 deg, the
+    loop's spin exceeds sqrt(g / a) on the Moon, so the centripetal acceleration of its
+    rolling CoM passes gravity and it is off the ground (no module carrying any normal
+    force) more than 90 % of the time after the first second; on Earth it stays below
+    sqrt(g / a) and is off the ground less than half the time (it bounces after each
+    vertex impact). Basis: the rolling-body argument, a = 0.415 m and g typed here;
+    3 s of the paper scenario (8 s runs give 97 % and 40 %)."""
+    from cobra_drake.run.runner import run_scenario
+
+    g = {"earth": G_EARTH, "moon": G_MOON}[gravity]
+    a = (6 * 2 * BODY[0] + 2 * math.pi * BODY_RADIUS) / (2 * math.pi)
+    paper_config.duration = 3.0
+    paper_config.environment.slope_deg = 16.0
+    paper_config.environment.gravity = g
+    paper_config.initial.lateral_tilt_deg = 2.0
+    paper_config.observer.enabled = False
+    df = run_scenario(paper_config).timeseries
+    after = df["t"].to_numpy() > 1.0
+    normal = df[[f"fn_L{i:02d}" for i in range(1, 13)]].to_numpy()[after]
+    airborne = float(np.mean(normal.max(axis=1) <= 0.0))
+    spin = float(df["spin"][after].mean())
+    if gravity == "moon":
+        assert spin > math.sqrt(g / a) and airborne > 0.9, (spin, airborne)
+    else:
+        assert spin < math.sqrt(g / a) and airborne < 0.5, (spin, airborne)
+
+
+def test_virtual_force_over_the_grids_spins_is_eulers():
+    """docs/topple.md: the paper's virtual force for a 1 deg tilt over the spins at the
+    kick of the threshold grid, k = 1 to 20 /s, is 0.02-1.2 N for the gearmotor
+    (2.72-7.41 rad/s), 0.02-1.4 N for the clamp (2.83-8.82 rad/s), 1.6 N at 10 rad/s.
+    Basis: Euler's equations written out here (`_euler_peak_moment`, the inertia by
+    hand) over the lever by hand (`_shell_extents`); the spins are the grid's
+    (`benchmarks/results/topple.json`). Tolerances: the docs' last digit; the code's
+    kick analysis to 0.5 %."""
+    from cobra_drake.analysis import kick
+
+    centres, _, _ = _hexagon_by_hand()
+    _, com, inertia_plane = _locked_inertia_by_hand()
+    P = np.array([[-1.0, 0, 0], [0, 0, 1.0], [0, 1.0, 0]])
+    inertia_body = P @ inertia_plane @ P.T
+    middle = (centres[5] + centres[6]) / 2
+    lever, _ = _shell_extents((com - middle) / np.linalg.norm(com - middle))
+    cases = [(2.72, 1.0, 0.02, 5e-3), (7.41, 20.0, 1.2, 0.05)]  # gearmotor
+    cases += [(2.83, 1.0, 0.02, 5e-3), (8.82, 20.0, 1.4, 0.05), (10.0, 20.0, 1.6, 0.05)]
+    for spin, k, stated, digit in cases:
+        force = _euler_peak_moment(inertia_body, spin, math.radians(1.0), k) / lever
+        assert force == pytest.approx(stated, abs=digit), (spin, k, force)
+        code = kick.kick_analysis(kick.KickSettings(spin=spin, k=[k])).summary["per_k"][0]
+        assert code["peak_force"] == pytest.approx(force, rel=5e-3), (spin, k)
+
+
+def test_continuous_momentum_on_a_discrete_plant_is_off_by_the_time_step():
+    """docs/contact-estimation.md: the continuous momentum balance run on a discrete plant
+    (the observer at 500 Hz, `observer.match_plant_step: false`) is off by O(time step)
+    of the internal forces, the more the harder the joints work, while the discrete
+    balance (the default) has no such error (tests/test_observers.py: 1e-6). Basis: the
+    plant's step is first order, so halving it halves the mismatch; a known constant
+    force on the free-falling robot with its joints pulled back from 15 deg, at 1, 0.5
+    and 0.25 ms. Tolerance: the force error halves per halving to 10 %; the moment error
+    (about the CoM, against the force's moment at the end of each step) falls by over
+    1.5x per halving."""
+    from test_observers import _airborne, _moment_about_com
+
+    from cobra_drake.systems import centroidal_observer as OB
+
+    force = np.array([4.0, -3.0, 6.0])
+
+    def errors(step, kp, kd):
+        config, parts, log, state, _ = _airborne(
+            [
+                f"controller.kp={kp}",
+                f"controller.kd={kd}",
+                f"integrator.time_step={step}",
+                "observer.match_plant_step=false",
+                "observer.rate=500",
+            ],
+            force=force,
+            latched=False,
+            joint_offset_deg=15.0,
+            duration=0.3,
+        )
+        settled = log.sample_times() > 30.0 / config.observer.gain
+        est = log.data()[:, settled]
+        moment = _moment_about_com(parts, state.data()[:, settled], force, "L05")
+        return (
+            float(np.abs(est[OB.FORCE] - force[:, None]).max()),
+            float(np.abs(est[OB.MOMENT].T - moment).max()),
+        )
+
+    soft = [errors(step, 20.0, 0.5) for step in (1e-3, 5e-4, 2.5e-4)]
+    for (f_coarse, m_coarse), (f_fine, m_fine) in zip(soft, soft[1:]):
+        assert f_coarse / f_fine == pytest.approx(2.0, rel=0.1), soft
+        assert m_coarse / m_fine > 1.5, soft
+    assert soft[0][0] > 1e-2 * np.linalg.norm(force)  # a real error, not round-off
+    stiff = errors(1e-3, 300.0, 8.0)
+    assert stiff[0] > 1.5 * soft[0][0], (stiff, soft[0])
