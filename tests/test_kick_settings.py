@@ -149,3 +149,50 @@ def test_the_table_starts_at_zero_and_ends_at_the_duration():
     t = kick_analysis(s).table.t.to_numpy()
     assert t[0] == 0.0 and t[-1] == pytest.approx(1.0) and len(t) == 101
     np.testing.assert_allclose(np.diff(t), 0.01, rtol=1e-9)
+
+
+def test_the_sigmoids_derivative_peaks_are_its_numerical_ones():
+    """theta = tilt / (1 + exp(-k (t - t0))): max theta' = tilt k / 4 and max |theta''|
+    = tilt k^2 / (6 sqrt 3), against central differences on a fine grid."""
+    from cobra_drake.analysis.kick import sigmoid_derivative_peaks
+
+    for k, tilt in ((5.0, 0.02), (40.0, 0.3)):
+        t = np.linspace(-12 / k, 12 / k, 400001)
+        theta = tilt / (1 + np.exp(-k * t))
+        d1 = np.gradient(theta, t)
+        d2 = np.gradient(d1, t)
+        rate, accel = sigmoid_derivative_peaks(k, tilt)
+        assert rate == pytest.approx(d1.max(), rel=1e-6)
+        assert accel == pytest.approx(np.abs(d2).max(), rel=1e-5)
+
+
+def test_the_reported_peak_is_the_moments_maximum_not_the_grids():
+    """On a coarse 10 ms grid the peak is refined to the maximum of |M(t)|, as a bounded
+    scalar optimizer finds it (to 1e-6 s and 1e-10 of the moment)."""
+    from scipy.optimize import minimize_scalar
+
+    s = dc.replace(VALID, k=[5.0], dt=0.01)
+    result = kick_analysis(s)
+    row = result.summary["per_k"][0]
+    args = (5.0, s.spin, math.radians(s.tilt_deg), s.t0)
+
+    def minus_moment(t):
+        return -float(np.linalg.norm(result.function(t, *args)["moment"][:, 0]))
+
+    best = minimize_scalar(
+        minus_moment,
+        bounds=(row["t_peak"] - 0.02, row["t_peak"] + 0.02),
+        method="bounded",
+        options={"xatol": 1e-12},
+    )
+    assert abs(row["t_peak"] - best.x) < 1e-6
+    assert row["peak_moment"] == pytest.approx(-best.fun, rel=1e-10)
+    assert result.table.moment.max() < row["peak_moment"] * (1 - 1e-7)  # the grid misses it
+
+
+def test_the_gyroscopic_estimate_is_the_peak_force_where_spin_dominates():
+    """For a slow tilt (k = 0.5 /s at 10 rad/s, far below k* = sqrt 2 spin I_n / I_e)
+    the whole kick is the gyroscopic spin I_n max(theta') over the lever arm, within the
+    3 % by which the hexagon's unequal in-plane moments move it (as in test_kick)."""
+    row = kick_analysis(dc.replace(VALID, k=[0.5], spin=10.0)).summary["per_k"][0]
+    assert row["gyroscopic_estimate_force"] == pytest.approx(row["peak_force"], rel=0.03)
