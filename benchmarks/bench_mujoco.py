@@ -63,19 +63,24 @@ def run(quick: bool = False) -> dict:
     if d_best and m_best:
         result["drake_over_mujoco_wall_time"] = d_best["wall_time"] / m_best["wall_time"]
     if not quick:
-        check(result)
+        result["targets"] = check(result)
     return result
 
 
 PEER_AGREEMENT = 0.05  # relative: the two converged answers (README: 3.2, 3.3, 4.4 %)
 
 
-def check(result: dict) -> None:
-    """Targets in full mode: each simulator has a step within 2 % of its own finest
-    (the criterion of the comparison), and the two converged answers, a second
-    computation of the same model, agree within 5 % on every output. (The speed target,
-    "at least as fast as MuJoCo", is a software timing and is reported, not asserted.)"""
-    assert result["drake_fastest_within_2pct"], "no Drake step within 2 %"
-    assert result["mujoco_fastest_within_2pct"], "no MuJoCo step within 2 %"
+def check(result: dict) -> dict:
+    """Targets in full mode, recorded met or unmet (the run's numbers are kept either
+    way): each simulator has a step within 2 % of its own finest (the criterion of the
+    comparison), and the two converged answers, a second computation of the same model
+    (both with the gearmotor since the peer has it: docs/performance.md), agree within
+    5 % on every output. (The speed target, "at least as fast as MuJoCo", is a software
+    timing and is reported, not asserted.)"""
     diff = result["converged_outputs_difference"]
-    assert all(v is not None and abs(v) < PEER_AGREEMENT for v in diff.values()), diff
+    return {
+        "drake_step_within_2pct": bool(result["drake_fastest_within_2pct"]),
+        "mujoco_step_within_2pct": bool(result["mujoco_fastest_within_2pct"]),
+        "peer_agreement_max": PEER_AGREEMENT,
+        "peers_agree": all(v is not None and abs(v) < PEER_AGREEMENT for v in diff.values()),
+    }

@@ -174,3 +174,43 @@ def test_bare_clamp_is_the_earlier_model():
 def test_bad_actuator_settings_are_one_line_errors(override, message):
     with pytest.raises(ConfigError, match="^" + message.replace(".", r"\.")):
         load_scenario(SCENARIOS / "paper_tumble.yaml", [override])
+
+
+def test_mujoco_peer_has_the_same_gearmotor():
+    """The MJCF of the benchmark peer (robot/model_mjcf.py) models the gearmotor as the
+    Drake plant does: MuJoCo's joint-space mass matrix gains J N^2 on the joints'
+    diagonal and nothing else, its joint damping is the back EMF's STALL / W0, its dry
+    friction the gear's, its servo force is limited at the stall torque; with the bare
+    clamp, none of it."""
+    mujoco = pytest.importorskip("mujoco")
+    from cobra_drake.robot.model_mjcf import generate_mjcf
+
+    def model(overrides):
+        config = load_scenario(SCENARIOS / "paper_tumble.yaml", overrides)
+        return mujoco.MjModel.from_xml_string(generate_mjcf(config))
+
+    J = 1.3e-6
+    gear, bare = (
+        model([f"model.actuator.rotor_inertia={J}"]),
+        model(["model.actuator.rotor_inertia=0"]),
+    )
+    M = []
+    for m in (gear, bare):
+        d = mujoco.MjData(m)
+        mujoco.mj_forward(m, d)
+        full = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, full)
+        M.append(full)
+    expected = np.zeros_like(M[0])
+    expected[range(6, 17), range(6, 17)] = J * N**2
+    np.testing.assert_allclose(M[0] - M[1], expected, rtol=1e-8, atol=1e-12)
+    np.testing.assert_allclose(gear.dof_damping[6:], STALL / W0, rtol=1e-8)  # 9 digits in the XML
+    np.testing.assert_allclose(gear.dof_frictionloss[6:], C.ACTUATOR_COULOMB_FRICTION)
+    np.testing.assert_allclose(gear.actuator_forcerange, [[-STALL, STALL]] * 11)
+    clamp = model(["model.actuator.preset=clamp"])
+    assert not clamp.dof_armature.any() and not clamp.dof_damping.any()
+    assert not clamp.dof_frictionloss.any()
+    with pytest.raises(ConfigError, match="model.actuator.drive"):
+        generate_mjcf(
+            load_scenario(SCENARIOS / "paper_tumble.yaml", ["model.actuator.drive=current"])
+        )

@@ -5,6 +5,16 @@ the module centres with z along the chain, joints at the interfaces, J01 yaw abo
 the latch as a weld equality at the same plug/socket pose, the same inclined plane,
 friction and PD gains (position actuators clamped at the effort limit). MuJoCo is not a
 dependency of the package; this module only writes XML.
+
+The gearmotor (`model.actuator`, docs/actuators.md) by MuJoCo's own means, as the Drake
+model has it by Drake's: the rotor's inertia reflected through the gear (J N^2) as the
+joint's `armature` (added to the joint's diagonal of the mass matrix, as
+`drake:rotor_inertia` with `drake:gear_ratio` is), the back EMF and any viscous friction
+as joint `damping` (ModelConfig.damping(), the plant's), the gear's Coulomb friction as
+`frictionloss` (MuJoCo's dry friction, a constraint, where the drive has the smooth
+c tanh(w / friction_velocity)), and the voltage limit as the position servo's
+`forcerange` at the stall torque. The "current" drive (a speed-dependent torque band)
+has no MuJoCo counterpart: it is refused.
 """
 
 from __future__ import annotations
@@ -12,6 +22,7 @@ from __future__ import annotations
 import math
 
 from cobra_drake.config import ScenarioConfig
+from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import JOINT_NAMES, joint_is_yaw, modules
 
 
@@ -28,6 +39,10 @@ def generate_mjcf(
     at least twice the time step, so it is raised to that when smaller."""
     config.validate()
     m = config.model
+    a = m.actuator
+    if a.drive == "current":
+        raise ConfigError("model.actuator.drive: 'current' has no MJCF counterpart (use voltage)")
+    armature = a.rotor_inertia * a.gear_ratio**2
     mods = modules(m)
     tc = max(contact_timeconst, 2 * timestep)
     weld_tc = 2 * timestep
@@ -60,7 +75,8 @@ def generate_mjcf(
             lines.append(
                 f'{inner}<joint name="{JOINT_NAMES[k - 1]}" type="hinge" axis="{axis}" '
                 f'pos="0 0 {_f(-mod.length / 2)}" range="{_f(-limit)} {_f(limit)}" '
-                f'damping="{_f(m.joint_damping)}"/>'
+                f'damping="{_f(m.damping())}" armature="{_f(armature)}" '
+                f'frictionloss="{_f(a.coulomb_friction)}"/>'
             )
         ixx, iyy, izz = mod.inertia
         lines.append(
