@@ -867,6 +867,9 @@ def check_commands(
         previous, t_previous = command.mode, command.at
 
 
+TOPPLE_SEARCHES = ("bisect", "interpolate")
+
+
 @dc.dataclass
 class ToppleConfig:
     """The kick and the topple criterion of a threshold search (`cobra-drake topple`,
@@ -894,9 +897,18 @@ class ToppleConfig:
     max_force: float = 5000.0  # N; no topple up to here is reported as no threshold
     min_force: float = 0.05  # N; below this the search tries a zero kick
     check_period: float = 2.0e-3  # s between tilt checks while simulating
+    # "bisect": grow the bracket by bracket_factor, then halve it (main's search);
+    # "interpolate": grow it as the probes' measured tilts predict, then interpolate on
+    # their tilt scores, halving whenever that is slow: fewer probes, the same tolerance
+    # (docs/performance.md).
+    search: str = "bisect"
 
     def validate(self, prefix: str = "topple.") -> None:
         finite_fields(self, prefix)
+        require(
+            self.search in TOPPLE_SEARCHES,
+            f"{prefix}search: must be one of {', '.join(TOPPLE_SEARCHES)}, got '{self.search}'",
+        )
         require(self.kick_time > 0, f"{prefix}kick_time: must be > 0 s, got {self.kick_time}")
         require(self.duration > 0, f"{prefix}duration: must be > 0 s, got {self.duration}")
         check_pulse(self.shape, self.direction, self.module, prefix)

@@ -53,6 +53,9 @@ class Probe:
     max_tilt_deg: float
     topple_time: float
     applied_impulse: float
+    # 1/s: d ln|tilt| / dt over the last check before the tilt passed tilt_deg (NaN if
+    # it did not): how fast a toppled probe was falling, for the interpolating search.
+    tilt_rate: float = math.nan
 
 
 @dc.dataclass
@@ -76,6 +79,9 @@ class ThresholdResult:
     note: str  # why there is no threshold, when there is none
     probes: list[Probe]
     wall_time: float  # s
+    # Where the time went: {"setup": the build and the run up to the kick, "probes": one
+    # dict per probe (magnitude, toppled, simulated_s, wall_s, cpu_s)}.
+    costs: dict = dc.field(default_factory=dict)
 
 
 # ---------------------------------------------------------------- config
@@ -211,6 +217,15 @@ class ToppleWatch(AddOn):
                 return EventStatus.ReachedTermination(station.plant, "toppled")
         return None
 
+    def tilt_rate(self) -> float:
+        """d ln|tilt| / dt (1/s) between the last two tilt samples (NaN without two)."""
+        if len(self.samples) < 2:
+            return math.nan
+        (t0, a, _), (t1, b, _) = self.samples[-2:]
+        if t1 <= t0 or a == 0.0 or b == 0.0:
+            return math.nan
+        return math.log(abs(b) / abs(a)) / (t1 - t0)
+
 
 class KickProbe:
     """Simulates `config` up to the kick once, then any number of kicks from that
@@ -219,6 +234,7 @@ class KickProbe:
     The applied impulse is measured every probe, against the magnitude asked for."""
 
     def __init__(self, config: ScenarioConfig, topple: ToppleConfig, spin_in_probes: bool = False):
+        wall, cpu = time.perf_counter(), time.process_time()
         self.topple = topple
         self.spin_in_probes = spin_in_probes  # True: sample the spin too (as before: slower)
         self.config = kick_scenario(config, topple, magnitude=0.0)
@@ -246,10 +262,14 @@ class KickProbe:
         recent = [s for t, _, s in self.watch.samples if t >= topple.kick_time - 0.5]
         self.mean_spin_before_kick = float(np.mean(recent)) if recent else self.spin_at_kick
         self.probes: list[Probe] = []
+        # What the time went on: building and the run up to the kick, then each probe.
+        self.setup_cost = {"wall_s": time.perf_counter() - wall, "cpu_s": time.process_time() - cpu}
+        self.probe_costs: list[dict] = []
 
     def probe(self, magnitude: float) -> Probe:
         """Kicks with peak `magnitude` (N) from the saved state; the result is also
-        appended to `probes`."""
+        appended to `probes` (and its wall and CPU time to `probe_costs`)."""
+        wall, cpu = time.perf_counter(), time.process_time()
         self.run.restore(self.saved)
         self.kicks.set_magnitudes(
             self.kicks.GetMyMutableContextFromRoot(self.run.root), [magnitude]
@@ -277,9 +297,23 @@ class KickProbe:
                 "magnitude from its context"
             )
         result = Probe(
-            float(magnitude), bool(toppled), self.watch.max_tilt, self.watch.topple_time, applied
+            float(magnitude),
+            bool(toppled),
+            self.watch.max_tilt,
+            self.watch.topple_time,
+            applied,
+            self.watch.tilt_rate() if toppled else math.nan,
         )
         self.probes.append(result)
+        self.probe_costs.append(
+            {
+                "magnitude": result.magnitude,
+                "toppled": result.toppled,
+                "simulated_s": self.run.time - self.t_save,
+                "wall_s": time.perf_counter() - wall,
+                "cpu_s": time.process_time() - cpu,
+            }
+        )
         return result
 
 
@@ -349,6 +383,133 @@ def bracket_and_bisect(
     return lower, upper, "ok", note
 
 
+def tilt_score(p: Probe, topple: ToppleConfig) -> float:
+    """How far a probe was from the topple criterion, a number that passes through 0 at
+    the threshold where the outcome is decided by the horizon's end (where it is not, it
+    jumps there): for an upright probe ln(max tilt / tilt_deg) <= 0; for a toppled one
+    the log-growth its tilt still had left, tilt_rate x (horizon - topple_time) >= 0 (an
+    exponentially growing lean kicked e^-score times as hard would pass tilt_deg at the
+    horizon's end). Used only to choose where to probe, never to judge a probe."""
+    if not p.toppled:
+        return math.log(max(p.max_tilt_deg, 1e-9) / topple.tilt_deg)
+    left = max(topple.horizon - p.topple_time, 0.0) if math.isfinite(p.topple_time) else 0.0
+    rate = p.tilt_rate if math.isfinite(p.tilt_rate) and p.tilt_rate > 0 else 0.0
+    over = math.log(max(p.max_tilt_deg, topple.tilt_deg) / topple.tilt_deg)
+    return max(rate * left, over, 1e-9)
+
+
+# The interpolating search's bracket: grow by at least GROW_MIN, at most
+# bracket_factor**3 a probe, by the measured tilt's linear prediction times GROW_MARGIN.
+GROW_MIN, GROW_MARGIN = 1.1, 1.05
+SCORE_FLOOR = -8.0  # ln(tilt / tilt_deg) below this (a tilt of e^-8 of it) counts as this
+
+
+def interpolate_search(
+    probe: typing.Callable[[float], Probe], topple: ToppleConfig, seed: float | None = None
+) -> tuple[Probe | None, Probe | None, str, str]:
+    """The search of `topple.search: interpolate`, on any `probe(magnitude) -> Probe`:
+    returns what `bracket_and_bisect` returns, with the same guarantee (status "ok":
+    `upper` toppled, `lower` did not, `upper - lower <= rel_tol * upper`) in fewer probes.
+
+    - Bracket: from `initial_force` (or `seed`), while every probe stayed upright the
+      next is the linear prediction from the largest tilt reached (a small kick's lean
+      is proportional to its force: F * tilt_deg / max_tilt, times GROW_MARGIN, so that
+      a superlinear response lands above), with the growth factor kept in [GROW_MIN,
+      bracket_factor**3] (in [bracket_factor, bracket_factor**3] once a prediction
+      has failed, so the bracket grows at least as fast as the bisection's); while every
+      probe toppled, the force is cut by e^score (the lean's growth left at the
+      horizon), kept in the same ranges (by bracket_factor where no fall rate was
+      measured). Below
+      `min_force` a zero kick is tried, `max_force` ends the growth, a divergence ends
+      the search, as in the bisection.
+    - Refine: Illinois regula falsi on `tilt_score` against ln F between the bracket's
+      ends. A step that would land within the tolerance of an end goes to the point that
+      would finish the search if the outcome flips there (L / (1 - rel_tol) or U (1 -
+      rel_tol)); when the last step has not halved the bracket, the next is the
+      bisection's midpoint, so the bracket halves at least every second probe."""
+    tol = topple.rel_tol
+    big = topple.bracket_factor**3
+    start = (
+        topple.initial_force if seed is None else min(max(seed, topple.min_force), topple.max_force)
+    )
+    lower = upper = None
+    p = probe(start)
+    least = GROW_MIN  # the smallest step: bracket_factor once a prediction has failed
+    if p.toppled:
+        upper = p
+        while lower is None:
+            if math.isfinite(upper.tilt_rate) and math.isfinite(upper.topple_time):
+                cut = min(max(math.exp(tilt_score(upper, topple)) * GROW_MARGIN, least), big)
+            else:  # no fall rate measured: nothing to predict from
+                cut = max(topple.bracket_factor, least)
+            least = topple.bracket_factor
+            f = upper.magnitude / cut
+            if f < topple.min_force:
+                zero = probe(0.0)
+                if zero.toppled:
+                    return None, zero, "topples_without_kick", "toppled with no kick"
+                lower = zero
+                break
+            p = probe(f)
+            if p.toppled:
+                upper = p
+            else:
+                lower = p
+    else:
+        lower = p
+        while upper is None:
+            if lower.magnitude >= topple.max_force:
+                return (
+                    lower,
+                    None,
+                    "no_topple_up_to_max_force",
+                    f"upright after {topple.max_force:g} N",
+                )
+            tilt = max(lower.max_tilt_deg, 1e-9)
+            grow = min(max(topple.tilt_deg / tilt * GROW_MARGIN, least), big)
+            least = topple.bracket_factor
+            f = min(lower.magnitude * grow, topple.max_force)
+            try:
+                p = probe(f)
+            except SimulationDiverged as e:
+                return lower, None, "diverged_above", str(e)
+            if p.toppled:
+                upper = p
+            else:
+                lower = p
+    widths = [math.inf, math.inf]  # the bracket's width (N) before the last two steps
+    stale = 0  # +1: the lower end kept its place that many steps in a row; -1: the upper
+    s_lo, s_hi = max(tilt_score(lower, topple), SCORE_FLOOR), tilt_score(upper, topple)
+    while upper.magnitude - lower.magnitude > tol * upper.magnitude:
+        lo, hi = lower.magnitude, upper.magnitude
+        width = hi - lo
+        if width > 0.5 * widths[1] or lo <= 0.0:
+            f = 0.5 * (lo + hi)  # slow, or nothing to take a logarithm of: bisect
+        else:
+            a, b = math.log(lo), math.log(hi)
+            f = math.exp(b - s_hi * (b - a) / (s_hi - s_lo))
+            hop = 0.999 * tol  # just inside the tolerance, clear of round-off
+            f = min(max(f, lo / (1.0 - hop)), hi * (1.0 - hop))
+            if f <= lo or f >= hi:  # the tolerance hops crossed: the bracket is narrow
+                f = 0.5 * (lo + hi)
+        widths = [widths[1], width]
+        p = probe(f)
+        if p.toppled:
+            upper, s_hi = p, tilt_score(p, topple)
+            stale = stale + 1 if stale > 0 else 1
+            if stale > 1:  # Illinois: the end that stays pulls half as hard
+                s_lo *= 0.5
+        else:
+            lower, s_lo = p, max(tilt_score(p, topple), SCORE_FLOOR)
+            stale = stale - 1 if stale < 0 else -1
+            if stale < -1:
+                s_hi *= 0.5
+    return lower, upper, "ok", ""
+
+
+SEARCHES = {"bisect": bracket_and_bisect, "interpolate": interpolate_search}
+
+
 def _steps(topple: ToppleConfig, seeded: bool) -> typing.Iterator[float]:
     """The bracket's factors, step by step: `seed_factor` first when seeded."""
     if seeded:
@@ -379,7 +540,7 @@ def find_threshold(
             progress(p)
         return p
 
-    lower, upper, status, note = bracket_and_bisect(probe, topple, seed)
+    lower, upper, status, note = SEARCHES[topple.search](probe, topple, seed)
     threshold = (
         0.0
         if status == "topples_without_kick"
@@ -400,7 +561,17 @@ def find_threshold(
         note=note,
         probes=list(runner.probes),
         wall_time=time.perf_counter() - wall,
+        costs={"setup": runner.setup_cost, "probes": list(runner.probe_costs)},
     )
+
+
+def monotonic_probes(probes: typing.Sequence[Probe]) -> bool:
+    """True if no probe toppled at a smaller magnitude than one that stayed upright:
+    the probes are consistent with a single threshold. False means the outcome flips
+    more than once in the force, and a search from elsewhere can find another flip."""
+    toppled = [p.magnitude for p in probes if p.toppled]
+    upright = [p.magnitude for p in probes if not p.toppled]
+    return not (toppled and upright and min(toppled) < max(upright))
 
 
 def recheck(config: ScenarioConfig, topple: ToppleConfig, magnitude: float) -> Probe:
@@ -449,6 +620,8 @@ def threshold_row(result: ThresholdResult, topple: ToppleConfig, params: dict) -
                 else math.nan
             ),
             "n_simulations": result.n_simulations,
+            # False: a probe toppled below one that stayed upright (monotonic_probes)
+            "probes_monotonic": monotonic_probes(result.probes),
             "status": result.status,
             "note": result.note,
             "wall_time": result.wall_time,
@@ -506,6 +679,7 @@ def threshold_figure(table, path, growth_rates=PAPER_GROWTH_RATES, model=None) -
             "tilt_below_deg",
             "rel_gap",
             "n_simulations",
+            "probes_monotonic",
             "note",
             "wall_time",
         ]
