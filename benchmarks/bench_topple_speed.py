@@ -5,10 +5,11 @@
   2 % tolerance; and how many simulations it took. One process.
 - `map`: the README's 12-case map (spins 0, 2, ..., 10 rad/s at the start; pulses of 50
   and 200 ms) on 2 local workers, searched as on main (the probes sampling the spin
-  too), as now by default (the same searches, the probes sampling the tilt alone), and
-  seeded (each case from a finished neighbour's threshold), the three alternating in
-  this one process run so that all see the same machine load. The thresholds are
-  compared case by case with main's.
+  too), as now by default (the same bisection, the probes sampling the tilt alone), and
+  with `topple.search: interpolate` (fewer probes), the three alternating in this one
+  process run so that all see the same machine load. The thresholds are compared case
+  by case with main's; where the time went (the build and run up to the kick, upright
+  and toppled probes) and how the cases shared the two workers are recorded.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import time
 from pathlib import Path
 
 from bench_topple import threshold_record
-from topple_as_on_main import mains_case  # importable by the spawned workers
+from topple_as_on_main import mains_case, timed_case  # importable by spawned workers
 
 from cobra_drake.config import read_tree
 from cobra_drake.studies import sweeps
@@ -88,17 +89,16 @@ def threshold_map(quick: bool, repeats: int) -> dict:
         # as on main: every case from initial_force, the probes sampling the spin
         "main": (sweeps.make_cases(base, grid, "topple", overrides), mains_case),
         # the default now: the same searches, the probes sampling the tilt alone
-        "now": (sweeps.make_cases(base, grid, "topple", overrides), sweeps.run_case),
-        # and each case seeded from a finished neighbour (topple.seed_from_neighbours)
-        "seeded": (
-            sweeps.make_cases(
-                base, grid, "topple", overrides + ["topple.seed_from_neighbours=true"]
-            ),
-            sweeps.run_case,
+        "now": (sweeps.make_cases(base, grid, "topple", overrides), timed_case),
+        # the interpolating search (topple.search: interpolate)
+        "interpolate": (
+            sweeps.make_cases(base, grid, "topple", overrides + ["topple.search=interpolate"]),
+            timed_case,
         ),
     }
     walls = {name: [] for name in variants}
     cpus = {name: [] for name in variants}
+    breakdowns: dict[str, list] = {}
     records = {}
     for _ in range(repeats):
         for name, (cases, fn) in variants.items():
@@ -107,6 +107,7 @@ def threshold_map(quick: bool, repeats: int) -> dict:
             # CPU time of the worker processes, summed over the cases: the work itself,
             # steadier than wall time on a machine shared with other work.
             cpus[name].append(sum(r.get("cpu_time") or 0.0 for r in records[name]))
+            breakdowns.setdefault(name, []).append(breakdown(records[name]))
     rel_tol = 0.3 if quick else 0.02
     cases = []
     for rows in zip(*(records[n] for n in variants)):
@@ -118,12 +119,17 @@ def threshold_map(quick: bool, repeats: int) -> dict:
             row[f"threshold_{name}_N"] = force
             row[f"status_{name}"] = result.get("status")
             row[f"simulations_{name}"] = result.get("n_simulations")
+            # Every probe (N, toppled): all start from the same saved state, so the
+            # outcomes of the variants' probes can be put side by side.
+            row[f"probes_{name}"] = [
+                [round(p["magnitude"], 4), p["toppled"]]
+                for p in (result.get("costs") or {}).get("probes", [])
+            ]
             if name != "main":
                 both = isinstance(main, float) and isinstance(force, float)
                 row[f"{name}_within_tolerance"] = (
                     abs(force - main) <= rel_tol * max(force, main) if both else force == main
                 )
-        row["seed_N"] = results["seeded"].get("seed_force")
         cases.append(row)
     median = {n: statistics.median(v) for n, v in walls.items()}
     median_cpu = {n: statistics.median(v) for n, v in cpus.items()}
@@ -134,7 +140,7 @@ def threshold_map(quick: bool, repeats: int) -> dict:
             "workers": 2,
             "repeats": repeats,
             "rel_tol": rel_tol,
-            "order": "main, now, seeded, main, now, seeded, ... in one process run",
+            "order": "main, now, interpolate, main, ... in one process run",
         },
         "wall_s": walls,
         "worker_cpu_s": cpus,
@@ -145,9 +151,47 @@ def threshold_map(quick: bool, repeats: int) -> dict:
         "now_same_thresholds_as_main": all(
             c["threshold_now_N"] == c["threshold_main_N"] for c in cases
         ),
-        "seeded_all_within_tolerance": all(c["seeded_within_tolerance"] for c in cases),
+        "interpolate_all_within_tolerance": all(c["interpolate_within_tolerance"] for c in cases),
+        "interpolate_within_tolerance_count": sum(
+            bool(c["interpolate_within_tolerance"]) for c in cases
+        ),
+        "breakdown": breakdowns,
+        "target_met": {
+            n: median[n] / median["main"] <= 1 / 3
+            and all(c.get(f"{n}_within_tolerance", True) for c in cases)
+            for n in variants
+            if n != "main"
+        },
         "cases": cases,
     }
+
+
+def breakdown(records: list[dict]) -> dict:
+    """Where one map's time went, from the cases' costs: the builds and runs up to the
+    kick, the upright and the toppled probes (count, simulated s, CPU s); and the load
+    balance, each worker process's summed case CPU and wall time against the longest
+    case (with 2 workers the wall cannot be less than either)."""
+    setup_cpu, probes = 0.0, {"upright": [], "toppled": []}
+    workers: dict[int, dict] = {}
+    longest = 0.0
+    for r in records:
+        costs = (r.get("result") or {}).get("costs") or {}
+        setup_cpu += (costs.get("setup") or {}).get("cpu_s", 0.0)
+        for p in costs.get("probes", []):
+            probes["toppled" if p["toppled"] else "upright"].append(p)
+        w = workers.setdefault(r.get("pid"), {"cases": 0, "cpu_s": 0.0, "wall_s": 0.0})
+        w["cases"] += 1
+        w["cpu_s"] += r.get("cpu_time") or 0.0
+        w["wall_s"] += r.get("wall_time") or 0.0
+        longest = max(longest, r.get("wall_time") or 0.0)
+    out = {"setup_cpu_s": setup_cpu}
+    for kind, ps in probes.items():
+        out[f"{kind}_probes"] = len(ps)
+        out[f"{kind}_simulated_s"] = sum(p["simulated_s"] for p in ps)
+        out[f"{kind}_cpu_s"] = sum(p["cpu_s"] for p in ps)
+    out["workers"] = list(workers.values())
+    out["longest_case_wall_s"] = longest
+    return out
 
 
 def run(quick: bool = False) -> dict:
