@@ -333,47 +333,15 @@ def bracket_and_bisect(
     seed and the first step is by `seed_factor` (then by `bracket_factor` as before):
     a seed near the threshold brackets it in two probes, narrowly, so that the
     bisection is short too; a seed far off costs about one probe more than no seed."""
-    lower = upper = None
-    note = ""
     start = (
         topple.initial_force if seed is None else min(max(seed, topple.min_force), topple.max_force)
     )
     steps = _steps(topple, seed is not None)
-    first = probe(start)
-    if first.toppled:
-        upper, f = first, start
-        while lower is None:
-            f /= next(steps)
-            if f < topple.min_force:
-                zero = probe(0.0)
-                if zero.toppled:
-                    return None, zero, "topples_without_kick", "toppled with no kick"
-                lower = zero
-                break
-            p = probe(f)
-            if p.toppled:
-                upper = p
-            else:
-                lower = p
-    else:
-        lower, f = first, start
-        while upper is None:
-            if f >= topple.max_force:
-                return (
-                    lower,
-                    None,
-                    "no_topple_up_to_max_force",
-                    f"upright after {topple.max_force:g} N",
-                )
-            f = min(f * next(steps), topple.max_force)
-            try:
-                p = probe(f)
-            except SimulationDiverged as e:
-                return lower, None, "diverged_above", str(e)
-            if p.toppled:
-                upper = p
-            else:
-                lower = p
+    lower, upper, status, note = _bracket(
+        probe, topple, probe(start), lambda _: next(steps), lambda _: next(steps)
+    )
+    if status != "ok":
+        return lower, upper, status, note
     while upper.magnitude - lower.magnitude > topple.rel_tol * upper.magnitude:
         p = probe(0.5 * (lower.magnitude + upper.magnitude))
         if p.toppled:
@@ -381,6 +349,44 @@ def bracket_and_bisect(
         else:
             lower = p
     return lower, upper, "ok", note
+
+
+def _bracket(
+    probe: typing.Callable[[float], Probe],
+    topple: ToppleConfig,
+    first: Probe,
+    shrink: typing.Callable[[Probe], float],
+    grow: typing.Callable[[Probe], float],
+) -> tuple[Probe | None, Probe | None, str, str]:
+    """The bracket of the outcome's flip, from the `first` probe: while the probes topple
+    the next force is the smallest toppling one over `shrink(upper)`, while they stay
+    upright the largest upright one times `grow(lower)` (at most `max_force`). Below
+    `min_force` a zero kick is tried, `max_force` ends the growth, and a probe that
+    diverges while growing ends the search ("diverged_above"). Returns (lower, upper,
+    status, note), status "ok" once one probe toppled and one did not."""
+    if first.toppled:
+        lower, upper = None, first
+        while lower is None:
+            f = upper.magnitude / shrink(upper)
+            if f < topple.min_force:
+                zero = probe(0.0)
+                if zero.toppled:
+                    return None, zero, "topples_without_kick", "toppled with no kick"
+                return zero, upper, "ok", ""
+            p = probe(f)
+            lower, upper = (lower, p) if p.toppled else (p, upper)
+        return lower, upper, "ok", ""
+    lower, upper = first, None
+    while upper is None:
+        if lower.magnitude >= topple.max_force:
+            return lower, None, "no_topple_up_to_max_force", f"upright after {topple.max_force:g} N"
+        f = min(lower.magnitude * grow(lower), topple.max_force)
+        try:
+            p = probe(f)
+        except SimulationDiverged as e:
+            return lower, None, "diverged_above", str(e)
+        lower, upper = (lower, p) if p.toppled else (p, upper)
+    return lower, upper, "ok", ""
 
 
 def tilt_score(p: Probe, topple: ToppleConfig) -> float:
@@ -432,51 +438,27 @@ def interpolate_search(
     start = (
         topple.initial_force if seed is None else min(max(seed, topple.min_force), topple.max_force)
     )
-    lower = upper = None
-    p = probe(start)
     least = GROW_MIN  # the smallest step: bracket_factor once a prediction has failed
-    if p.toppled:
-        upper = p
-        while lower is None:
-            if math.isfinite(upper.tilt_rate) and math.isfinite(upper.topple_time):
-                cut = min(max(math.exp(tilt_score(upper, topple)) * GROW_MARGIN, least), big)
-            else:  # no fall rate measured: nothing to predict from
-                cut = max(topple.bracket_factor, least)
-            least = topple.bracket_factor
-            f = upper.magnitude / cut
-            if f < topple.min_force:
-                zero = probe(0.0)
-                if zero.toppled:
-                    return None, zero, "topples_without_kick", "toppled with no kick"
-                lower = zero
-                break
-            p = probe(f)
-            if p.toppled:
-                upper = p
-            else:
-                lower = p
-    else:
-        lower = p
-        while upper is None:
-            if lower.magnitude >= topple.max_force:
-                return (
-                    lower,
-                    None,
-                    "no_topple_up_to_max_force",
-                    f"upright after {topple.max_force:g} N",
-                )
-            tilt = max(lower.max_tilt_deg, 1e-9)
-            grow = min(max(topple.tilt_deg / tilt * GROW_MARGIN, least), big)
-            least = topple.bracket_factor
-            f = min(lower.magnitude * grow, topple.max_force)
-            try:
-                p = probe(f)
-            except SimulationDiverged as e:
-                return lower, None, "diverged_above", str(e)
-            if p.toppled:
-                upper = p
-            else:
-                lower = p
+
+    def shrink(upper: Probe) -> float:
+        nonlocal least
+        if math.isfinite(upper.tilt_rate) and math.isfinite(upper.topple_time):
+            cut = min(max(math.exp(tilt_score(upper, topple)) * GROW_MARGIN, least), big)
+        else:  # no fall rate measured: nothing to predict from
+            cut = max(topple.bracket_factor, least)
+        least = topple.bracket_factor
+        return cut
+
+    def grow(lower: Probe) -> float:
+        nonlocal least
+        tilt = max(lower.max_tilt_deg, 1e-9)
+        factor = min(max(topple.tilt_deg / tilt * GROW_MARGIN, least), big)
+        least = topple.bracket_factor
+        return factor
+
+    lower, upper, status, note = _bracket(probe, topple, probe(start), shrink, grow)
+    if status != "ok":
+        return lower, upper, status, note
     widths = [math.inf, math.inf]  # the bracket's width (N) before the last two steps
     stale = 0  # +1: the lower end kept its place that many steps in a row; -1: the upper
     s_lo, s_hi = max(tilt_score(lower, topple), SCORE_FLOOR), tilt_score(upper, topple)
