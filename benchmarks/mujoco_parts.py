@@ -12,9 +12,7 @@
 from __future__ import annotations
 
 import json
-import os
 import sys
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -79,19 +77,8 @@ def run(duration: float = 10.0) -> dict:
 
 
 if __name__ == "__main__":
-    out = Path(sys.argv[1]) if len(sys.argv) > 1 else HERE / "results" / "mujoco_parts.json"
-    start, before = time.perf_counter(), os.getloadavg()
-    results = run()
-    from run_all import machine
+    from run_all import timed_record
 
-    record = {
-        "benchmark": "mujoco_parts",
-        "quick": False,
-        "machine": machine(),
-        "script": "benchmarks/mujoco_parts.py",
-        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "elapsed_s": time.perf_counter() - start,
-        "load_average": {"before": list(before), "after": list(os.getloadavg())},
-        "results": results,
-    }
+    out = Path(sys.argv[1]) if len(sys.argv) > 1 else HERE / "results" / "mujoco_parts.json"
+    record = timed_record("mujoco_parts", run, script="benchmarks/mujoco_parts.py")
     out.write_text(json.dumps(record, indent=2) + "\n")

@@ -57,6 +57,24 @@ def load(path: Path):
     return module
 
 
+def timed_record(name: str, compute, quick: bool = False, **extra) -> dict:
+    """The record of a results file: `compute()`'s results with the machine, the date,
+    the elapsed time and the load average (1, 5, 15 min) before and after it (the
+    machine is shared); `extra` fields go before the results."""
+    start, before = time.perf_counter(), os.getloadavg()
+    results = compute()
+    return {
+        "benchmark": name,
+        "quick": quick,
+        "machine": machine(),
+        **extra,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "elapsed_s": time.perf_counter() - start,
+        "load_average": {"before": list(before), "after": list(os.getloadavg())},
+        "results": results,
+    }
+
+
 def run(names: list[str] | None = None, quick: bool = False, write: bool = True) -> dict:
     found = discover()
     names = names or list(found)
@@ -66,19 +84,7 @@ def run(names: list[str] | None = None, quick: bool = False, write: bool = True)
     results = {}
     for name in names:
         print(f"[bench] {name} ...", flush=True)
-        start = time.perf_counter()
-        load_before = os.getloadavg()
-        data = load(found[name]).run(quick=quick)
-        data = {
-            "benchmark": name,
-            "quick": quick,
-            "machine": machine(),
-            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-            "elapsed_s": time.perf_counter() - start,
-            # The machine is shared: its load average (1, 5, 15 min) around the run.
-            "load_average": {"before": list(load_before), "after": list(os.getloadavg())},
-            "results": data,
-        }
+        data = timed_record(name, lambda n=name: load(found[n]).run(quick=quick), quick)
         results[name] = data
         if write:
             RESULTS.mkdir(exist_ok=True)

@@ -10,10 +10,8 @@ results/topple_speed.json (the same bisection, unperturbed).
 from __future__ import annotations
 
 import json
-import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
@@ -67,20 +65,10 @@ def run() -> dict:
 
 
 if __name__ == "__main__":
-    from run_all import machine
+    from run_all import timed_record
 
     out = Path(sys.argv[1]) if len(sys.argv) > 1 else HERE / "results" / "topple_perturbed.json"
-    start, before = time.perf_counter(), os.getloadavg()
-    results = run()
-    record = {
-        "benchmark": "topple_perturbed",
-        "quick": False,
-        "machine": machine(),
-        "script": "benchmarks/topple_perturbed.py",
-        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-        "elapsed_s": time.perf_counter() - start,
-        "load_average": {"before": list(before), "after": list(os.getloadavg())},
-        "results": results,
-    }
+    record = timed_record("topple_perturbed", run, script="benchmarks/topple_perturbed.py")
     out.write_text(json.dumps(record, indent=2) + "\n")
+    results = record["results"]
     print(json.dumps(results["all_thresholds_identical"]), results["all_probe_outcomes_identical"])
