@@ -77,6 +77,11 @@ def test_config_errors_name_the_field():
         ("steering.waypoints=[[1,2,3]]", "steering.waypoints[0]"),
         ("steering.gains_near=[1]", "steering.gains_near"),
         ("steering.schedule_lean_deg=[5,2]", "steering.schedule_lean_deg"),
+        ("steering.rate_gains=[1,2,3]", "steering.rate_gains"),
+        ("steering.excitation_deg=-1", "steering.excitation_deg"),
+        ("steering.excitation_period=0", "steering.excitation_period"),
+        ("steering.phase_pattern=zigzag", "steering.phase_pattern"),
+        ("steering.phase_source=camera", "steering.phase_source"),
     ):
         with pytest.raises(ConfigError, match=field.replace("[", r"\[").replace("]", r"\]")):
             load_scenario(BALANCE, [item])
@@ -193,7 +198,7 @@ def test_the_controller_never_asks_the_pid_for_more_than_the_margin():
         )
         sim = Simulator(c)
         context = sim.get_mutable_context()
-        c.GetInputPort("estimate").FixValue(context, [math.radians(10), 0, 0, 0, 3, 0, 0])
+        c.GetInputPort("estimate").FixValue(context, [math.radians(10), 0, 0, 0, 3, 0, 0, 7, 0])
         c.GetInputPort("joint_position").FixValue(context, base)
         c.GetInputPort("joint_velocity").FixValue(context, np.zeros(11))
         sim.AdvanceTo(0.015)  # one update (at 0 and 0.01 s)
@@ -344,3 +349,131 @@ def test_a_steering_run_writes_its_path_and_heading_figures(tmp_path):
     df = pd.read_csv(out / "timeseries.csv")
     for column in ("path_x", "path_y", "est_x", "heading_deg", "heading_command_deg", "lean_deg"):
         assert df[column].notna().all(), column
+
+
+def test_the_estimated_contacting_module_is_the_plants_lowest(exact_run):
+    """The contact phase from the IMU's attitude and the encoders against the plant's
+    own module positions: the lowest module along the slope normal, and the phase (the
+    downward direction about the loop normal) points at it within half a module's
+    angle. After 1 s the loop has rolled off its starting module (the test sees a
+    change). Planted bug: the module positions read in the IMU frame, not turned into
+    the world by the attitude, give another module."""
+    station = exact_run.station
+    plant = station.plant
+    context = plant.GetMyContextFromRoot(exact_run.root)
+    p = np.array([plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies])
+    z = station.X_WG.rotation().matrix()[:, 2]
+    lowest = int(np.argmin(p @ z)) + 1
+    estimator = station.diagram.GetSubsystemByName("tumble_estimator")
+    est = estimator.measure(estimator.GetMyContextFromRoot(exact_run.root))
+    assert lowest != station.config.initial.resting_side * 2 + 1  # it has rolled on
+    assert int(est[TE.CONTACT_MODULE]) == lowest
+    n = loop_normal(p)
+    r = p - p.mean(axis=0)
+    e1 = r[0] - (r[0] @ n) * n
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    angles = np.arctan2(r @ e2, r @ e1) % (2 * math.pi)
+    gap = abs((angles[lowest - 1] - est[TE.PHASE] + math.pi) % (2 * math.pi) - math.pi)
+    assert gap < math.radians(15 + 1)
+    q = exact_run.station.diagram.GetSubsystemByName("encoders").GetOutputPort("position")
+    p_I = estimator.shape_in_imu_frame(q.Eval(q.get_system().GetMyContextFromRoot(exact_run.root)))
+    assert estimator.contact_phase(p_I, loop_normal(p_I))[0] != lowest
+
+
+def test_the_phase_scheduled_bend_moves_only_while_its_sides_touch():
+    """Open loop, the fold (J02, J08) scheduled on the sides of J02 and J08
+    (`sides_1_4`: modules L02, L03, L08, L09): while another module is the lowest the
+    controller takes the bend back toward none (never further), and while those touch
+    it bends to the full 10 deg."""
+    df = run_scenario(
+        config(
+            2.5,
+            "initial.lateral_tilt_deg=0",
+            "steering.mode=open_loop",
+            "steering.bend_deg=10",
+            "steering.family=fold",
+            "steering.phase_pattern=sides_1_4",
+        )
+    ).timeseries
+    on = df.est_contact_module.isin([2, 3, 8, 9]).to_numpy()
+    bend = df.bend_deg.abs().to_numpy()
+    # The command follows the contact of the estimate one update (10 ms) later.
+    grows = bend[1:] - bend[:-1]
+    assert grows[~on[:-1]].max() < 1e-9
+    assert grows[on[:-1]].max() > 1.0
+    assert bend[1:][on[:-1]].max() == pytest.approx(10.0)
+    assert bend[1:][~on[:-1]].min() == 0.0
+
+
+def test_the_observers_contact_as_phase_needs_them_online():
+    """With observer.after_run (the default) the observers are computed after the run
+    and cannot time a bend: a one-line error naming the field. Online, the controller's
+    contact input comes from the centroidal observer."""
+    with pytest.raises(ConfigError, match="steering.phase_source"):
+        load_scenario(BALANCE, ["steering.phase_source=observer", "observer.enabled=true"])
+    run = Run(
+        config(
+            0.02,
+            "steering.phase_source=observer",
+            "steering.phase_pattern=alternate",
+            "observer.enabled=true",
+            "observer.after_run=false",
+            "observer.generalized=false",
+        )
+    )
+    run.advance(0.02)
+    diagram = run.station.diagram
+    sources = {
+        system.get_input_port(index).get_name(): source.get_name()
+        for (system, index), (source, _) in diagram.connection_map().items()
+        if system.get_name() == "tumble_controller"
+    }
+    assert sources["contact_module"] == "centroidal_observer"
+
+
+def test_the_prbs_is_plus_or_minus_its_amplitude_switching_only_on_its_period():
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    c = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, start=1.0, excitation=(0.2, 0.25, 4))
+    assert c.excitation_at(0.5) == 0.0  # before the start
+    t = np.arange(1.0, 6.0, 0.01)
+    e = np.array([c.excitation_at(x) for x in t])
+    assert set(np.round(e, 12)) == {-0.2, 0.2}
+    switches = t[1:][np.diff(e) != 0] - 1.0
+    assert np.allclose(switches / 0.25, np.round(switches / 0.25), atol=1e-6)
+    again = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, start=1.0, excitation=(0.2, 0.25, 4))
+    assert [again.excitation_at(x) for x in t] == list(e)  # a function of (seed, index)
+
+
+def test_the_rate_model_is_identified_and_its_lqr_stabilises_it():
+    """A known model with the bend's rate as an input (the wrong-way start, b_rate < 0)
+    driven by a PRBS bend: the fit recovers b and b_rate, and the rate law's LQR
+    (bend a state, its rate the input) makes the true closed loop stable. Planted bug:
+    fitted without the rate term, b_rate is lost (0)."""
+    import pandas as pd
+
+    from cobra_drake.analysis.lean_model import LeanModel, identify_lean_model, rate_lqr_gains
+
+    truth = LeanModel(4.0, 0.5, 2.0, 1.5, 0.5, -5.0, -0.3, 0.2, 1, 1, 0, b_rate=-0.4, d_rate=0)
+    A, B = truth.rate_matrices()
+    rng = np.random.default_rng(5)
+    dt, runs = 0.001, []
+    for _ in range(3):
+        x, rows = np.zeros(6), []
+        for k in range(6000):
+            if k % 200 == 0:
+                target = rng.choice([-0.2, 0.2])
+            # A fast bend toward the PRBS less a lean feedback that keeps it in range.
+            v = float(np.clip(30.0 * (target - 8.0 * x[0] - 3.0 * x[1] - x[5]), -3, 3))
+            if k % 10 == 0:
+                rows.append((k * dt, math.degrees(x[0]), math.degrees(x[2]), math.degrees(x[5])))
+            x = x + dt * (A @ x + B[:, 0] * v)
+        runs.append(pd.DataFrame(rows, columns=["t", "lean_deg", "heading_deg", "bend_deg"]))
+    fit = identify_lean_model(runs, max_lean_deg=90.0, window=9, with_rate=True)
+    assert fit.b == pytest.approx(truth.b, rel=0.15)
+    assert fit.b_rate == pytest.approx(truth.b_rate, rel=0.25)
+    assert identify_lean_model(runs, max_lean_deg=90.0, window=9).b_rate == 0.0
+    K = rate_lqr_gains(fit, [10, 1, 1, 0.1, 0.1, 1], 1.0)
+    assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)

@@ -35,6 +35,10 @@ class LeanModel:
     r2_lean: float
     r2_turn: float
     samples: int
+    # The bend's rate as a second input (the wrong-way start: a fast bend first tips
+    # the lean against its settled direction): phi'' += b_rate u', r' += d_rate u'.
+    b_rate: float = 0.0
+    d_rate: float = 0.0
 
     def matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """(A 5x5, B 5x1) of z' = A z + B u."""
@@ -45,6 +49,16 @@ class LeanModel:
         A[3, [0, 1, 3]] = self.c_phi, self.c_dphi, self.c_r
         A[4, 2] = 1.0
         B = np.array([[0.0], [self.b], [0.0], [self.d], [0.0]])
+        return A, B
+
+    def rate_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A 6x6, B 6x1) of the model with the bend u as a state and its rate v = u' as
+        the input: [z; u]' = A [z; u] + B v (z as in `matrices`)."""
+        A5, B5 = self.matrices()
+        A = np.zeros((6, 6))
+        A[:5, :5], A[:5, 5] = A5, B5[:, 0]
+        B = np.zeros((6, 1))
+        B[1, 0], B[3, 0], B[5, 0] = self.b_rate, self.d_rate, 1.0
         return A, B
 
 
@@ -67,10 +81,14 @@ def _derivatives(df, window: int, order: int = 3):
     )
 
 
-def identify_lean_model(runs, max_lean_deg: float = 25.0, window: int = 15) -> LeanModel:
+def identify_lean_model(
+    runs, max_lean_deg: float = 25.0, window: int = 15, with_rate: bool = False
+) -> LeanModel:
     """Least-squares fit of the model's coefficients from the time series `runs` (each a
     DataFrame with t, lean_deg, heading_deg, bend_deg; samples evenly spaced), using
-    the samples with |lean| below `max_lean_deg` (the linear range, before a fall)."""
+    the samples with |lean| below `max_lean_deg` (the linear range, before a fall);
+    `with_rate` also fits b_rate, d_rate (the bend's rate as an input: from open-loop
+    runs with an excitation, where u and u' are not tied to the state)."""
     rows_lean, rows_turn, y_lean, y_turn = [], [], [], []
     for df in runs:
         phi, dphi, ddphi, r, dr, u = _derivatives(df, window)
@@ -79,7 +97,8 @@ def identify_lean_model(runs, max_lean_deg: float = 25.0, window: int = 15) -> L
         stop = np.flatnonzero(~keep)
         end = stop[0] if len(stop) else len(phi)
         sl = slice(window, max(end - window, window))
-        X = np.column_stack([phi, dphi, r, u])[sl]
+        columns = [phi, dphi, r, u] + ([np.gradient(u, df["t"].to_numpy())] if with_rate else [])
+        X = np.column_stack(columns)[sl]
         rows_lean.append(X)
         rows_turn.append(X)
         y_lean.append(ddphi[sl])
@@ -89,9 +108,27 @@ def identify_lean_model(runs, max_lean_deg: float = 25.0, window: int = 15) -> L
     cl, *_ = np.linalg.lstsq(X, yl, rcond=None)
     ct, *_ = np.linalg.lstsq(X, yt, rcond=None)
     r2 = lambda y, c: 1.0 - np.sum((y - X @ c) ** 2) / np.sum((y - y.mean()) ** 2)  # noqa: E731
+    rates = dict(b_rate=cl[4], d_rate=ct[4]) if with_rate else {}
     return LeanModel(
-        *cl, *ct, r2_lean=float(r2(yl, cl)), r2_turn=float(r2(yt, ct)), samples=len(yl)
+        *cl[:4],
+        *ct[:4],
+        r2_lean=float(r2(yl, cl)),
+        r2_turn=float(r2(yt, ct)),
+        samples=len(yl),
+        **rates,
     )
+
+
+def rate_lqr_gains(model: LeanModel, Q, R: float) -> np.ndarray:
+    """The LQR gains K (6,) of the rate law v = u' = -K [z; u] (`rate_matrices`), weights
+    Q (6 diagonal entries or 6x6) and R (on the bend's rate, (rad/s)^-2): the design
+    penalises the bend's speed, which the joints' PID and gearmotors limit."""
+    from pydrake.systems.controllers import LinearQuadraticRegulator
+
+    A, B = model.rate_matrices()
+    Q = np.diag(Q) if np.ndim(Q) == 1 else np.asarray(Q)
+    K, _ = LinearQuadraticRegulator(A, B, Q, np.array([[R]]))
+    return K.ravel()
 
 
 def lqr_gains(model: LeanModel, Q, R: float) -> np.ndarray:

@@ -16,6 +16,12 @@ def register(subparsers) -> None:
         "figures/steer_map.png and results.jsonl (resumed if present).",
     )
     add_sweep_arguments(p, grid_required=False)
+    p.add_argument(
+        "--phased",
+        action="store_true",
+        help="the phase-scheduled grid instead: each family's bend timed by the contacting "
+        "module (steering.phase_pattern), +-10 deg on 10 deg",
+    )
     p.set_defaults(run=run_steer_map)
 
 
@@ -23,11 +29,12 @@ def run_steer_map(args) -> int:
     from cobra_drake.studies.steer_map import (
         DEFAULT_GRID,
         OPEN_LOOP,
+        PHASED_GRID,
         steer_map_figure,
         steer_map_table,
     )
 
-    args.grid = args.grid or [DEFAULT_GRID]
+    args.grid = args.grid or [PHASED_GRID if args.phased else DEFAULT_GRID]
     args.overrides = OPEN_LOOP + list(args.overrides)
     records, table = sweep(args, "simulate")
     steer = steer_map_table(table)

@@ -939,6 +939,22 @@ class ToppleConfig:
 # --- Steering and balancing by posture (station/steering.py; docs/steering.md) ---
 
 STEERING_FAMILIES = ("lateral_shift", "closed_bend", "fold")
+# Phase schedules of the bend (steering.phase_pattern): a weight per contacting module
+# L01..L12. The hexagon's sides are (L02, L03) with J02 at their middle, (L04, L05) J04,
+# (L06, L07) J06, (L08, L09) J08, (L10, L11) J10, (L12, L01) the latch; a pitch joint on
+# the ground side has its axis along the slope normal (a bend there yaws the loop about
+# the contact). "sides_1_4": bend while the side of J02 or of J08 touches (the fold's two
+# joints), "sides_1_4_alt": + on J02's side, - on J08's, "sides_1_3_5": while a side of
+# J02, J06 or J10 touches (the lateral shift's joints), "alternate": + on those, - on the
+# others.
+STEERING_PHASE_PATTERNS = {
+    "none": (1.0,) * 12,
+    "sides_1_4": (0, 1, 1, 0, 0, 0, 0, 1, 1, 0, 0, 0),
+    "sides_1_4_alt": (0, 1, 1, 0, 0, 0, 0, -1, -1, 0, 0, 0),
+    "sides_1_3_5": (0, 1, 1, 0, 0, 1, 1, 0, 0, 1, 1, 0),
+    "alternate": (1, 1, 1, -1, -1, 1, 1, -1, -1, 1, 1, -1),
+}
+STEERING_PHASE_SOURCES = ("sensors", "observer")
 
 
 @dc.dataclass
@@ -1003,6 +1019,21 @@ class SteeringConfig:
     gains_near: list[float] = dc.field(default_factory=list)
     # deg, the lean band [a, b] of that schedule
     schedule_lean_deg: list[float] = dc.field(default_factory=lambda: [2.0, 5.0])
+    # The rate law (when given, 6 values; replaces `gains`): du/dt = -K . [lean, lean
+    # rate, heading error, heading rate, integral, u], the LQR of the identified model
+    # with the bend's rate as its input (analysis/lean_model.py); [] is the `gains` law.
+    rate_gains: list[float] = dc.field(default_factory=list)
+    # deg, a PRBS of +-excitation_deg added to the bend from `start` (identification)
+    excitation_deg: float = 0.0
+    excitation_period: float = 0.2  # s, the PRBS's switching period (a new sign each)
+    excitation_seed: int = 0  # of the PRBS's signs
+    # Phase-scheduled bend: the bend times the weight of the contacting module
+    # (STEERING_PHASE_PATTERNS); "none" is no schedule.
+    phase_pattern: str = "none"
+    # Where the contacting module comes from: "sensors" (the estimator's, from the IMU
+    # attitude and the encoders: the lowest module) or "observer" (the centroidal
+    # observer's, which must then run in the diagram: observer.enabled, after_run false).
+    phase_source: str = "sensors"
     u_max_deg: float = 60.0  # largest bend amplitude
     u_rate_max_deg: float = 200.0  # deg/s, the bend's fastest change
     integral_limit: float = 1.0  # rad s, the heading integral's clamp
@@ -1035,6 +1066,31 @@ class SteeringConfig:
         )
         require(self.start >= 0, f"{prefix}start: must be >= 0 s, got {self.start}")
         require(len(self.gains) == 5, f"{prefix}gains: expected 5 values, got {self.gains}")
+        require(
+            len(self.rate_gains) in (0, 6),
+            f"{prefix}rate_gains: expected [] or 6 values, got {self.rate_gains}",
+        )
+        require(
+            self.phase_pattern in STEERING_PHASE_PATTERNS,
+            f"{prefix}phase_pattern: unknown '{self.phase_pattern}' (choose from "
+            f"{', '.join(STEERING_PHASE_PATTERNS)})",
+        )
+        require(
+            self.phase_source in STEERING_PHASE_SOURCES,
+            f"{prefix}phase_source: unknown '{self.phase_source}' (choose sensors or observer)",
+        )
+        require(
+            self.excitation_deg >= 0,
+            f"{prefix}excitation_deg: must be >= 0 deg, got {self.excitation_deg}",
+        )
+        require(
+            self.excitation_period > 0,
+            f"{prefix}excitation_period: must be > 0 s, got {self.excitation_period}",
+        )
+        require(
+            self.excitation_seed >= 0,
+            f"{prefix}excitation_seed: must be >= 0, got {self.excitation_seed}",
+        )
         require(
             len(self.gains_near) in (0, 5),
             f"{prefix}gains_near: expected [] or 5 values, got {self.gains_near}",
@@ -1131,6 +1187,15 @@ class ScenarioConfig:
             )
         self.topple.validate()
         self.steering.validate(self.model.joint_limit_deg)
+        # The observers' contact estimate as the phase: only from observers that run in
+        # the diagram (with observer.after_run they are computed after the run).
+        require(
+            not (self.steering.enabled and self.steering.phase_source == "observer")
+            or (self.observer.enabled and not self.observer.after_run),
+            "steering.phase_source: 'observer' needs the observers online in the diagram: "
+            "set observer.enabled: true and observer.after_run: false (or phase_source: "
+            "sensors, the estimator's own contact phase)",
+        )
         require(
             not (self.steering.enabled and self.maneuver.enabled),
             "steering.enabled: the controller steers the latched loop; it cannot run with "

@@ -93,6 +93,8 @@ class Observers(AddOn):
         else:
             centroidal = builder.AddNamedSystem("centroidal_observer", self.centroidal)
             builder.Connect(state, centroidal.GetInputPort("state"))
+            # Online, its contacting module is a port others may use (the steering's phase).
+            station.ports["observer_contact_module"] = centroidal.GetOutputPort("contact_module")
             if kick is not None:
                 builder.Connect(kick, centroidal.GetInputPort("kick_force"))
             LogVectorOutput(centroidal.GetOutputPort("contact_wrench"), builder, dt).set_name(

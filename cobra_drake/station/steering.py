@@ -12,6 +12,8 @@ import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
 from cobra_drake.config import ScenarioConfig
+from cobra_drake.config.schema import STEERING_PHASE_PATTERNS
+from cobra_drake.errors import ConfigError
 from cobra_drake.kinematics import loop_normals
 from cobra_drake.robot.model import JOINT_NAMES, MODULE_NAMES, YAW_JOINTS, modules
 from cobra_drake.robot.posture import closed_bend_table
@@ -128,8 +130,25 @@ class Steering(AddOn):
                 open_loop_bend=math.radians(s.bend_deg) if s.mode == "open_loop" else None,
                 gains_near=s.gains_near or None,
                 schedule=np.radians(s.schedule_lean_deg),
+                rate_gains=s.rate_gains or None,
+                excitation=(math.radians(s.excitation_deg), s.excitation_period, s.excitation_seed)
+                if s.excitation_deg > 0
+                else None,
+                phase_weights=None
+                if s.phase_pattern == "none"
+                else STEERING_PHASE_PATTERNS[s.phase_pattern],
             ),
         )
+        if s.phase_source == "observer":
+            if "observer_contact_module" not in station.ports:
+                raise ConfigError(
+                    "steering.phase_source: 'observer' needs the centroidal observer in the "
+                    "diagram (observer.enabled: true, observer.after_run: false)"
+                )
+            contact = station.ports["observer_contact_module"]
+        else:
+            contact = estimator.GetOutputPort("contact_module")
+        builder.Connect(contact, controller.GetInputPort("contact_module"))
         builder.Connect(estimator.GetOutputPort("estimate"), controller.GetInputPort("estimate"))
         builder.Connect(
             encoders.GetOutputPort("position"), controller.GetInputPort("joint_position")
@@ -173,8 +192,9 @@ def steering_columns(station, root, n: int, columns: dict, kinematics) -> dict:
     y across); heading_command_deg, bend_deg (u), bend_rate_deg (du/dt, deg/s),
     waypoint (index being steered to), predicted_torque (N m, the largest joint
     command the controller predicted); est_lean_deg, est_lean_rate (rad/s),
-    est_heading_deg, est_heading_rate (rad/s), est_spin (rad/s), est_x, est_y (m): the
-    controller's estimates; commanded_torque (N m, the largest |kp (q_d - q) + kd (v_d
+    est_heading_deg, est_heading_rate (rad/s), est_spin (rad/s), est_x, est_y (m),
+    est_contact_module (1..12, the lowest module), est_phase (rad): the controller's
+    estimates; commanded_torque (N m, the largest |kp (q_d - q) + kd (v_d
     - v)| of the posture PID, before the effort limit)."""
     config = station.config
     est = station.log_data("steering_estimate_log", root, n)
@@ -207,6 +227,8 @@ def steering_columns(station, root, n: int, columns: dict, kinematics) -> dict:
         "est_spin": est[TE.SPIN],
         "est_x": est[TE.X],
         "est_y": est[TE.Y],
+        "est_contact_module": np.rint(est[TE.CONTACT_MODULE]).astype(int),
+        "est_phase": est[TE.PHASE],
     }
     x = station.log_data("state_log", root, n)
     desired = station.log_data("setpoint_log", root, n)

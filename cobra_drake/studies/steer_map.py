@@ -25,6 +25,14 @@ DEFAULT_GRID = (
     "steering.bend_deg=-30,-15,-5,5,15,30;"
     "slope=10,20"
 )
+# The phase-scheduled grid (`steer-map --phased`): the bend timed by which module
+# touches (steering.phase_pattern; config/schema.py, STEERING_PHASE_PATTERNS), on 10 deg.
+PHASED_GRID = (
+    "steering.family=lateral_shift,closed_bend,fold;"
+    "steering.phase_pattern=none,sides_1_4,sides_1_4_alt,sides_1_3_5,alternate;"
+    "steering.bend_deg=-10,10;"
+    "slope=10"
+)
 # What every case sets: the controller in open-loop mode after a second of plain
 # rolling, the bend ramped in over about a second (the wrong-way start of a fast change),
 # no observers (unused), a 0.01 s log.
@@ -40,6 +48,7 @@ OPEN_LOOP = [
 ]
 COLUMNS = [
     "family",
+    "phase_pattern",
     "bend_deg",
     "slope_deg",
     "turn_rate_deg_s",
@@ -59,23 +68,27 @@ def steer_map_table(table: pd.DataFrame) -> pd.DataFrame:
     out = table.rename(
         columns={
             "steering.family": "family",
+            "steering.phase_pattern": "phase_pattern",
             "steering.bend_deg": "bend_deg",
             "slope": "slope_deg",
         }
     )
+    if "phase_pattern" not in out:
+        out["phase_pattern"] = "none"
     for c in COLUMNS:
         if c not in out:
             out[c] = np.nan
-    return out[COLUMNS].sort_values(["family", "slope_deg", "bend_deg"]).reset_index(drop=True)
+    order = ["family", "phase_pattern", "slope_deg", "bend_deg"]
+    return out[COLUMNS].sort_values(order).reset_index(drop=True)
 
 
 def steer_map_figure(table: pd.DataFrame, path):
     """Turn rate (deg/m) and settled lean (deg) against bend amplitude, one line per
     family and slope; a cross marks a case that toppled."""
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    for (family, slope), rows in table.groupby(["family", "slope_deg"]):
+    for (family, pattern, slope), rows in table.groupby(["family", "phase_pattern", "slope_deg"]):
         rows = rows.sort_values("bend_deg")
-        label = f"{family}, {slope:g} deg"
+        label = f"{family}, {slope:g} deg" + ("" if pattern == "none" else f", {pattern}")
         line = axes[0].plot(rows.bend_deg, rows.turn_deg_per_m, "o-", label=label)[0]
         axes[1].plot(rows.bend_deg, rows.settled_lean_deg, "o-", color=line.get_color())
         fell = rows[rows.toppled.astype(bool)]

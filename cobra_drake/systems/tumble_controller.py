@@ -24,6 +24,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from scipy.interpolate import CubicSpline
 
 from cobra_drake.systems.tumble_estimator import (
+    ESTIMATE_NAMES,
     HEADING,
     HEADING_RATE,
     LEAN,
@@ -35,9 +36,18 @@ from cobra_drake.systems.tumble_estimator import (
 
 # Discrete state and the "command" output: u (rad), du/dt (rad/s), integral of the
 # heading error (rad s), the index of the waypoint being steered to, the commanded
-# heading (rad), the torque the PID was predicted to command (N m, largest joint).
-U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE = range(6)
-COMMAND_NAMES = ("u", "u_rate", "heading_integral", "waypoint", "heading_command", "torque")
+# heading (rad), the torque the PID was predicted to command (N m, largest joint), the
+# feedback's part of u (rad; u less the excitation).
+U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE, FEEDBACK = range(7)
+COMMAND_NAMES = (
+    "u",
+    "u_rate",
+    "heading_integral",
+    "waypoint",
+    "heading_command",
+    "torque",
+    "u_feedback",
+)
 
 
 class PostureTable:
@@ -86,6 +96,9 @@ class TumbleController(LeafSystem):
         open_loop_bend: float | None = None,
         gains_near=None,
         schedule=(0.0, 0.0),
+        rate_gains=None,
+        excitation=None,
+        phase_weights=None,
     ):
         super().__init__()
         self._table = table
@@ -104,8 +117,18 @@ class TumbleController(LeafSystem):
         # schedule[1], blended linearly in between.
         self._K_near = None if gains_near is None else np.asarray(gains_near, dtype=float)
         self._schedule = tuple(float(a) for a in schedule)
+        # The rate law: du/dt = -K_rate . [lean, lean rate, heading error, heading rate,
+        # integral, u] (the bend's rate is the input of the design, analysis/lean_model.py).
+        self._K_rate = None if rate_gains is None else np.asarray(rate_gains, dtype=float)
+        # A PRBS added to the wanted bend from `start` on (identification): (amplitude
+        # rad, switching period s, seed); each period's sign drawn from (seed, index).
+        self._excitation = excitation
         n = table.q.shape[1]
-        self._estimate = self.DeclareVectorInputPort("estimate", 7)
+        # Phase-scheduled bends: the bend is u x phase_weights[m - 1] while module m
+        # (1..12, input "contact_module"; 0: no contact, weight 0) touches the ground.
+        self._phase_weights = None if phase_weights is None else np.asarray(phase_weights)
+        self._estimate = self.DeclareVectorInputPort("estimate", len(ESTIMATE_NAMES))
+        self._contact = self.DeclareVectorInputPort("contact_module", 1)
         self._q = self.DeclareVectorInputPort("joint_position", n)
         self._v = self.DeclareVectorInputPort("joint_velocity", n)
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(COMMAND_NAMES))))
@@ -143,6 +166,20 @@ class TumbleController(LeafSystem):
         w = float(np.clip((abs(lean) - a) / max(b - a, 1e-9), 0.0, 1.0))
         return (1.0 - w) * self._K_near + w * self._K
 
+    def excitation_at(self, t: float) -> float:
+        """The PRBS (rad) at time t: +-amplitude, a new sign each period from `start`."""
+        if self._excitation is None or t < self._start - 1e-9:
+            return 0.0
+        amplitude, period, seed = self._excitation
+        k = int((t - self._start + 1e-9) // period)
+        sign = np.random.default_rng([int(seed), k]).integers(0, 2) * 2 - 1
+        return float(amplitude * sign)
+
+    def phase_weight(self, context) -> float:
+        """The phase schedule's weight of the module in contact now (0 without one)."""
+        module = int(round(self._contact.Eval(context)[0]))
+        return float(self._phase_weights[module - 1]) if 1 <= module <= 12 else 0.0
+
     def _update(self, context, state):
         s = context.get_discrete_state_vector().value().copy()
         e = self._estimate.Eval(context)
@@ -154,11 +191,20 @@ class TumbleController(LeafSystem):
             s[INTEGRAL] + error * self._period, -self._integral_limit, self._integral_limit
         )
         features = np.array([e[LEAN], e[LEAN_RATE], error, e[HEADING_RATE], s[INTEGRAL]])
-        wanted = float(np.clip(-self.gains_at(e[LEAN]) @ features, -self._u_max, self._u_max))
+        t = context.get_time()
         if self._open_loop is not None:  # the steer map's fixed bend, no feedback
-            wanted = float(np.clip(self._open_loop, -self._u_max, self._u_max))
-        if context.get_time() < self._start - 1e-9:  # not yet: hold the rolling posture
-            wanted, s[INTEGRAL] = 0.0, 0.0
+            s[FEEDBACK] = self._open_loop
+        elif self._K_rate is None:
+            s[FEEDBACK] = -self.gains_at(e[LEAN]) @ features
+        else:  # the rate law integrates its own part of the bend
+            s[FEEDBACK] -= self._period * (self._K_rate @ np.append(features, s[U]))
+        if t < self._start - 1e-9:  # not yet: hold the rolling posture
+            s[FEEDBACK], s[INTEGRAL] = 0.0, 0.0
+        excitation = self.excitation_at(t)
+        wanted = s[FEEDBACK] + excitation
+        if self._phase_weights is not None:
+            wanted *= self.phase_weight(context)
+        wanted = float(np.clip(wanted, -self._u_max, self._u_max))
         u_old = s[U]
         step = float(
             np.clip(
@@ -177,6 +223,8 @@ class TumbleController(LeafSystem):
                 break
             step *= 0.5
         s[U], s[U_RATE] = u_old + step, step / self._period
+        if self._phase_weights is None:  # anti-windup: the part the limits let through
+            s[FEEDBACK] = s[U] - excitation
         s[HEADING_COMMAND], s[PREDICTED_TORQUE] = heading_c, peak
         state.get_mutable_vector().SetFromVector(s)
 

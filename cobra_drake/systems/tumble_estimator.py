@@ -14,6 +14,11 @@ world. With n the loop normal (oriented by the loop's circulation, as the statio
 Position on the slope plane (x downhill, y across, m, from the start) is dead reckoned:
 d spin r_roll integrated, r_roll the rolling radius (perimeter / 2 pi of the loop
 offset by the modules' radius).
+The contact phase, from the same two sensors: the module centres in the IMU frame
+(encoders) turned into the world by the attitude; the contacting module is the lowest
+along the slope normal (1..12, the observers' convention, docs/contact-estimation.md),
+and the phase (rad, [0, 2 pi)) the angle of the downward direction in the loop's plane
+from L01's side of the loop's centre, about the loop normal (2 pi per revolution).
 """
 
 from __future__ import annotations
@@ -27,8 +32,18 @@ from cobra_drake.kinematics import cross, loop_normal
 from cobra_drake.systems.robot_sensors import quaternion_to_matrix
 
 # The "estimate" output's layout.
-LEAN, LEAN_RATE, HEADING, HEADING_RATE, SPIN, X, Y = range(7)
-ESTIMATE_NAMES = ("lean", "lean_rate", "heading", "heading_rate", "spin", "x", "y")
+LEAN, LEAN_RATE, HEADING, HEADING_RATE, SPIN, X, Y, CONTACT_MODULE, PHASE = range(9)
+ESTIMATE_NAMES = (
+    "lean",
+    "lean_rate",
+    "heading",
+    "heading_rate",
+    "spin",
+    "x",
+    "y",
+    "contact_module",
+    "phase",
+)
 
 
 def wrap_angle(a):
@@ -47,8 +62,9 @@ def heading_of(normal: np.ndarray, R_WG: np.ndarray) -> tuple[float, np.ndarray]
 class TumbleEstimator(LeafSystem):
     """Inputs "imu_orientation" (4, w x y z), "imu_angular_rate" (3, rad/s, module
     frame), "joint_position" (11, rad), "joint_velocity" (11, rad/s). Output
-    "estimate" (ESTIMATE_NAMES: rad, rad/s, m), updated every `period` s (its discrete
-    state). `plant`, `bodies` and `joints` are used only for the loop's shape from the
+    "estimate" (ESTIMATE_NAMES: rad, rad/s, m, module 1..12, rad), updated every
+    `period` s (its discrete state), and "contact_module" (1: its contacting module).
+    `plant`, `bodies` and `joints` are used only for the loop's shape from the
     encoders (a private context); `imu_body` is the module carrying the IMU, `R_WG`
     the slope frame's rotation and `rolling_radius` (m) scales the dead reckoning."""
 
@@ -69,25 +85,41 @@ class TumbleEstimator(LeafSystem):
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._update)
         self.DeclareStateOutputPort("estimate", self._state)
+        self.DeclareVectorOutputPort("contact_module", 1, self._calc_contact_module)
 
-    def normal_in_imu_frame(self, q_joints) -> np.ndarray:
-        """The loop normal in the IMU module's frame at joint angles `q_joints` (rad)."""
+    def shape_in_imu_frame(self, q_joints) -> np.ndarray:
+        """The module centres (12, 3) in the IMU module's frame at joint angles (rad)."""
         for joint, q in zip(self._joints, q_joints):
             joint.set_angle(self._context, q)
         X_IW = self._plant.EvalBodyPoseInWorld(self._context, self._imu).inverse()
-        p = np.array(
+        return np.array(
             [
                 (X_IW @ self._plant.EvalBodyPoseInWorld(self._context, b)).translation()
                 for b in self._bodies
             ]
         )
-        return loop_normal(p)
+
+    def normal_in_imu_frame(self, q_joints) -> np.ndarray:
+        """The loop normal in the IMU module's frame at joint angles `q_joints` (rad)."""
+        return loop_normal(self.shape_in_imu_frame(q_joints))
+
+    def contact_phase(self, p_W: np.ndarray, n: np.ndarray) -> tuple[int, float]:
+        """(contacting module 1..12, phase rad in [0, 2 pi)) of module centres `p_W`
+        (12, 3; world-aligned, any origin) with unit loop normal `n`."""
+        z = self._R_WG[:, 2]
+        module = int(np.argmin(p_W @ z)) + 1
+        r = p_W[0] - p_W.mean(axis=0)
+        e1 = r - (r @ n) * n
+        e1 /= max(math.sqrt(e1 @ e1), 1e-12)
+        e2 = cross(n, e1)
+        return module, float(math.atan2(-z @ e2, -z @ e1) % (2 * math.pi))
 
     def measure(self, context) -> np.ndarray:
         """The estimate from the inputs now (dead reckoning aside: X, Y are 0)."""
         R_WI = quaternion_to_matrix(self._orientation.Eval(context))
         q, qdot = self._q.Eval(context), self._qdot.Eval(context)
-        n_I = self.normal_in_imu_frame(q)
+        p_I = self.shape_in_imu_frame(q)
+        n_I = loop_normal(p_I)
         n = R_WI @ n_I
         w = R_WI @ self._rate.Eval(context)
         z = self._R_WG[:, 2]
@@ -107,8 +139,11 @@ class TumbleEstimator(LeafSystem):
         dn_h = dn - (dn @ z) * z
         heading_rate = float(cross(n_h, dn_h) @ z / max(n_h @ n_h, 1e-12))
         lean = math.asin(float(np.clip(n @ z, -1.0, 1.0)))
+        module, phase = self.contact_phase(p_I @ R_WI.T, n)
         # The loop's own spin: the gyro's rate about n (joint rates about n are small).
-        return np.array([lean, (dn @ z) / cos_lean, heading, heading_rate, w @ n, 0.0, 0.0])
+        return np.array(
+            [lean, (dn @ z) / cos_lean, heading, heading_rate, w @ n, 0.0, 0.0, module, phase]
+        )
 
     def _initialize(self, context, state):
         state.get_mutable_vector().SetFromVector(self.measure(context))
@@ -121,6 +156,9 @@ class TumbleEstimator(LeafSystem):
         step = old[SPIN] * self._radius * self._period
         new[X], new[Y] = old[X] + c * step, old[Y] + s * step
         state.get_mutable_vector().SetFromVector(new)
+
+    def _calc_contact_module(self, context, output):
+        output.SetFromVector([context.get_discrete_state_vector().value()[CONTACT_MODULE]])
 
 
 def rolling_radius(plant, joints, q_joints, yaw_joints, module_radius: float) -> float:
