@@ -35,6 +35,13 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO_ROOT / "scenarios"
 QUIET = ["output.recording=false", "output.figures=false"]
 LIMIT = 10.6
+# The scenarios' balance law (for the topple scenario, which has no steering: group).
+BEST_LAW = [
+    "steering.family=closed_bend",
+    "steering.u_max_deg=45",
+    "steering.curvature_per_deg=0.25",
+    "steering.gains=[0.5,0.2,0,0,0]",
+]
 
 
 def _tilt_deg(run) -> float:
@@ -196,16 +203,15 @@ def thresholds(quick: bool) -> dict:
     if quick:
         overrides += ["topple.kick_time=0.2", "topple.horizon=0.2", "topple.rel_tol=0.5"]
     out = {}
+    controlled = ["steering.enabled=true", "steering.imu.seed=1", *BEST_LAW]
     for label, extra in (
         ("passive", []),
+        ("controlled", controlled),
+        # The same law, off below 2 deg of lean and blended in up to 5 deg: from
+        # upright the noisy IMU no longer drives the loop into its weave before the kick.
         (
-            "controlled",
-            [
-                "steering.enabled=true",
-                "steering.u_max_deg=60.0",
-                "steering.gains=[12.0,5.0,0.0,0.0,0.0]",
-                "steering.imu.seed=1",
-            ],
+            "controlled_deadband",
+            controlled + ["steering.gains_near=[0,0,0,0,0]", "steering.schedule_lean_deg=[2,5]"],
         ),
     ):
         config, topple = load_topple(SCENARIOS / "topple_paper.yaml", overrides + extra)
@@ -216,10 +222,166 @@ def thresholds(quick: bool) -> dict:
             "status": r.status,
             "n_simulations": r.n_simulations,
         }
-    p, c = out["passive"]["threshold_N"], out["controlled"]["threshold_N"]
+    p = out["passive"]["threshold_N"]
+    c = max(out["controlled"]["threshold_N"], out["controlled_deadband"]["threshold_N"])
     out["ratio"] = c / p if p and p == p and c == c else math.nan
     out["target_met"] = bool(out["ratio"] >= 3.0) if out["ratio"] == out["ratio"] else False
     return out
+
+
+def _balance_short(overrides, T: float, seed: int) -> dict:
+    """From a 5 deg lean for T s: topple time, RMS |lean| up to it, the largest |lean|
+    after 5 s, the invariants."""
+    overrides = [f"duration={T}", "kicks=[]", f"steering.imu.seed={seed}", *overrides]
+    df, _ = _run("balance_tumble.yaml", overrides)
+    toppled, when = _toppled(df)
+    t, lean = df.t.to_numpy(), df.lean_deg.to_numpy()
+    up = t < when if toppled else np.ones(len(t), bool)
+    late = np.abs(lean[up & (t >= 5.0)])
+    return {
+        "toppled": toppled,
+        "topple_time_s": when,
+        "rms_lean_deg": float(np.sqrt(np.mean(lean[up] ** 2))),
+        "max_abs_lean_after_5s_deg": float(late.max()) if len(late) else math.nan,
+        **_invariants(df),
+    }
+
+
+# The balance laws compared (docs/steering.md, "Balance laws"): overrides of the
+# balance scenario (whose own is the first).
+LAWS = {
+    "lean_shift_lateral_12_5": [],
+    "lean_shift_closed_bend_12_5": ["steering.family=closed_bend", "steering.u_max_deg=45"],
+    "curvature_closed_bend_0.5_0.2": [
+        "steering.family=closed_bend",
+        "steering.u_max_deg=45",
+        "steering.curvature_per_deg=0.25",
+        "steering.gains=[0.5,0.2,0,0,0]",
+    ],
+    "phased_fold_sides_1_4_alt": [
+        "steering.family=fold",
+        "steering.u_max_deg=45",
+        "steering.phase_pattern=sides_1_4_alt",
+        "steering.gains=[-6,-3,0,0,0]",
+    ],
+}
+
+
+def laws(quick: bool, rate_gains=None) -> dict:
+    """Each balance law from a 5 deg lean, 12 s, IMU seeds 1-3 (quick: 0.5 s, seed 1);
+    with `rate_gains`, also the rate-law LQR designed on the identified model."""
+    T, seeds = (0.5, (1,)) if quick else (12.0, (1, 2, 3))
+    cases = dict(LAWS)
+    if rate_gains is not None:
+        cases["rate_lqr_lateral"] = [
+            "steering.rate_gains=[" + ",".join(f"{g:.6g}" for g in rate_gains) + "]"
+        ]
+    out = {}
+    for name, overrides in cases.items():
+        runs = {f"seed_{k}": _balance_short(overrides, T, k) for k in seeds}
+        times = [r["topple_time_s"] if r["toppled"] else T for r in runs.values()]
+        out[name] = {
+            "overrides": overrides,
+            "runs": runs,
+            "upright_of": f"{sum(not r['toppled'] for r in runs.values())}/{len(runs)}",
+            "mean_time_up_s": float(np.mean(times)),
+        }
+    return out
+
+
+def identification(quick: bool) -> dict:
+    """The lean model of each family (analysis/lean_model.py, with the bend's rate),
+    from PRBS runs on the rolling hexagon (upright start, 3.2 rad/s, 10 deg): two open
+    loop (+-15 deg, 0.3 s), three with lean-rate damping K = [0, 2] (+-10 deg, 0.25 s);
+    the fit's coefficients, R^2, the open-loop poles of (lean, lean rate, turn) and the
+    rate-law LQR's gains."""
+    import pandas as pd
+
+    from cobra_drake.analysis.lean_model import identify_lean_model, rate_lqr_gains
+
+    families = ("lateral_shift",) if quick else ("lateral_shift", "closed_bend", "fold")
+    plan = [("open", 15.0, 0.3, 5.0, s) for s in (1, 2)] + [
+        ("damped", 10.0, 0.25, 8.0, s) for s in (3, 4, 5)
+    ]
+    if quick:
+        plan = [("open", 15.0, 0.3, 1.5, 1)]
+    out = {}
+    for family in families:
+        runs = []
+        for kind, amplitude, period, T, seed in plan:
+            overrides = [
+                f"duration={T}",
+                "kicks=[]",
+                "initial.lateral_tilt_deg=0",
+                f"steering.family={family}",
+                "steering.u_max_deg=45",
+                "steering.start=0.5",
+                f"steering.excitation_deg={amplitude}",
+                f"steering.excitation_period={period}",
+                f"steering.excitation_seed={seed}",
+                f"steering.imu.seed={seed}",
+            ]
+            overrides += (
+                ["steering.mode=open_loop", "steering.bend_deg=0"]
+                if kind == "open"
+                else ["steering.gains=[0,2,0,0,0]"]
+            )
+            df, _ = _run("balance_tumble.yaml", overrides)
+            runs.append(df[df.t >= 0.5].reset_index(drop=True)[list(pd.Index(COLUMNS_ID))])
+        model = identify_lean_model(runs, max_lean_deg=20.0, window=33, with_rate=True)
+        A, _ = model.matrices()
+        poles = np.linalg.eigvals(A[np.ix_([0, 1, 3], [0, 1, 3])])
+        K = rate_lqr_gains(model, RATE_Q, 1.0)
+        out[family] = {
+            "model": {k: float(v) for k, v in model.__dict__.items()},
+            "open_loop_poles": [[float(p.real), float(p.imag)] for p in poles],
+            "rate_lqr_gains": [float(k) for k in K],
+        }
+    return out
+
+
+# The identification's columns and the rate law's LQR weights on [lean, lean rate,
+# heading error, heading rate, integral, u] (R = 1 on the bend's rate).
+COLUMNS_ID = ["t", "lean_deg", "heading_deg", "bend_deg"]
+RATE_Q = [100.0, 10.0, 0.01, 0.01, 0.001, 1.0]
+
+
+def phased_map(quick: bool) -> dict:
+    """Open loop from upright on 10 deg: each family at +10 deg, always on and timed by
+    the contacting module (steering.phase_pattern), lean and heading 1.5 s after the
+    bend starts (0.5 s), RMS bend: a fast, scheduled bend moves the lean far more per
+    degree than a held one."""
+    T = 0.6 if quick else 3.5
+    patterns = ("none", "sides_1_4") if quick else STEERING_PATTERNS
+    out = {}
+    for family in ("fold",) if quick else ("lateral_shift", "closed_bend", "fold"):
+        for pattern in patterns:
+            df, _ = _run(
+                "balance_tumble.yaml",
+                [
+                    f"duration={T}",
+                    "kicks=[]",
+                    "initial.lateral_tilt_deg=0",
+                    "steering.mode=open_loop",
+                    "steering.bend_deg=10",
+                    f"steering.family={family}",
+                    f"steering.phase_pattern={pattern}",
+                    "steering.start=0.5",
+                    "steering.u_max_deg=45",
+                ],
+            )
+            t = df.t.to_numpy()
+            at = min(2.0, t[-1])
+            out[f"{family}/{pattern}"] = {
+                "lean_at_2s_deg": float(np.interp(at, t, df.lean_deg)),
+                "heading_at_2s_deg": float(np.interp(at, t, df.heading_deg)),
+                "max_abs_lean_deg": float(df.lean_deg.abs().max()),
+                "rms_bend_deg": float(np.sqrt(np.mean(df.bend_deg**2))),
+            }
+    return out
+
+
+STEERING_PATTERNS = ("none", "sides_1_4", "sides_1_4_alt", "sides_1_3_5", "alternate")
 
 
 def _none_for_nan(value):
@@ -234,6 +396,7 @@ def _none_for_nan(value):
 
 
 def run(quick: bool = False) -> dict:
+    ident = identification(quick)
     return _none_for_nan(
         {
             "settings": {
@@ -244,6 +407,9 @@ def run(quick: bool = False) -> dict:
                 "family": "lateral_shift (J02/J06/J10), |bend| <= 60 deg",
                 "quick": quick,
             },
+            "identification": ident,
+            "laws": laws(quick, ident["lateral_shift"]["rate_lqr_gains"]),
+            "phased_open_loop": phased_map(quick),
             "balance": balance(quick),
             "heading": heading(quick),
             "path": path(quick),

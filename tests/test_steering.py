@@ -477,3 +477,52 @@ def test_the_rate_model_is_identified_and_its_lqr_stabilises_it():
     assert identify_lean_model(runs, max_lean_deg=90.0, window=9).b_rate == 0.0
     K = rate_lqr_gains(fit, [10, 1, 1, 0.1, 0.1, 1], 1.0)
     assert np.all(np.linalg.eigvals(A - B @ K[None, :]).real < 0)
+
+
+def test_the_curvature_law_asks_for_the_turn_that_holds_the_lean_at_the_loops_speed():
+    """Steer into the lean: the curvature that holds a lean phi against gravity at speed
+    v is g phi / v^2, so with the family's turn per radian of bend kappa_u the bend is
+    g phi / (v^2 kappa_u): a quarter at twice the spin. Planted bug: the plain law's bend
+    does not depend on the speed."""
+    from pydrake.systems.analysis import Simulator
+
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+
+    def bend(spin, curvature):
+        c = TumbleController(
+            table, [1, 0, 0, 0, 0], 0.01, 1.0, 1e3, effort_limit=1e9, curvature=curvature
+        )
+        sim = Simulator(c)
+        context = sim.get_mutable_context()
+        c.GetInputPort("estimate").FixValue(context, [0.02, 0, 0, 0, spin, 0, 0, 7, 0])
+        c.GetInputPort("joint_position").FixValue(context, np.zeros(11))
+        c.GetInputPort("joint_velocity").FixValue(context, np.zeros(11))
+        sim.AdvanceTo(0.005)  # the first update, at 0
+        return c.GetOutputPort("command").Eval(context)[0]
+
+    kappa_u, radius = 0.25, 0.4
+    slow, fast = bend(3.0, (kappa_u, radius)), bend(6.0, (kappa_u, radius))
+    assert slow == pytest.approx(-9.81 * 0.02 / ((3.0 * radius) ** 2 * kappa_u), rel=1e-9)
+    assert fast == pytest.approx(slow / 4, rel=1e-9)
+    assert bend(3.0, None) == bend(6.0, None) == pytest.approx(-0.02)
+
+
+def test_the_phased_steer_map_grid_is_every_family_and_pattern_and_each_case_is_valid():
+    """`steer-map --phased`: the grid names scenario fields, and every case (with the
+    open-loop settings every steer-map case gets) is a valid scenario."""
+    from cobra_drake.config.loading import config_from_tree, read_tree
+    from cobra_drake.config.schema import STEERING_FAMILIES, STEERING_PHASE_PATTERNS
+    from cobra_drake.studies import sweeps
+    from cobra_drake.studies.steer_map import OPEN_LOOP, PHASED_GRID
+
+    grid = sweeps.parse_grid(PHASED_GRID)
+    assert set(grid["steering.family"]) == set(STEERING_FAMILIES)
+    assert set(grid["steering.phase_pattern"]) == set(STEERING_PHASE_PATTERNS)
+    base = read_tree("scenarios/paper_tumble.yaml")
+    cases = sweeps.make_cases(base, grid, "simulate", OPEN_LOOP)
+    assert len(cases) == 3 * len(STEERING_PHASE_PATTERNS) * 2
+    for case in cases:
+        config = config_from_tree(sweeps.case_tree(case))
+        assert config.steering.phase_pattern == case["params"]["steering.phase_pattern"]

@@ -1027,6 +1027,10 @@ class SteeringConfig:
     excitation_deg: float = 0.0
     excitation_period: float = 0.2  # s, the PRBS's switching period (a new sign each)
     excitation_seed: int = 0  # of the PRBS's signs
+    # The curvature law ("steer into the lean"): when > 0, the family's direct turn per
+    # degree of bend (deg/m per deg, from the steer map) and `gains` act on a
+    # lean-equivalent: u = -(g / (v^2 kappa_u)) K . z, v the estimated speed; 0 is off.
+    curvature_per_deg: float = 0.0
     # Phase-scheduled bend: the bend times the weight of the contacting module
     # (STEERING_PHASE_PATTERNS); "none" is no schedule.
     phase_pattern: str = "none"
@@ -1069,6 +1073,10 @@ class SteeringConfig:
         require(
             len(self.rate_gains) in (0, 6),
             f"{prefix}rate_gains: expected [] or 6 values, got {self.rate_gains}",
+        )
+        require(
+            self.curvature_per_deg >= 0,
+            f"{prefix}curvature_per_deg: must be >= 0 deg/m per deg, got {self.curvature_per_deg}",
         )
         require(
             self.phase_pattern in STEERING_PHASE_PATTERNS,

@@ -134,6 +134,7 @@ class Steering(AddOn):
                 excitation=(math.radians(s.excitation_deg), s.excitation_period, s.excitation_seed)
                 if s.excitation_deg > 0
                 else None,
+                curvature=(s.curvature_per_deg, radius) if s.curvature_per_deg > 0 else None,
                 phase_weights=None
                 if s.phase_pattern == "none"
                 else STEERING_PHASE_PATTERNS[s.phase_pattern],

@@ -29,6 +29,7 @@ from cobra_drake.systems.tumble_estimator import (
     HEADING_RATE,
     LEAN,
     LEAN_RATE,
+    SPIN,
     X,
     Y,
     wrap_angle,
@@ -37,8 +38,10 @@ from cobra_drake.systems.tumble_estimator import (
 # Discrete state and the "command" output: u (rad), du/dt (rad/s), integral of the
 # heading error (rad s), the index of the waypoint being steered to, the commanded
 # heading (rad), the torque the PID was predicted to command (N m, largest joint), the
-# feedback's part of u (rad; u less the excitation).
-U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE, FEEDBACK = range(7)
+# feedback's part of u (rad; u less the excitation), the spin low-passed over
+# SPIN_FILTER s (rad/s; the curvature law's speed, not the polygon's bumps within a side).
+U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE, FEEDBACK, MEAN_SPIN = range(8)
+SPIN_FILTER = 0.5
 COMMAND_NAMES = (
     "u",
     "u_rate",
@@ -47,6 +50,7 @@ COMMAND_NAMES = (
     "heading_command",
     "torque",
     "u_feedback",
+    "mean_spin",
 )
 
 
@@ -99,6 +103,7 @@ class TumbleController(LeafSystem):
         rate_gains=None,
         excitation=None,
         phase_weights=None,
+        curvature=None,
     ):
         super().__init__()
         self._table = table
@@ -123,6 +128,10 @@ class TumbleController(LeafSystem):
         # A PRBS added to the wanted bend from `start` on (identification): (amplitude
         # rad, switching period s, seed); each period's sign drawn from (seed, index).
         self._excitation = excitation
+        # The curvature law: (kappa_u 1/m per rad of bend, rolling radius m). K . z is then
+        # a lean-equivalent (rad): the turn curvature that holds a lean phi against gravity
+        # at speed v is g phi / v^2, so u = -(g / (v^2 kappa_u)) K . z, v = |spin| r.
+        self._curvature = curvature
         n = table.q.shape[1]
         # Phase-scheduled bends: the bend is u x phase_weights[m - 1] while module m
         # (1..12, input "contact_module"; 0: no contact, weight 0) touches the ground.
@@ -175,6 +184,15 @@ class TumbleController(LeafSystem):
         sign = np.random.default_rng([int(seed), k]).integers(0, 2) * 2 - 1
         return float(amplitude * sign)
 
+    def curvature_scale(self, spin: float) -> float:
+        """rad of bend per rad of lean-equivalent: g / (v^2 kappa_u) with the curvature
+        law (v = |spin| r, at least 0.3 m/s), else 1 (K . z is the bend itself)."""
+        if self._curvature is None:
+            return 1.0
+        kappa_u, radius = self._curvature
+        v = max(abs(spin) * radius, 0.3)
+        return 9.81 / (v * v * kappa_u)
+
     def phase_weight(self, context) -> float:
         """The phase schedule's weight of the module in contact now (0 without one)."""
         module = int(round(self._contact.Eval(context)[0]))
@@ -192,10 +210,13 @@ class TumbleController(LeafSystem):
         )
         features = np.array([e[LEAN], e[LEAN_RATE], error, e[HEADING_RATE], s[INTEGRAL]])
         t = context.get_time()
+        if s[MEAN_SPIN] == 0.0:  # the first update: start the filter at the spin seen
+            s[MEAN_SPIN] = e[SPIN]
+        s[MEAN_SPIN] += (e[SPIN] - s[MEAN_SPIN]) * min(self._period / SPIN_FILTER, 1.0)
         if self._open_loop is not None:  # the steer map's fixed bend, no feedback
             s[FEEDBACK] = self._open_loop
         elif self._K_rate is None:
-            s[FEEDBACK] = -self.gains_at(e[LEAN]) @ features
+            s[FEEDBACK] = -self.gains_at(e[LEAN]) @ features * self.curvature_scale(s[MEAN_SPIN])
         else:  # the rate law integrates its own part of the bend
             s[FEEDBACK] -= self._period * (self._K_rate @ np.append(features, s[U]))
         if t < self._start - 1e-9:  # not yet: hold the rolling posture
