@@ -1,7 +1,8 @@
 # Balancing the tumble by posture (docs/steering.md): the hexagon rolls down 10 deg
 # at about the passive tumble's spin, starting with a 5 deg lean (passive: it topples
-# within a second); the tumbling controller (steering:) shifts the CoM across the
-# loop with the J02/J06/J10 bend, seeing only a noisy IMU on L01 and the encoders.
+# within a second); the tumbling controller (steering:) steers into the lean with the
+# closed (cone-like) bend: the curvature law asks for the turn whose centrifugal effect
+# holds the lean at the loop's speed, seeing only a noisy IMU on L01 and the encoders.
 # A sideways kick at 6 s tests the recovery. Fields left out keep the defaults.
 name: balance_tumble
 duration: 12.0
@@ -21,9 +22,10 @@ observer:
   enabled: false            # the controller does not use them; they cost run time
 steering:
   enabled: true
-  family: lateral_shift
-  u_max_deg: 60.0
-  gains: [12.0, 5.0, 0.0, 0.0, 0.0]   # on lean (rad), lean rate (rad/s): rad of bend
+  family: closed_bend
+  u_max_deg: 45.0
+  curvature_per_deg: 0.25   # deg/m of turn per deg of bend (docs/steering.md)
+  gains: [0.5, 0.2, 0.0, 0.0, 0.0]   # lean-equivalents per lean (rad), lean rate (rad/s)
   imu: {module: L01, orientation_noise_deg: 0.5, rate_noise: 0.02, seed: 1}
 output:
   log_period: 0.01

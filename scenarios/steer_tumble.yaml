@@ -1,7 +1,7 @@
 # Steering the tumble by posture (docs/steering.md): on 10 deg, the controller holds
 # the fall line, then is commanded 30 deg off it at 2 s. The loop turns toward the
-# side it leans to, so the heading loop asks the lean loop for a lean, and the lean
-# loop asks the J02/J06/J10 bend for it. Fields left out keep the defaults.
+# side it leans to, so the heading error adds to the lean-equivalent the curvature
+# law steers by (the closed, cone-like bend). Fields left out keep the defaults.
 name: steer_tumble
 duration: 12.0
 environment:
@@ -17,9 +17,11 @@ observer:
   enabled: false
 steering:
   enabled: true
-  family: lateral_shift
-  u_max_deg: 60.0
-  gains: [12.0, 5.0, -1.5, 0.0, -0.3]  # lean, lean rate, heading error, heading rate, integral
+  family: closed_bend
+  u_max_deg: 45.0
+  curvature_per_deg: 0.25   # deg/m of turn per deg of bend (docs/steering.md)
+  # lean-equivalents per lean, lean rate, heading error, heading rate, integral (rad, s)
+  gains: [0.5, 0.2, -0.3, -0.05, -0.05]
   heading_steps:
     - {at: 0.0, heading_deg: 0.0}
     - {at: 2.0, heading_deg: 30.0}
