@@ -1,7 +1,15 @@
 """Steering and balancing the tumble by posture (issue 14; docs/steering.md): on 10 deg,
 point contact, SAP 1 ms, default robot, the tumbling controller (steering:, the
-J02/J06/J10 lateral-shift family) seeing an IMU on L01 with 0.5 deg attitude noise and
-0.02 rad/s gyro noise, and 12-bit encoders. Measures, against the issue's targets:
+scenarios' law: the curvature law on the closed bend, BEST_LAW) seeing an IMU on L01
+with 0.5 deg attitude noise and 0.02 rad/s gyro noise, and 12-bit encoders. Measures:
+
+- identification: the lean model of each bend family from PRBS runs, its open-loop
+  poles and the rate-law LQR designed on it;
+- laws: each balance law (lean shift, curvature, phase-scheduled fold, rate LQR) from a
+  5 deg lean over IMU seeds 1-3;
+- the phase-scheduled bends open loop (each family, timed by the contacting module);
+
+and against the issue's targets:
 
 - balance: from a 5 deg lean, time until |lean| < 1 deg, largest |lean| from 5 s to
   35 s, whether it toppled; the passive loop from the same start;
@@ -40,7 +48,7 @@ BEST_LAW = [
     "steering.family=closed_bend",
     "steering.u_max_deg=45",
     "steering.curvature_per_deg=0.25",
-    "steering.gains=[0.5,0.2,0,0,0]",
+    "steering.gains=[0.5,0.3,0,0,0]",
 ]
 
 
@@ -141,9 +149,8 @@ def _balance_one(T: float, lean0: float, seed: int) -> dict:
     return out
 
 
-def heading(quick: bool) -> dict:
-    T = 1.0 if quick else 12.0
-    df, _ = _run("steer_tumble.yaml", [f"duration={T}"])
+def _heading_step(T: float, seed: int) -> dict:
+    df, _ = _run("steer_tumble.yaml", [f"duration={T}", f"steering.imu.seed={seed}"])
     t = df.t.to_numpy()
     error = df.heading_deg.to_numpy() - df.heading_command_deg.to_numpy()
     after = t >= 2.0
@@ -156,6 +163,9 @@ def heading(quick: bool) -> dict:
         "reach_within_3deg_s": reach,
         "overshoot_deg": overshoot,
         "steady_error_deg": float(np.abs(error[last]).mean()),
+        "rms_error_after_4s_deg": float(np.sqrt(np.mean(error[t >= 4.0] ** 2)))
+        if (t >= 4.0).any()
+        else math.nan,
         "toppled": toppled,
         "topple_time_s": when,
         **_invariants(df),
@@ -163,6 +173,13 @@ def heading(quick: bool) -> dict:
     out["target_met"] = bool(
         not toppled and reach <= 8.0 and overshoot < 10.0 and out["steady_error_deg"] < 3.0
     )
+    return out
+
+
+def heading(quick: bool) -> dict:
+    T = 1.0 if quick else 12.0
+    out = {f"seed_{k}": _heading_step(T, k) for k in ((1,) if quick else (1, 2, 3))}
+    out["target_met"] = all(r["target_met"] for r in list(out.values()))
     T2 = 1.0 if quick else 22.0
     hold, _ = _run(
         "steer_tumble.yaml",
@@ -179,6 +196,10 @@ def heading(quick: bool) -> dict:
         "topple_time_s": when2,
         **_invariants(hold),
     }
+    # Held: up for the 20 s, its mean error within the step's steady 3 deg.
+    out["hold_20deg"]["target_met"] = bool(
+        not toppled2 and out["hold_20deg"]["mean_abs_error_deg"] < 3.0
+    )
     return out
 
 
@@ -252,11 +273,11 @@ def _balance_short(overrides, T: float, seed: int) -> dict:
 LAWS = {
     "lean_shift_lateral_12_5": [],
     "lean_shift_closed_bend_12_5": ["steering.family=closed_bend", "steering.u_max_deg=45"],
-    "curvature_closed_bend_0.5_0.2": [
+    "curvature_closed_bend_0.5_0.3": [
         "steering.family=closed_bend",
         "steering.u_max_deg=45",
         "steering.curvature_per_deg=0.25",
-        "steering.gains=[0.5,0.2,0,0,0]",
+        "steering.gains=[0.5,0.3,0,0,0]",
     ],
     "phased_fold_sides_1_4_alt": [
         "steering.family=fold",
@@ -404,7 +425,8 @@ def run(quick: bool = False) -> dict:
                 "contact": "point, SAP 1 ms",
                 "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz, seed 1",
                 "encoders": "4096 counts/rev, 0.229 rev/min velocity",
-                "family": "lateral_shift (J02/J06/J10), |bend| <= 60 deg",
+                "law": "the scenarios' (BEST_LAW): the curvature law on the closed bend",
+                "best_law": BEST_LAW,
                 "quick": quick,
             },
             "identification": ident,

@@ -25,7 +25,7 @@ steering:
   family: closed_bend
   u_max_deg: 45.0
   curvature_per_deg: 0.25   # deg/m of turn per deg of bend (docs/steering.md)
-  gains: [0.5, 0.2, 0.0, 0.0, 0.0]   # lean-equivalents per lean (rad), lean rate (rad/s)
+  gains: [0.5, 0.3, 0.0, 0.0, 0.0]   # lean-equivalents per lean (rad), lean rate (rad/s)
   imu: {module: L01, orientation_noise_deg: 0.5, rate_noise: 0.02, seed: 1}
 output:
   log_period: 0.01

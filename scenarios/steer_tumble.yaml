@@ -21,7 +21,7 @@ steering:
   u_max_deg: 45.0
   curvature_per_deg: 0.25   # deg/m of turn per deg of bend (docs/steering.md)
   # lean-equivalents per lean, lean rate, heading error, heading rate, integral (rad, s)
-  gains: [0.5, 0.2, -0.3, -0.05, -0.05]
+  gains: [0.5, 0.3, -0.3, -0.05, -0.05]
   heading_steps:
     - {at: 0.0, heading_deg: 0.0}
     - {at: 2.0, heading_deg: 30.0}

@@ -20,7 +20,7 @@ steering:
   u_max_deg: 45.0
   curvature_per_deg: 0.25   # deg/m of turn per deg of bend (docs/steering.md)
   # lean-equivalents per lean, lean rate, heading error, heading rate, integral (rad, s)
-  gains: [0.5, 0.2, -0.3, -0.05, -0.05]
+  gains: [0.5, 0.3, -0.3, -0.05, -0.05]
   waypoints: [[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]   # m: x downhill, y across
   waypoint_radius: 1.0
   imu: {module: L01, orientation_noise_deg: 0.5, rate_noise: 0.02, seed: 1}
