@@ -271,17 +271,23 @@ def _balance_short(overrides, T: float, seed: int) -> dict:
 # The balance laws compared (docs/steering.md, "Balance laws"): overrides of the
 # balance scenario (whose own is the first).
 LAWS = {
-    "lean_shift_lateral_12_5": [],
-    "lean_shift_closed_bend_12_5": ["steering.family=closed_bend", "steering.u_max_deg=45"],
-    "curvature_closed_bend_0.5_0.3": [
+    "lean_shift_lateral_12_5": [
+        "steering.family=lateral_shift",
+        "steering.u_max_deg=60",
+        "steering.curvature_per_deg=0",
+        "steering.gains=[12,5,0,0,0]",
+    ],
+    "lean_shift_closed_bend_12_5": [
         "steering.family=closed_bend",
         "steering.u_max_deg=45",
-        "steering.curvature_per_deg=0.25",
-        "steering.gains=[0.5,0.3,0,0,0]",
+        "steering.curvature_per_deg=0",
+        "steering.gains=[12,5,0,0,0]",
     ],
+    "curvature_closed_bend_0.5_0.3": BEST_LAW,
     "phased_fold_sides_1_4_alt": [
         "steering.family=fold",
         "steering.u_max_deg=45",
+        "steering.curvature_per_deg=0",
         "steering.phase_pattern=sides_1_4_alt",
         "steering.gains=[-6,-3,0,0,0]",
     ],
@@ -295,7 +301,10 @@ def laws(quick: bool, rate_gains=None) -> dict:
     cases = dict(LAWS)
     if rate_gains is not None:
         cases["rate_lqr_lateral"] = [
-            "steering.rate_gains=[" + ",".join(f"{g:.6g}" for g in rate_gains) + "]"
+            "steering.family=lateral_shift",
+            "steering.u_max_deg=60",
+            "steering.curvature_per_deg=0",
+            "steering.rate_gains=[" + ",".join(f"{g:.6g}" for g in rate_gains) + "]",
         ]
     out = {}
     for name, overrides in cases.items():
@@ -336,6 +345,7 @@ def identification(quick: bool) -> dict:
                 "initial.lateral_tilt_deg=0",
                 f"steering.family={family}",
                 "steering.u_max_deg=45",
+                "steering.curvature_per_deg=0",
                 "steering.start=0.5",
                 f"steering.excitation_deg={amplitude}",
                 f"steering.excitation_period={period}",
@@ -387,6 +397,7 @@ def phased_map(quick: bool) -> dict:
                     "steering.bend_deg=10",
                     f"steering.family={family}",
                     f"steering.phase_pattern={pattern}",
+                    "steering.curvature_per_deg=0",
                     "steering.start=0.5",
                     "steering.u_max_deg=45",
                 ],
