@@ -323,7 +323,8 @@ def test_lean_model_identification_recovers_a_known_linear_system_and_lqr_stabil
 def test_from_a_5_deg_lean_the_controller_outlasts_the_passive_loop():
     """The claim the controller does meet (docs/steering.md): from a 5 deg lean on 10
     deg the passive loop passes 45 deg within 2 s (1.3 s measured); the controlled one
-    is still below 45 deg at 4 s (it fell at 9.9-14.7 s in the benchmark's seeds)."""
+    (the scenario's curvature law) is still below 45 deg at 4 s (measured: up for 30 s
+    with IMU seeds 1 and 2, fell at 12.3 s with seed 3)."""
     passive = run_scenario(config(2.0, "steering.enabled=false")).timeseries
     assert np.abs(passive.tilt_deg).max() > 45
     controlled = run_scenario(config(4.0)).timeseries
