@@ -6,8 +6,12 @@ BEND_FAMILIES) by linear state feedback
 
     u = -K . [lean, lean rate, heading error, heading rate, integral of heading error]
 
-(heading error = heading - commanded heading, wrapped; rad, rad/s, rad s), limited to
-|u| <= u_max and |du/dt| <= u_rate_max. The set-points are the closed posture at u,
+(heading error = heading - commanded heading, wrapped; rad, rad/s, rad s), or by the
+curvature law (the same K . z as a lean-equivalent, times g / (v^2 kappa_u): the bend
+whose turn holds that lean at the loop's speed v) or the rate law (du/dt = -K_rate .
+[z, u]); optionally plus a PRBS (identification) and times a phase schedule (a weight per
+contacting module, input "contact_module"); limited to |u| <= u_max and
+|du/dt| <= u_rate_max. The set-points are the closed posture at u,
 a cubic spline through a table of postures each solved for closure, with the table's slope
 times du/dt as the desired joint speeds. Before it commits a new u it predicts the
 posture PID's command kp (q_d - q) + kd (v_d - v) from the encoders and, where that
@@ -80,7 +84,10 @@ class TumbleController(LeafSystem):
     (a waypoint counts as passed within it, or once the estimate is past it along the
     path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
     `start` s it asks for u = 0; with `open_loop_bend` (rad) it asks for that bend
-    from `start` on, with no feedback (the steer map)."""
+    from `start` on, with no feedback (the steer map). Input "contact_module" (1..12, 0
+    none) is read only with `phase_weights` (12); `rate_gains` (6), `excitation`
+    (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per rad, rolling radius
+    m) select the other laws and the PRBS (module docstring)."""
 
     def __init__(
         self,
