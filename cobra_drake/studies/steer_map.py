@@ -26,11 +26,14 @@ DEFAULT_GRID = (
     "slope=10,20"
 )
 # The phase-scheduled grid (`steer-map --phased`): the bend timed by which module
-# touches (steering.phase_pattern; config/schema.py, STEERING_PHASE_PATTERNS), on 10 deg.
+# touches (steering.phase_pattern; config/schema.py, STEERING_PHASE_PATTERNS), on 10 deg,
+# switched at 200 deg/s (one side rolls in about 0.3 s: the map's 30 deg/s ramp would
+# not reach 10 deg before the next side touches).
 PHASED_GRID = (
     "steering.family=lateral_shift,closed_bend,fold;"
     "steering.phase_pattern=none,sides_1_4,sides_1_4_alt,sides_1_3_5,alternate;"
     "steering.bend_deg=-10,10;"
+    "steering.u_rate_max_deg=200;"
     "slope=10"
 )
 # What every case sets: the controller in open-loop mode after a second of plain
