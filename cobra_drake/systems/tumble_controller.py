@@ -6,8 +6,12 @@ BEND_FAMILIES) by linear state feedback
 
     u = -K . [lean, lean rate, heading error, heading rate, integral of heading error]
 
-(heading error = heading - commanded heading, wrapped; rad, rad/s, rad s), limited to
-|u| <= u_max and |du/dt| <= u_rate_max. The set-points are the closed posture at u,
+(heading error = heading - commanded heading, wrapped; rad, rad/s, rad s), or by the
+curvature law (the same K . z as a lean-equivalent, times g / (v^2 kappa_u): the bend
+whose turn holds that lean at the loop's speed v) or the rate law (du/dt = -K_rate .
+[z, u]); optionally plus a PRBS (identification) and times a phase schedule (a weight per
+contacting module, input "contact_module"); limited to |u| <= u_max and
+|du/dt| <= u_rate_max. The set-points are the closed posture at u,
 a cubic spline through a table of postures each solved for closure, with the table's slope
 times du/dt as the desired joint speeds. Before it commits a new u it predicts the
 posture PID's command kp (q_d - q) + kd (v_d - v) from the encoders and, where that
@@ -24,10 +28,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from scipy.interpolate import CubicSpline
 
 from cobra_drake.systems.tumble_estimator import (
+    ESTIMATE_NAMES,
     HEADING,
     HEADING_RATE,
     LEAN,
     LEAN_RATE,
+    SPIN,
     X,
     Y,
     wrap_angle,
@@ -35,9 +41,21 @@ from cobra_drake.systems.tumble_estimator import (
 
 # Discrete state and the "command" output: u (rad), du/dt (rad/s), integral of the
 # heading error (rad s), the index of the waypoint being steered to, the commanded
-# heading (rad), the torque the PID was predicted to command (N m, largest joint).
-U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE = range(6)
-COMMAND_NAMES = ("u", "u_rate", "heading_integral", "waypoint", "heading_command", "torque")
+# heading (rad), the torque the PID was predicted to command (N m, largest joint), the
+# feedback's part of u (rad; u less the excitation), the spin low-passed over
+# SPIN_FILTER s (rad/s; the curvature law's speed, not the polygon's bumps within a side).
+U, U_RATE, INTEGRAL, WAYPOINT, HEADING_COMMAND, PREDICTED_TORQUE, FEEDBACK, MEAN_SPIN = range(8)
+SPIN_FILTER = 0.5
+COMMAND_NAMES = (
+    "u",
+    "u_rate",
+    "heading_integral",
+    "waypoint",
+    "heading_command",
+    "torque",
+    "u_feedback",
+    "mean_spin",
+)
 
 
 class PostureTable:
@@ -66,7 +84,10 @@ class TumbleController(LeafSystem):
     (a waypoint counts as passed within it, or once the estimate is past it along the
     path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
     `start` s it asks for u = 0; with `open_loop_bend` (rad) it asks for that bend
-    from `start` on, with no feedback (the steer map)."""
+    from `start` on, with no feedback (the steer map). Input "contact_module" (1..12, 0
+    none) is read only with `phase_weights` (12); `rate_gains` (6), `excitation`
+    (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per rad, rolling radius
+    m) select the other laws and the PRBS (module docstring)."""
 
     def __init__(
         self,
@@ -86,6 +107,10 @@ class TumbleController(LeafSystem):
         open_loop_bend: float | None = None,
         gains_near=None,
         schedule=(0.0, 0.0),
+        rate_gains=None,
+        excitation=None,
+        phase_weights=None,
+        curvature=None,
     ):
         super().__init__()
         self._table = table
@@ -104,8 +129,22 @@ class TumbleController(LeafSystem):
         # schedule[1], blended linearly in between.
         self._K_near = None if gains_near is None else np.asarray(gains_near, dtype=float)
         self._schedule = tuple(float(a) for a in schedule)
+        # The rate law: du/dt = -K_rate . [lean, lean rate, heading error, heading rate,
+        # integral, u] (the bend's rate is the input of the design, analysis/lean_model.py).
+        self._K_rate = None if rate_gains is None else np.asarray(rate_gains, dtype=float)
+        # A PRBS added to the wanted bend from `start` on (identification): (amplitude
+        # rad, switching period s, seed); each period's sign drawn from (seed, index).
+        self._excitation = excitation
+        # The curvature law: (kappa_u 1/m per rad of bend, rolling radius m). K . z is then
+        # a lean-equivalent (rad): the turn curvature that holds a lean phi against gravity
+        # at speed v is g phi / v^2, so u = -(g / (v^2 kappa_u)) K . z, v = |spin| r.
+        self._curvature = curvature
         n = table.q.shape[1]
-        self._estimate = self.DeclareVectorInputPort("estimate", 7)
+        # Phase-scheduled bends: the bend is u x phase_weights[m - 1] while module m
+        # (1..12, input "contact_module"; 0: no contact, weight 0) touches the ground.
+        self._phase_weights = None if phase_weights is None else np.asarray(phase_weights)
+        self._estimate = self.DeclareVectorInputPort("estimate", len(ESTIMATE_NAMES))
+        self._contact = self.DeclareVectorInputPort("contact_module", 1)
         self._q = self.DeclareVectorInputPort("joint_position", n)
         self._v = self.DeclareVectorInputPort("joint_velocity", n)
         self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(COMMAND_NAMES))))
@@ -143,6 +182,29 @@ class TumbleController(LeafSystem):
         w = float(np.clip((abs(lean) - a) / max(b - a, 1e-9), 0.0, 1.0))
         return (1.0 - w) * self._K_near + w * self._K
 
+    def excitation_at(self, t: float) -> float:
+        """The PRBS (rad) at time t: +-amplitude, a new sign each period from `start`."""
+        if self._excitation is None or t < self._start - 1e-9:
+            return 0.0
+        amplitude, period, seed = self._excitation
+        k = int((t - self._start + 1e-9) // period)
+        sign = np.random.default_rng([int(seed), k]).integers(0, 2) * 2 - 1
+        return float(amplitude * sign)
+
+    def curvature_scale(self, spin: float) -> float:
+        """rad of bend per rad of lean-equivalent: g / (v^2 kappa_u) with the curvature
+        law (v = |spin| r, at least 0.3 m/s), else 1 (K . z is the bend itself)."""
+        if self._curvature is None:
+            return 1.0
+        kappa_u, radius = self._curvature
+        v = max(abs(spin) * radius, 0.3)
+        return 9.81 / (v * v * kappa_u)
+
+    def phase_weight(self, context) -> float:
+        """The phase schedule's weight of the module in contact now (0 without one)."""
+        module = int(round(self._contact.Eval(context)[0]))
+        return float(self._phase_weights[module - 1]) if 1 <= module <= 12 else 0.0
+
     def _update(self, context, state):
         s = context.get_discrete_state_vector().value().copy()
         e = self._estimate.Eval(context)
@@ -154,11 +216,23 @@ class TumbleController(LeafSystem):
             s[INTEGRAL] + error * self._period, -self._integral_limit, self._integral_limit
         )
         features = np.array([e[LEAN], e[LEAN_RATE], error, e[HEADING_RATE], s[INTEGRAL]])
-        wanted = float(np.clip(-self.gains_at(e[LEAN]) @ features, -self._u_max, self._u_max))
+        t = context.get_time()
+        if s[MEAN_SPIN] == 0.0:  # the first update: start the filter at the spin seen
+            s[MEAN_SPIN] = e[SPIN]
+        s[MEAN_SPIN] += (e[SPIN] - s[MEAN_SPIN]) * min(self._period / SPIN_FILTER, 1.0)
         if self._open_loop is not None:  # the steer map's fixed bend, no feedback
-            wanted = float(np.clip(self._open_loop, -self._u_max, self._u_max))
-        if context.get_time() < self._start - 1e-9:  # not yet: hold the rolling posture
-            wanted, s[INTEGRAL] = 0.0, 0.0
+            s[FEEDBACK] = self._open_loop
+        elif self._K_rate is None:
+            s[FEEDBACK] = -self.gains_at(e[LEAN]) @ features * self.curvature_scale(s[MEAN_SPIN])
+        else:  # the rate law integrates its own part of the bend
+            s[FEEDBACK] -= self._period * (self._K_rate @ np.append(features, s[U]))
+        if t < self._start - 1e-9:  # not yet: hold the rolling posture
+            s[FEEDBACK], s[INTEGRAL] = 0.0, 0.0
+        excitation = self.excitation_at(t)
+        wanted = s[FEEDBACK] + excitation
+        if self._phase_weights is not None:
+            wanted *= self.phase_weight(context)
+        wanted = float(np.clip(wanted, -self._u_max, self._u_max))
         u_old = s[U]
         step = float(
             np.clip(
@@ -177,6 +251,8 @@ class TumbleController(LeafSystem):
                 break
             step *= 0.5
         s[U], s[U_RATE] = u_old + step, step / self._period
+        if self._phase_weights is None:  # anti-windup: the part the limits let through
+            s[FEEDBACK] = s[U] - excitation
         s[HEADING_COMMAND], s[PREDICTED_TORQUE] = heading_c, peak
         state.get_mutable_vector().SetFromVector(s)
 
