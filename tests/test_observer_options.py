@@ -178,3 +178,23 @@ def test_the_contact_threshold_must_be_a_positive_force(threshold, ok):
     else:
         with pytest.raises(ConfigError, match="contact_threshold"):
             build()
+
+
+def test_the_observers_shells_ports_and_defaults_are_the_models_and_the_configs():
+    from cobra_drake.config import ObserverConfig
+    from cobra_drake.robot.model import modules
+    from cobra_drake.robot.plant import make_plant
+    from cobra_drake.systems.centroidal_observer import CentroidalMomentumObserver
+
+    robot = make_plant()
+    mods = modules(ModelConfig())
+    shapes = [(m.length, m.diameter / 2) for m in mods]
+    cm = CentroidalMomentumObserver(robot.plant, robot.instance, X_WG, shapes, 300.0, 1000.0)
+    np.testing.assert_array_equal(cm.half_lengths, [m.length / 2 for m in mods])
+    np.testing.assert_array_equal(cm.radii, [m.diameter / 2 for m in mods])
+    assert cm.GetOutputPort("center_of_pressure").size() == 3
+    assert cm.GetOutputPort("contact_module").size() == 1
+    assert cm.GetOutputPort("contact_wrench").size() == 6
+    # the system's defaults are the scenario's (the station passes them, a user may not)
+    assert cm.contact_threshold == ObserverConfig().contact_threshold
+    assert not cm.discrete_form  # no time step given: a continuous plant's observer

@@ -436,3 +436,27 @@ def test_estimates_after_the_run_are_the_observers_online(overrides):
         scale = np.nanmax(np.abs(b)) if np.isfinite(b).any() else 0.0
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-10 * scale + 1e-12, err_msg=c)
     assert fast["est_grf_z"].abs().max() > 10  # there was contact to estimate
+
+
+def test_the_continuous_form_also_leaves_a_told_kick_out():
+    """The observer's continuous form (here sampling every 2nd plant step, so not the
+    discrete form) subtracts a told kick's force and its moment about the CoM as the
+    discrete form does: airborne, told, the estimate stays near zero; untold, it is the
+    kick (within the continuous form's O(time step) error on a discrete plant)."""
+    kick = [
+        "kicks=[{start: 0.02, duration: 0.06, magnitude: 8.0, shape: constant, "
+        "direction: [0, 1, 0], module: L03}]",
+        "observer.match_plant_step=false",
+        "observer.rate=500",
+    ]
+    _, parts, told, _, _ = _airborne(kick)
+    assert not parts.diagram.GetSubsystemByName("centroidal_observer").discrete_form
+    _, _, untold, _, _ = _airborne(kick + ["observer.told_kicks=false"])
+    t = told.sample_times()
+    during = (t > 0.03) & (t < 0.08)
+    assert np.abs(told.data()[OB.FORCE][:, during]).max() < 0.2
+    assert np.abs(told.data()[OB.MOMENT][:, during]).max() < 0.2
+    np.testing.assert_allclose(
+        untold.data()[OB.FORCE][:, during].T, [[0, 8.0, 0]] * during.sum(), atol=0.2
+    )
+    assert np.abs(untold.data()[OB.MOMENT][:, during]).max() > 1.0  # the kick's moment

@@ -163,3 +163,15 @@ def test_a_solved_posture_closes_and_reports_it():
     plant, context, instance, _ = kinematics(ModelConfig(), closed.q)
     assert np.linalg.norm(latch_residual(plant, context, instance)) < 1e-11
     assert 0 <= closed.position_error < 1e-11 and 0 <= closed.angle_error < 1e-11
+
+
+def test_a_scenarios_posture_follows_its_model_and_yaw():
+    model = ModelConfig(body_length=0.2)
+    solved = posture_angles(PostureConfig(yaw_deg=62.0), model)
+    assert solved.q == hexagon_posture(model, 62.0).q
+    assert solved.q != hexagon_posture(ModelConfig(), 62.0).q
+    assert solved.q != hexagon_posture(model, 60.0).q
+    # explicit angles are measured on the scenario's own model: that model's hexagon closes
+    explicit = PostureConfig(shape="explicit", joint_positions_deg=list(np.degrees(solved.q)))
+    measured = posture_angles(explicit, model)
+    assert measured.position_error < 1e-9 and measured.angle_error < 1e-9

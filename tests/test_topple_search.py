@@ -132,3 +132,22 @@ def test_a_row_reports_the_relative_gap_and_the_case():
     assert math.isnan(none["rel_gap"])
     zero = threshold_row(ThresholdResult(**{**result.__dict__, "threshold": 0.0}), topple, {})
     assert math.isnan(zero["rel_gap"])
+
+
+def test_probes_are_monotonic_unless_a_force_topples_below_an_upright_one():
+    from cobra_drake.studies.topple import monotonic_probes
+
+    def probes(*outcomes):
+        return [Probe(f, t, 60.0 if t else 10.0, math.nan, f) for f, t in outcomes]
+
+    assert monotonic_probes(probes((10, False), (20, True), (30, True)))
+    assert monotonic_probes(probes((10, False), (15, False)))  # no topple: nothing flips
+    assert monotonic_probes(probes((20, True)))
+    assert monotonic_probes(probes((20, False), (20, True)))  # the same force: no order
+    assert not monotonic_probes(probes((10, False), (20, True), (25, False)))
+    assert not monotonic_probes(probes((152.1, True), (155, False), (160, True)))
+
+
+def test_the_search_note_is_text_when_there_is_nothing_to_say():
+    lower, upper, status, note = bracket_and_bisect(Outcome(lambda f: f >= 50.0), ToppleConfig())
+    assert status == "ok" and note == ""
