@@ -214,3 +214,14 @@ def test_mujoco_peer_has_the_same_gearmotor():
         generate_mjcf(
             load_scenario(SCENARIOS / "paper_tumble.yaml", ["model.actuator.drive=current"])
         )
+
+
+def test_a_joint_without_a_rotor_writes_no_rotor_to_the_sdf():
+    """A joint without rotor inertia (as the clamp preset has) writes neither Drake's rotor tags nor stray
+    text into the joints; the gearmotor writes both on every joint."""
+    from cobra_drake.robot.model import generate_sdf
+
+    bare = generate_sdf(ModelConfig(actuator=ActuatorConfig(rotor_inertia=0.0)))
+    assert "rotor_inertia" not in bare and "gear_ratio" not in bare and "None" not in bare
+    geared = generate_sdf(ModelConfig())
+    assert geared.count("<drake:rotor_inertia>") == geared.count("<drake:gear_ratio>") == 11

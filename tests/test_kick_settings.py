@@ -166,15 +166,19 @@ def test_the_sigmoids_derivative_peaks_are_its_numerical_ones():
         assert accel == pytest.approx(np.abs(d2).max(), rel=1e-5)
 
 
-def test_the_reported_peak_is_the_moments_maximum_not_the_grids():
+@pytest.mark.parametrize("k, t0, duration", [(5.0, None, None), (20.0, 0.3, 0.6)])
+def test_the_reported_peak_is_the_moments_maximum_not_the_grids(k, t0, duration):
     """On a coarse 10 ms grid the peak is refined to the maximum of |M(t)|, as a bounded
-    scalar optimizer finds it (to 1e-6 s and 1e-10 of the moment)."""
+    scalar optimizer finds it (to 1e-6 s and 1e-10 of the moment), also for a tilt whose
+    peak comes within the first second."""
     from scipy.optimize import minimize_scalar
 
-    s = dc.replace(VALID, k=[5.0], dt=0.01)
+    s = dc.replace(VALID, k=[k], dt=0.01)
+    if t0 is not None:
+        s = dc.replace(s, t0=t0, duration=duration)
     result = kick_analysis(s)
     row = result.summary["per_k"][0]
-    args = (5.0, s.spin, math.radians(s.tilt_deg), s.t0)
+    args = (k, s.spin, math.radians(s.tilt_deg), s.t0)
 
     def minus_moment(t):
         return -float(np.linalg.norm(result.function(t, *args)["moment"][:, 0]))

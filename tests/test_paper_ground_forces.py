@@ -131,6 +131,19 @@ def test_the_module_summary_is_the_sum_of_the_forces_it_applies(pressed_loop):
     assert fn.sum() > 1.0 and ft.max() > 0.1  # pressed and sliding: every part is exercised
 
 
+def test_off_the_ground_there_is_no_force_and_no_centre_of_pressure(pressed_loop):
+    plant, pc, ground, gc, bodies, *_ = pressed_loop
+    X = plant.EvalBodyPoseInWorld(pc, bodies[0])
+    plant.SetFreeBodyPose(
+        pc, bodies[0], RigidTransform(X.rotation(), X.translation() + [0, 0, 5.0])
+    )
+    try:
+        assert len(ground.GetOutputPort("spatial_forces").Eval(gc)) == 0
+        np.testing.assert_array_equal(ground.GetOutputPort("module_forces").Eval(gc), 0.0)
+    finally:
+        plant.SetFreeBodyPose(pc, bodies[0], X)
+
+
 def test_spring_energy_is_the_work_of_the_normal_force_without_a_ramp():
     bare = type(PARAMS)(**{**PARAMS.__dict__, "transition_width": 0.0})
     depths = np.array([0.0, 2e-3, 5e-3, -1e-3])  # the last is above the plane: no energy
