@@ -198,3 +198,19 @@ def test_the_observers_shells_ports_and_defaults_are_the_models_and_the_configs(
     # the system's defaults are the scenario's (the station passes them, a user may not)
     assert cm.contact_threshold == ObserverConfig().contact_threshold
     assert not cm.discrete_form  # no time step given: a continuous plant's observer
+
+
+def test_the_after_run_filter_is_the_exact_first_order_response_and_holds_on_a_repeat():
+    """A constant unknown rate e from t = 0 through r' = K (e - r), r(0) = 0, sampled at
+    any steps: r(t) = e (1 - exp(-K t)) exactly (the zero-order hold is exact for a
+    constant). A sample repeated at the same time (a log's last row at the end time)
+    keeps the value it had."""
+    from cobra_drake.systems.residual_observer import residuals_after_run
+
+    gain = 300.0
+    times = np.array([0.0, 0.001, 0.003, 0.003, 0.004, 0.0075, 0.0075, 0.01])
+    e = np.array([2.0, -1.0, 0.5])
+    external = np.tile(e, (len(times), 1))
+    r = residuals_after_run(times, external, gain)
+    expected = np.outer(1 - np.exp(-gain * times), e)
+    np.testing.assert_allclose(r, expected, rtol=1e-12, atol=1e-15)
