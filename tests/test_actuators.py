@@ -217,8 +217,8 @@ def test_mujoco_peer_has_the_same_gearmotor():
 
 
 def test_a_joint_without_a_rotor_writes_no_rotor_to_the_sdf():
-    """A joint without rotor inertia (as the clamp preset has) writes neither Drake's rotor tags nor stray
-    text into the joints; the gearmotor writes both on every joint."""
+    """A joint without rotor inertia (as the clamp preset has) writes neither Drake's
+    rotor tags nor stray text into the joints; the gearmotor writes both on every joint."""
     from cobra_drake.robot.model import generate_sdf
 
     bare = generate_sdf(ModelConfig(actuator=ActuatorConfig(rotor_inertia=0.0)))
