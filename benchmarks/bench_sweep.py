@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import yaml
+from run_all import physical_results
 
 from cobra_drake.studies import sweeps
 
@@ -51,15 +52,6 @@ def _throughput(cases, workers: int) -> dict:
         "mean_case_cpu_s": sum(cpu) / len(cpu),
         "runner_overhead_s": wall - sum(per_case) / workers,
         "physics": physics,
-    }
-
-
-def physical_results(result: dict) -> dict:
-    """A case's results without its timings (what must not depend on the workers)."""
-    return {
-        k: v
-        for k, v in result.items()
-        if isinstance(v, (int, float)) and not any(t in k for t in ("wall", "cpu", "realtime"))
     }
 
 

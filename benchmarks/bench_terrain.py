@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import yaml
+from run_all import physical_results
 
 from cobra_drake.config import load_scenario
 from cobra_drake.run.runner import Run
@@ -107,16 +108,6 @@ def _study(
     failed = [r.get("error") for r in records if r["status"] != "ok"]
     table = case_table(records)
     return cases, records, table, wall, failed
-
-
-def physical_results(result: dict) -> dict:
-    """A case's results without its timings (what must not depend on the runner)."""
-    return {
-        k: v
-        for k, v in result.items()
-        if isinstance(v, (int, float, bool))
-        and not any(t in k for t in ("wall", "cpu", "realtime"))
-    }
 
 
 def _dask_study(grid, seeds, duration, workers, subset) -> tuple[float, list, list]:

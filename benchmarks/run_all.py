@@ -57,6 +57,16 @@ def load(path: Path):
     return module
 
 
+def physical_results(result: dict) -> dict:
+    """A case's numeric results without its timings: what must not depend on the
+    workers or the runner that ran it (booleans count as numbers)."""
+    return {
+        k: v
+        for k, v in result.items()
+        if isinstance(v, (int, float)) and not any(t in k for t in ("wall", "cpu", "realtime"))
+    }
+
+
 def timed_record(name: str, compute, quick: bool = False, **extra) -> dict:
     """The record of a results file: `compute()`'s results with the machine, the date,
     the elapsed time and the load average (1, 5, 15 min) before and after it (the

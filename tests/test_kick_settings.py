@@ -8,6 +8,7 @@ analysis' docs state them (t0 >= 0, duration > 0, dt in (0, duration/10], side 1
 """
 
 import dataclasses as dc
+import functools
 import math
 
 import numpy as np
@@ -21,6 +22,7 @@ from cobra_drake.errors import ConfigError
 from cobra_drake.robot.plant import cobra_parts, make_plant
 
 
+@functools.cache
 def shells_at_kick_pose():
     """(centre, axis, half length, radius) of every module's collision cylinder at the
     kick analysis' posture, head frame at the origin (as the analysis poses it)."""

@@ -8,8 +8,17 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from cobra_drake.config import ModelConfig
-from cobra_drake.systems.centroidal_observer import center_of_pressure, nearest_module
+from cobra_drake.config import ModelConfig, ObserverConfig
+from cobra_drake.errors import ConfigError
+from cobra_drake.robot.model import modules
+from cobra_drake.robot.plant import make_plant
+from cobra_drake.systems.centroidal_observer import (
+    CentroidalMomentumObserver,
+    center_of_pressure,
+    nearest_module,
+)
+from cobra_drake.systems.generalized_observer import GeneralizedMomentumObserver
+from cobra_drake.systems.residual_observer import residuals_after_run
 
 X_WG = RigidTransform(RotationMatrix.MakeYRotation(math.radians(15.0)), [0.4, -0.3, 0.2])
 R, O = X_WG.rotation().matrix(), X_WG.translation()
@@ -144,10 +153,6 @@ def test_the_discrete_form_is_used_exactly_when_it_samples_once_per_plant_step(
 ):
     """The discrete form measures the balance the plant integrates over one of its steps:
     it applies only when the observer's period is the plant's step."""
-    from cobra_drake.robot.model import modules
-    from cobra_drake.robot.plant import make_plant
-    from cobra_drake.systems.centroidal_observer import CentroidalMomentumObserver
-    from cobra_drake.systems.generalized_observer import GeneralizedMomentumObserver
 
     robot = make_plant()
     shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
@@ -160,10 +165,6 @@ def test_the_discrete_form_is_used_exactly_when_it_samples_once_per_plant_step(
 
 @pytest.mark.parametrize("threshold, ok", [(0.5, True), (1e-6, True), (0.0, False), (-1.0, False)])
 def test_the_contact_threshold_must_be_a_positive_force(threshold, ok):
-    from cobra_drake.errors import ConfigError
-    from cobra_drake.robot.model import modules
-    from cobra_drake.robot.plant import make_plant
-    from cobra_drake.systems.centroidal_observer import CentroidalMomentumObserver
 
     robot = make_plant()
     shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
@@ -181,10 +182,6 @@ def test_the_contact_threshold_must_be_a_positive_force(threshold, ok):
 
 
 def test_the_observers_shells_ports_and_defaults_are_the_models_and_the_configs():
-    from cobra_drake.config import ObserverConfig
-    from cobra_drake.robot.model import modules
-    from cobra_drake.robot.plant import make_plant
-    from cobra_drake.systems.centroidal_observer import CentroidalMomentumObserver
 
     robot = make_plant()
     mods = modules(ModelConfig())
@@ -205,7 +202,6 @@ def test_the_after_run_filter_is_the_exact_first_order_response_and_holds_on_a_r
     any steps: r(t) = e (1 - exp(-K t)) exactly (the zero-order hold is exact for a
     constant). A sample repeated at the same time (a log's last row at the end time)
     keeps the value it had."""
-    from cobra_drake.systems.residual_observer import residuals_after_run
 
     gain = 300.0
     times = np.array([0.0, 0.001, 0.003, 0.003, 0.004, 0.0075, 0.0075, 0.01])
