@@ -397,7 +397,7 @@ def test_the_phase_scheduled_bend_moves_only_while_its_sides_touch():
             "steering.phase_pattern=sides_1_4",
         )
     ).timeseries
-    on = df.est_contact_module.isin([2, 3, 8, 9]).to_numpy()
+    on = df.est_lowest_module.isin([2, 3, 8, 9]).to_numpy()
     bend = df.bend_deg.abs().to_numpy()
     # The command follows the contact of the estimate one update (10 ms) later.
     grows = bend[1:] - bend[:-1]

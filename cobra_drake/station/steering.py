@@ -204,9 +204,11 @@ def steering_columns(station, root, n: int, columns: dict, kinematics) -> dict:
     waypoint (index being steered to), predicted_torque (N m, the largest joint
     command the controller predicted); est_lean_deg, est_lean_rate (rad/s),
     est_heading_deg, est_heading_rate (rad/s), est_spin (rad/s), est_x, est_y (m),
-    est_contact_module (1..12, the lowest module), est_phase (rad): the controller's
-    estimates; commanded_torque (N m, the largest |kp (q_d - q) + kd (v_d
-    - v)| of the posture PID, before the effort limit)."""
+    est_lowest_module (1..12, the lowest module as the estimator sees it: its contact
+    phase's module; not est_contact_module, the observers' column), est_phase (rad): the
+    controller's estimates; lowest_module (1..12, the truth: the module whose centre is
+    lowest along the slope normal in the plant); commanded_torque (N m, the largest
+    |kp (q_d - q) + kd (v_d - v)| of the posture PID, before the effort limit)."""
     config = station.config
     est = station.log_data("steering_estimate_log", root, n)
     cmd = station.log_data("steering_command_log", root, n)
@@ -238,8 +240,9 @@ def steering_columns(station, root, n: int, columns: dict, kinematics) -> dict:
         "est_spin": est[TE.SPIN],
         "est_x": est[TE.X],
         "est_y": est[TE.Y],
-        "est_contact_module": np.rint(est[TE.CONTACT_MODULE]).astype(int),
+        "est_lowest_module": np.rint(est[TE.CONTACT_MODULE]).astype(int),
         "est_phase": est[TE.PHASE],
+        "lowest_module": np.argmin(kinematics.positions @ R[:, 2], axis=1) + 1,
     }
     x = station.log_data("state_log", root, n)
     desired = station.log_data("setpoint_log", root, n)
