@@ -34,16 +34,21 @@ from pathlib import Path
 
 import numpy as np
 
+from cobra_drake.analysis.steering_metrics import (
+    balance_metrics,
+    heading_step_metrics,
+    hold_metrics,
+    path_metrics,
+    short_balance_metrics,
+    toppled,
+)
 from cobra_drake.config import load_scenario
-from cobra_drake.kinematics import loop_normal
-from cobra_drake.run.runner import Run
-from cobra_drake.station.steering import settle_time
+from cobra_drake.studies.steering_runs import STOP_DEG, run_until_fallen
 from cobra_drake.studies.topple import find_threshold, load_topple
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = REPO_ROOT / "scenarios"
 QUIET = ["output.recording=false", "output.figures=false"]
-LIMIT = 10.6
 # The scenarios' balance law (for the topple scenario, which has no steering: group).
 BEST_LAW = [
     "steering.family=closed_bend",
@@ -53,49 +58,14 @@ BEST_LAW = [
 ]
 
 
-def _tilt_deg(run) -> float:
-    station = run.station
-    context = station.plant.GetMyContextFromRoot(run.root)
-    p = np.array(
-        [station.plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies]
-    )
-    return math.degrees(math.asin(loop_normal(p) @ station.X_WG.rotation().col(2)))
-
-
-def _run(name: str, overrides=(), stop_deg: float = 60.0):
+def _run(name: str, overrides=(), stop_deg: float = STOP_DEG):
     """The scenario, stopped 0.5 s after |lean| passes `stop_deg` (a fallen loop lying
     on the slope tells nothing more)."""
     config = load_scenario(SCENARIOS / name, [*QUIET, *overrides])
-    run = Run(config)
-    t = 0.0
-    while t < config.duration - 1e-9:
-        t = min(t + 0.5, config.duration)
-        run.advance(t)
-        if abs(_tilt_deg(run)) > stop_deg:
-            run.advance(min(t + 0.5, config.duration))
-            break
-    result = run.collect()
+    result = run_until_fallen(config, stop_deg)
     df = result.timeseries
     assert df.latch_error.max() < 1e-3
     return df, result
-
-
-def _invariants(df) -> dict:
-    """Recorded, not asserted (a compared law may ask the PID for more than the drive
-    has between two of its updates): the PID's largest command before the clamp, the
-    controller's prediction, whether the command stayed within the effort limit, the
-    latch's closure error."""
-    return {
-        "within_effort_limit": bool(df.commanded_torque.max() <= LIMIT + 1e-9),
-        "peak_commanded_torque_Nm": float(df.commanded_torque.max()),
-        "peak_predicted_torque_Nm": float(df.predicted_torque.max()),
-        "max_closure_error_m": float(df.latch_error.max()),
-    }
-
-
-def _toppled(df, deg=45.0):
-    over = np.flatnonzero(np.abs(df.tilt_deg.to_numpy()) > deg)
-    return (True, float(df.t.iloc[over[0]])) if len(over) else (False, math.nan)
 
 
 def balance(quick: bool) -> dict:
@@ -113,7 +83,7 @@ def balance(quick: bool) -> dict:
                 f"initial.lateral_tilt_deg={lean0}",
             ],
         )
-        out[key]["passive_toppled"], out[key]["passive_topple_time_s"] = _toppled(passive)
+        out[key]["passive_toppled"], out[key]["passive_topple_time_s"] = toppled(passive)
     runs = list(out["from_5deg"].values())
     out["target_met"] = bool(all(r["target_met"] for r in runs if isinstance(r, dict)))
     return out
@@ -129,55 +99,12 @@ def _balance_one(T: float, lean0: float, seed: int) -> dict:
             f"steering.imu.seed={seed}",
         ],
     )
-    t, lean = df.t.to_numpy(), df.lean_deg.to_numpy()
-    toppled, when = _toppled(df)
-    later = np.abs(lean[t >= 5.0]) if t[-1] > 5 else np.abs(lean)
-    out = {
-        "simulated_s": float(t[-1]),
-        "settle_below_1deg_s": settle_time(t, lean, 1.0),
-        "first_below_1deg_s": float(t[np.argmax(np.abs(lean) < 1.0)])
-        if (np.abs(lean) < 1.0).any()
-        else math.nan,
-        "max_abs_lean_after_5s_deg": float(later.max()) if len(later) else math.nan,
-        "rms_lean_deg": float(np.sqrt(np.mean(lean**2))),
-        "toppled": toppled,
-        "topple_time_s": when,
-        **_invariants(df),
-    }
-    out["target_met"] = bool(
-        not toppled
-        and t[-1] >= 34.9
-        and out["first_below_1deg_s"] <= 5.0
-        and out["max_abs_lean_after_5s_deg"] < 2.0
-    )
-    return out
+    return balance_metrics(df, T)
 
 
 def _heading_step(T: float, seed: int) -> dict:
     df, _ = _run("steer_tumble.yaml", [f"duration={T}", f"steering.imu.seed={seed}"])
-    t = df.t.to_numpy()
-    error = df.heading_deg.to_numpy() - df.heading_command_deg.to_numpy()
-    after = t >= 2.0
-    reach = settle_time(t, error, 3.0, after=2.0)
-    overshoot = float(max(0.0, (df.heading_deg[after] - 30.0).max())) if after.any() else math.nan
-    last = t >= t[-1] - 2.0
-    toppled, when = _toppled(df)
-    out = {
-        "simulated_s": float(t[-1]),
-        "reach_within_3deg_s": reach,
-        "overshoot_deg": overshoot,
-        "steady_error_deg": float(np.abs(error[last]).mean()),
-        "rms_error_after_4s_deg": float(np.sqrt(np.mean(error[t >= 4.0] ** 2)))
-        if (t >= 4.0).any()
-        else math.nan,
-        "toppled": toppled,
-        "topple_time_s": when,
-        **_invariants(df),
-    }
-    out["target_met"] = bool(
-        not toppled and reach <= 8.0 and overshoot < 10.0 and out["steady_error_deg"] < 3.0
-    )
-    return out
+    return heading_step_metrics(df, 30.0, 2.0)
 
 
 def heading(quick: bool) -> dict:
@@ -189,38 +116,15 @@ def heading(quick: bool) -> dict:
         "steer_tumble.yaml",
         [f"duration={T2}", "steering.heading_steps=[]", "steering.heading_deg=20.0"],
     )
-    e2 = hold.heading_deg.to_numpy() - 20.0
-    window = hold.t.to_numpy() >= min(2.0, T2 / 2)
-    toppled2, when2 = _toppled(hold)
-    out["hold_20deg"] = {
-        "simulated_s": float(hold.t.iloc[-1]),
-        "mean_abs_error_deg": float(np.abs(e2[window]).mean()),
-        "max_abs_error_deg": float(np.abs(e2[window]).max()),
-        "toppled": toppled2,
-        "topple_time_s": when2,
-        **_invariants(hold),
-    }
-    # Held: up for the 20 s, its mean error within the step's steady 3 deg.
-    out["hold_20deg"]["target_met"] = bool(
-        not toppled2 and out["hold_20deg"]["mean_abs_error_deg"] < 3.0
-    )
+    out["hold_20deg"] = hold_metrics(hold, 20.0)
     return out
 
 
 def path(quick: bool) -> dict:
     T = 1.0 if quick else 45.0
     df, result = _run("waypoints.yaml", [f"duration={T}"])
-    toppled, when = _toppled(df)
-    misses = result.summary.get("waypoint_miss_m", [])
-    return {
-        "simulated_s": float(df.t.iloc[-1]),
-        "waypoint_miss_m": misses,
-        "path_end_m": result.summary["path_end"],
-        "toppled": toppled,
-        "topple_time_s": when,
-        "target_met": bool(not toppled and len(misses) == 3 and max(misses) <= 1.0),
-        **_invariants(df),
-    }
+    s = result.config.steering
+    return path_metrics(df, s.waypoints, s.waypoint_radius)
 
 
 def thresholds(quick: bool) -> dict:
@@ -259,17 +163,7 @@ def _balance_short(overrides, T: float, seed: int) -> dict:
     after 5 s, the invariants."""
     overrides = [f"duration={T}", "kicks=[]", f"steering.imu.seed={seed}", *overrides]
     df, _ = _run("balance_tumble.yaml", overrides)
-    toppled, when = _toppled(df)
-    t, lean = df.t.to_numpy(), df.lean_deg.to_numpy()
-    up = t < when if toppled else np.ones(len(t), bool)
-    late = np.abs(lean[up & (t >= 5.0)])
-    return {
-        "toppled": toppled,
-        "topple_time_s": when,
-        "rms_lean_deg": float(np.sqrt(np.mean(lean[up] ** 2))),
-        "max_abs_lean_after_5s_deg": float(late.max()) if len(late) else math.nan,
-        **_invariants(df),
-    }
+    return short_balance_metrics(df)
 
 
 # The balance laws compared (docs/steering.md, "Balance laws"): overrides of the

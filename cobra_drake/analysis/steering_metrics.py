@@ -1,0 +1,181 @@
+"""What a run of the tumbling controller (steering:) did, against the targets of issue 14
+(docs/steering.md): numbers from a run's time series, in one place for the benchmarks
+(bench_steering.py, bench_steering_seeds.py) and the seed study (studies/steering_runs.py).
+
+Every function reads the columns the steering add-on writes (lean_deg, heading_deg,
+heading_command_deg, path_x/y, commanded_torque, predicted_torque) and the station's
+(t, tilt_deg, latch_error). "Never" (never settled, never toppled) is NaN.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cobra_drake.station.steering import settle_time
+
+# |lean| past this counts as toppled (deg); the benchmarks stop a run past STOP_DEG.
+TOPPLE_DEG = 45.0
+
+
+def toppled(df, deg: float = TOPPLE_DEG) -> tuple[bool, float]:
+    """(toppled, time s): whether |tilt| passed `deg` (deg), and when first (NaN if not)."""
+    over = np.flatnonzero(np.abs(df.tilt_deg.to_numpy()) > deg)
+    return (True, float(df.t.iloc[over[0]])) if len(over) else (False, math.nan)
+
+
+def invariants(df, effort_limit: float = 10.6) -> dict:
+    """Recorded, not asserted (a law may ask the PID for more than the drive has between
+    two of its updates): the PID's largest command before the clamp (N m), the
+    controller's prediction (N m), whether the command stayed within `effort_limit`
+    (N m), the latch's closure error (m)."""
+    return {
+        "within_effort_limit": bool(df.commanded_torque.max() <= effort_limit + 1e-9),
+        "peak_commanded_torque_Nm": float(df.commanded_torque.max()),
+        "peak_predicted_torque_Nm": float(df.predicted_torque.max()),
+        "max_closure_error_m": float(df.latch_error.max()),
+    }
+
+
+def balance_metrics(df, duration: float, after: float = 5.0) -> dict:
+    """Balance from a lean: toppled and when (s); RMS lean over the run and after
+    `after` s (deg, up to a topple); largest |lean| after `after` s (deg); the first time
+    |lean| < 1 deg (s) and whether it then stays below 2 deg to the end; the time from
+    which it stays within 1 deg (s). The target (issue 14): up for `duration` s, below
+    1 deg within 5 s, below 2 deg after 5 s."""
+    t, lean = df.t.to_numpy(), df.lean_deg.to_numpy()
+    fell, when = toppled(df)
+    later = np.abs(lean[t >= after]) if t[-1] > after else np.abs(lean)
+    up = t < when if fell else np.ones(len(t), bool)
+    late_up = lean[up & (t >= after)]
+    below = np.abs(lean) < 1.0
+    first = float(t[np.argmax(below)]) if below.any() else math.nan
+    out = {
+        "simulated_s": float(t[-1]),
+        "settle_below_1deg_s": settle_time(t, lean, 1.0),
+        "first_below_1deg_s": first,
+        "stays_below_2deg_after_first_1deg": bool(
+            not fell and below.any() and (np.abs(lean[t >= first]) < 2.0).all()
+        ),
+        "max_abs_lean_after_5s_deg": float(later.max()) if len(later) else math.nan,
+        "rms_lean_deg": float(np.sqrt(np.mean(lean**2))),
+        "rms_lean_after_5s_deg": float(np.sqrt(np.mean(late_up**2))) if len(late_up) else math.nan,
+        "toppled": fell,
+        "topple_time_s": when,
+        **invariants(df),
+    }
+    out["target_met"] = bool(
+        not fell
+        and t[-1] >= duration - 0.1
+        and out["first_below_1deg_s"] <= 5.0
+        and out["max_abs_lean_after_5s_deg"] < 2.0
+    )
+    return out
+
+
+def heading_step_metrics(df, step_deg: float = 30.0, at: float = 2.0) -> dict:
+    """A heading step to `step_deg` (deg) at `at` s: the time from the step until the
+    error stays within 3 deg (s), the overshoot past the step (deg), the mean |error| over
+    the last 2 s (deg), the RMS error after `at` + 2 s (deg), toppled and when. The
+    target (issue 14): within 3 deg by 8 s, overshoot < 10 deg, steady error < 3 deg."""
+    t = df.t.to_numpy()
+    error = df.heading_deg.to_numpy() - df.heading_command_deg.to_numpy()
+    after = t >= at
+    reach = settle_time(t, error, 3.0, after=at)
+    overshoot = (
+        float(max(0.0, (df.heading_deg[after] - step_deg).max())) if after.any() else math.nan
+    )
+    last = t >= t[-1] - 2.0
+    fell, when = toppled(df)
+    late = t >= at + 2.0
+    out = {
+        "simulated_s": float(t[-1]),
+        "reach_within_3deg_s": reach,
+        "overshoot_deg": overshoot,
+        "steady_error_deg": float(np.abs(error[last]).mean()),
+        "rms_error_after_4s_deg": float(np.sqrt(np.mean(error[late] ** 2)))
+        if late.any()
+        else math.nan,
+        "toppled": fell,
+        "topple_time_s": when,
+        **invariants(df),
+    }
+    out["target_met"] = bool(
+        not fell and reach <= 8.0 and overshoot < 10.0 and out["steady_error_deg"] < 3.0
+    )
+    return out
+
+
+def hold_metrics(df, heading_deg: float = 20.0, after: float = 2.0) -> dict:
+    """Holding `heading_deg` (deg) off the fall line: mean and largest |error| from
+    `after` s (or half the run, if shorter) (deg), toppled and when. Met: up, mean error
+    within the step's steady 3 deg."""
+    t = df.t.to_numpy()
+    error = df.heading_deg.to_numpy() - heading_deg
+    window = t >= min(after, t[-1] / 2)
+    fell, when = toppled(df)
+    out = {
+        "simulated_s": float(t[-1]),
+        "mean_abs_error_deg": float(np.abs(error[window]).mean()),
+        "max_abs_error_deg": float(np.abs(error[window]).max()),
+        "toppled": fell,
+        "topple_time_s": when,
+        **invariants(df),
+    }
+    out["target_met"] = bool(not fell and out["mean_abs_error_deg"] < 3.0)
+    return out
+
+
+def path_metrics(df, waypoints, radius: float = 1.0) -> dict:
+    """A waypoint course ([[x, y]] m on the slope plane from the start): each waypoint's
+    closest approach of the CoM's path (m), the path's end (m), toppled and when. Met: up,
+    every waypoint within `radius` m."""
+    p = df[["path_x", "path_y"]].to_numpy()
+    misses = [float(np.linalg.norm(p - np.asarray(w), axis=1).min()) for w in waypoints]
+    fell, when = toppled(df)
+    return {
+        "simulated_s": float(df.t.iloc[-1]),
+        "waypoint_miss_m": misses,
+        "path_end_m": [float(p[-1, 0]), float(p[-1, 1])],
+        "toppled": fell,
+        "topple_time_s": when,
+        "target_met": bool(not fell and len(misses) == len(waypoints) and max(misses) <= radius),
+        **invariants(df),
+    }
+
+
+def short_balance_metrics(df, after: float = 5.0) -> dict:
+    """A law's short balance run: toppled and when, RMS |lean| up to a topple and the
+    largest |lean| after `after` s (deg)."""
+    fell, when = toppled(df)
+    t, lean = df.t.to_numpy(), df.lean_deg.to_numpy()
+    up = t < when if fell else np.ones(len(t), bool)
+    late = np.abs(lean[up & (t >= after)])
+    return {
+        "toppled": fell,
+        "topple_time_s": when,
+        "rms_lean_deg": float(np.sqrt(np.mean(lean[up] ** 2))),
+        "max_abs_lean_after_5s_deg": float(late.max()) if len(late) else math.nan,
+        **invariants(df),
+    }
+
+
+def module_agreement(t, estimate, truth, max_lag: float = 0.1) -> dict:
+    """How well a contacting-module estimate (1..12, 0 none) follows the truth, sampled
+    at times `t` (s, uniform): `agreement`, the fraction of samples where they are
+    equal; `lag_s`, the delay d in [0, max_lag] (s, whole samples) for which
+    estimate(t) = truth(t - d) holds most often, and `agreement_at_lag` then; `none`,
+    the fraction of samples where the estimate is 0 (no contact seen)."""
+    t, est, true = np.asarray(t, float), np.asarray(estimate), np.asarray(truth)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    shifts = range(0, max(int(round(max_lag / dt)), 0) + 1)
+    # est[k:] against true[:-k]: the estimate k samples behind the truth.
+    agree = [float((est[k:] == true[: len(true) - k]).mean()) for k in shifts]
+    best = int(np.argmax(agree))
+    return {
+        "agreement": agree[0],
+        "lag_s": best * dt,
+        "agreement_at_lag": agree[best],
+        "none": float((est == 0).mean()),
+    }

@@ -1,0 +1,202 @@
+"""The tumbling controller's runs against the targets of issue 14, many IMU seeds at a
+time, on the sweep runner (studies/sweeps.py: local workers or Dask, resumable), and
+their summary across seeds (docs/steering.md, "Held-out seeds").
+
+A *task* is a scenario with its overrides and the metrics of its run
+(analysis/steering_metrics.py): the balance from 5 deg (35 s), the 30 deg heading step
+(12 s), the 20 deg hold (22 s), the waypoint course (45 s), and the phase-scheduled
+closed bend timed by the estimator's or by the observers' contact phase (12 s). A case
+is one task at one IMU seed; a run stops 0.5 s after |lean| passes STOP_DEG (a fallen
+loop lying on the slope tells nothing more).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cobra_drake.analysis import steering_metrics as SM
+from cobra_drake.config.loading import config_from_tree
+from cobra_drake.kinematics import loop_normal
+from cobra_drake.run.runner import Run, RunResult
+from cobra_drake.studies import sweeps
+from cobra_drake.studies.terrain_study import wilson_interval
+
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+STOP_DEG = 60.0
+# The phase-scheduled closed bend (docs/steering.md, "Balance laws compared"): timed to
+# the sides of J02, J06 and J10, the curvature law with the timed bend's own kappa_u
+# (2.5 deg/m per deg) and the sign that stayed up 12 s; the observers online in every
+# run (so both phases are logged), only `steering.phase_source` differs.
+PHASED_BEND = [
+    "duration=12.0",
+    "kicks=[]",
+    "steering.family=closed_bend",
+    "steering.phase_pattern=sides_1_3_5",
+    "steering.u_rate_max_deg=200",
+    "steering.curvature_per_deg=2.5",
+    "steering.gains=[-0.5,-0.3,0,0,0]",
+    "observer.enabled=true",
+    "observer.after_run=false",
+    "observer.generalized=false",
+    "output.log_period=0.002",
+]
+
+
+@dataclass(frozen=True)
+class Task:
+    """A scenario file (under scenarios/), its overrides, and the metrics of its run:
+    `metrics(df, config) -> dict`."""
+
+    scenario: str
+    overrides: tuple = ()
+    metrics: object = None
+
+
+def _phase_metrics(df, config) -> dict:
+    """The short balance's numbers and, for the estimator's and the observers' contacting
+    module, how often and how late it agrees with the plant's lowest module and with the
+    module carrying the largest normal force (analysis/steering_metrics.py)."""
+    out = SM.short_balance_metrics(df)
+    t = df.t.to_numpy()
+    fell, when = SM.toppled(df)
+    up = t < when if fell else np.ones(len(t), bool)
+    for name, column in (("estimator", "est_lowest_module"), ("observer", "est_contact_module")):
+        for truth in ("lowest_module", "true_contact_module"):
+            agreement = SM.module_agreement(t[up], df[column][up], df[truth][up])
+            for k, v in agreement.items():
+                out[f"{name}_vs_{truth}_{k}"] = v
+    return out
+
+
+TASKS = {
+    "balance": Task(
+        "balance_tumble.yaml",
+        ("duration=35.0", "kicks=[]"),
+        lambda df, c: SM.balance_metrics(df, c.duration),
+    ),
+    "heading_step": Task(
+        "steer_tumble.yaml",
+        ("duration=12.0",),
+        lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0),
+    ),
+    "hold_20deg": Task(
+        "steer_tumble.yaml",
+        ("duration=22.0", "steering.heading_steps=[]", "steering.heading_deg=20.0"),
+        lambda df, c: SM.hold_metrics(df, 20.0),
+    ),
+    "waypoints": Task(
+        "waypoints.yaml",
+        ("duration=45.0",),
+        lambda df, c: SM.path_metrics(df, c.steering.waypoints, c.steering.waypoint_radius),
+    ),
+    "phased_sensors": Task(
+        "balance_tumble.yaml", (*PHASED_BEND, "steering.phase_source=sensors"), _phase_metrics
+    ),
+    "phased_observer": Task(
+        "balance_tumble.yaml", (*PHASED_BEND, "steering.phase_source=observer"), _phase_metrics
+    ),
+}
+
+
+def tilt_deg(run: Run) -> float:
+    """The loop's lean now (deg): the angle of its plane's normal from the slope's."""
+    station = run.station
+    context = station.plant.GetMyContextFromRoot(run.root)
+    p = np.array(
+        [station.plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies]
+    )
+    return math.degrees(math.asin(loop_normal(p) @ station.X_WG.rotation().col(2)))
+
+
+def run_until_fallen(config, stop_deg: float = STOP_DEG, chunk: float = 0.5) -> RunResult:
+    """The run of `config`, stopped `chunk` s after |lean| passes `stop_deg` (deg; checked
+    every `chunk` s)."""
+    run = Run(config, record=False)
+    t = 0.0
+    while t < config.duration - 1e-9:
+        t = min(t + chunk, config.duration)
+        run.advance(t)
+        if abs(tilt_deg(run)) > stop_deg:
+            run.advance(min(t + chunk, config.duration))
+            break
+    return run.collect()
+
+
+def task_cases(tasks, seeds, overrides=()) -> list[dict]:
+    """Sweep cases (studies/sweeps.py) of each task name in `tasks` at each IMU seed:
+    params {"task", "steering.imu.seed"}; `overrides` (--set items) go after the task's."""
+    cases = []
+    for name in tasks:
+        task = TASKS[name]
+        base = yaml.safe_load((SCENARIOS / task.scenario).read_text())
+        grid = {"task": [name], "steering.imu.seed": list(seeds)}
+        extra = [*task.overrides, *overrides]
+        cases += sweeps.make_cases(base, grid, "simulate", extra, check_names=False)
+    return cases
+
+
+def run_steering_case(case: dict) -> dict:
+    """Runs one task case and returns its record, as `sweeps.run_case` does, with the
+    task's metrics as its result (never raises for the case's own failure)."""
+    return sweeps.run_case(case, fn=_task_result)
+
+
+def case_config(case: dict):
+    """The case's ScenarioConfig (its task's scenario and overrides, the seed), quiet."""
+    params = dict(case["params"])
+    params.pop("task")
+    config = config_from_tree(sweeps.case_tree({**case, "params": params}))
+    config.output.recording = False
+    config.output.figures = False
+    return config
+
+
+def _task_result(case: dict) -> dict:
+    config = case_config(case)
+    result = run_until_fallen(config)
+    out = TASKS[case["params"]["task"]].metrics(result.timeseries, config)
+    if result.error:
+        out["error"] = result.error
+    return sweeps.jsonable(out)
+
+
+def seed_summary(records: list[dict]) -> dict:
+    """Across the seeds of one task's records: for each numeric result its median,
+    smallest and largest (of the seeds where it is defined, `n`); for each boolean the
+    count of seeds where it holds; for `toppled` also the Wilson 95 % interval of the
+    fraction; for list results (waypoint misses) the same per element."""
+    results = [r["result"] for r in records if r.get("status") == "ok"]
+    out = {"seeds": len(results), "failed": len(records) - len(results)}
+    if not results:
+        return out
+    for key in results[0]:
+        values = [r.get(key) for r in results]
+        if all(isinstance(v, bool) for v in values):
+            out[key] = {"count": int(sum(values)), "of": len(values)}
+        elif all(isinstance(v, list) for v in values):
+            width = max(len(v) for v in values)
+            columns = [[v[i] if i < len(v) else None for v in values] for i in range(width)]
+            out[key] = [_spread(c) for c in columns]
+        elif all(v is None or isinstance(v, (int, float)) for v in values):
+            out[key] = _spread(values)
+    if "toppled" in out:
+        k, n = out["toppled"]["count"], out["toppled"]["of"]
+        out["toppled"]["wilson_95"] = list(wilson_interval(k, n))
+    return out
+
+
+def _spread(values) -> dict:
+    x = np.array([v for v in values if v is not None and math.isfinite(v)], float)
+    if not len(x):
+        return {"n": 0}
+    return {
+        "median": float(np.median(x)),
+        "min": float(x.min()),
+        "max": float(x.max()),
+        "n": len(x),
+    }
