@@ -1,15 +1,22 @@
 """The steering studies' measuring tools (docs/steering.md, "Held-out seeds", "The
-observers' contact phase in closed loop"): the module agreement and its lag, the summary
-across seeds, the columns of the estimator's and the observers' contact."""
+observers' contact phase in closed loop", "The bend's direct turn"): the module
+agreement and its lag, the summary across seeds, the columns of the estimator's and the
+observers' contact, and the oracle lean servo against statics."""
+
+import math
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from cobra_drake.analysis.steering_metrics import module_agreement
 from cobra_drake.config import load_scenario
 from cobra_drake.robot.state_kinematics import state_kinematics
 from cobra_drake.run.runner import Run
+from cobra_drake.station.lean_servo import LeanHold, LeanServoConfig
+from cobra_drake.studies.direct_turn import direct_turn_numbers
 from cobra_drake.studies.steering_runs import seed_summary
+from cobra_drake.systems import contact_forces as CF
 from cobra_drake.systems import tumble_estimator as TE
 
 BALANCE = "scenarios/balance_tumble.yaml"
@@ -93,3 +100,75 @@ def test_the_estimators_and_the_observers_contact_columns_do_not_collide():
         plant.SetPositionsAndVelocities(context, result.states[k])
         heights = [plant.EvalBodyPoseInWorld(context, b).translation() @ z for b in station.bodies]
         assert df.lowest_module.iloc[k] == int(np.argmin(heights)) + 1
+
+
+def test_the_lean_servo_holds_a_standing_loop_against_gravity():
+    """Statics: the hexagon standing on a side on level ground, no spin, held at 4 deg of
+    lean by the servo: its torque balances gravity's moment about the contact, m g times
+    the CoM's offset from the contact across the loop (Drake's mass and CoM, the ground
+    force's point), within 0.5 % (the integral has 3 s to settle: the lean is then the
+    set-point within 0.02 deg)."""
+    config = load_scenario(
+        BALANCE,
+        [
+            "duration=3.0",
+            *QUIET,
+            "environment.slope_deg=0",
+            "initial.spin_rate=0",
+            "initial.lateral_tilt_deg=4",
+            "steering.enabled=false",
+        ],
+    )
+    run = Run(config, extra=[LeanHold(LeanServoConfig(lean_deg=4.0))])
+    run.advance(config.duration)
+    df = run.collect().timeseries
+    last = df.iloc[-1]
+    assert last.servo_lean_deg == pytest.approx(4.0, abs=0.02)
+    station = run.station
+    plant = station.plant
+    context = plant.GetMyContextFromRoot(run.root)
+    mass = plant.CalcTotalMass(context, [station.instance])
+    com = plant.CalcCenterOfMassPositionInWorld(context, [station.instance])
+    contact = station.diagram.GetSubsystemByName("contact_log").FindLog(run.root).data()[:, -1]
+    servo = station.diagram.GetSubsystemByName("lean_servo")
+    d = servo.GetOutputPort("servo").Eval(servo.GetMyContextFromRoot(run.root))[4:7]
+    z = station.X_WG.rotation().col(2)
+    across = np.cross(z, d)  # horizontal, across the travel direction
+    # Gravity's moment about the contact along d: (com - p) x (-m g z) . d.
+    gravity = np.cross(com - contact[CF.COP], -mass * 9.81 * z) @ d
+    assert abs(gravity) > 0.1 and abs((com - contact[CF.COP]) @ across) > 0.005
+    assert last.servo_torque == pytest.approx(-gravity, rel=0.005)
+
+
+def test_direct_turn_numbers_from_a_steady_turn():
+    """A synthetic steady turn (10 deg/s at 2 m/s, the servo at -1 N m, H . n 2 N m s,
+    the CoM 0.4 m above the contact): the turn per metre is 5 deg/m, the gyroscopic
+    rate -tau / H 0.5 rad/s, the corrected turn 10 deg/s less that, the moment's
+    curvature 1 / (6 kg 4 m^2/s^2 0.4 m) rad/m; Euler's roll balance tau + M + H r."""
+    t = np.arange(0.0, 4.0, 0.01)
+    r = math.radians(10.0)
+    heading = r * t
+    step = 2.0 * 0.01
+    path = np.cumsum(np.column_stack([np.cos(heading), np.sin(heading)]) * step, axis=0)
+    df = pd.DataFrame(
+        {
+            "t": t,
+            "heading_deg": np.degrees(heading),
+            "path_x": path[:, 0],
+            "path_y": path[:, 1],
+            "lean_deg": 0.0,
+            "servo_torque": -1.0,
+            "spin_momentum": 2.0,
+            "spin_inertia": 0.7,
+            "spin": 3.0,
+            "contact_roll_moment": 0.3,
+            "com_height": 0.4,
+        }
+    )
+    out = direct_turn_numbers(df, 1.0, 3.0, 6.0)
+    assert out["speed"] == pytest.approx(2.0, rel=1e-3)
+    assert out["raw_deg_per_m"] == pytest.approx(5.0, rel=1e-3)
+    assert out["gyro_rate_deg_s"] == pytest.approx(math.degrees(0.5))
+    assert out["corrected_rate_deg_s"] == pytest.approx(10.0 - math.degrees(0.5), rel=1e-6)
+    assert out["moment_deg_per_m"] == pytest.approx(math.degrees(1 / (6 * 4 * 0.4)), rel=2e-3)
+    assert out["roll_balance_Nm"] == pytest.approx(-1.0 + 0.3 + 2.0 * r, rel=1e-6)
