@@ -55,15 +55,15 @@ def direct_turn_rows():
     return [(f, b, 0.0, 0.0) for f in FAMILIES for b in BENDS] + list(CHECKS)
 
 
-def measured_kappas(turns) -> dict:
-    """The closed bend's measured kappa (deg/m per deg; the stiff servo, at 20 and 30
-    deg, the law's working range: it saturates at 45), as the turn and as the roll
-    moment (studies/direct_turn.py), each the mean of the two, to 2 decimals."""
+def measured_kappas(turns, family: str = "closed_bend") -> dict:
+    """A family's measured kappa (deg/m per deg; the stiff servo, at 20 and 30 deg, the
+    law's working range: it saturates at 45), as the turn and as the roll moment
+    (studies/direct_turn.py), each the mean of the two, to 2 decimals."""
     rows = [
         r["result"]
         for r in turns
         if r.get("status") == "ok"
-        and r["params"]["steering.family"] == "closed_bend"
+        and r["params"]["steering.family"] == family
         and r["params"]["steering.bend_deg"] in (20.0, 30.0)
         and r["params"]["servo_kp"] == max(STIFFNESS)
     ]
@@ -180,6 +180,16 @@ def run(quick: bool = False) -> dict:
     for kind, kappa in kappas.items():
         cases = SR.task_cases(["balance"], TUNED, [f"steering.curvature_per_deg={kappa}"])
         law[f"{kind}_{kappa}"] = _section(_sweep(cases, CASES), ["balance"])["balance"]
+    # The law on the other families with their own measured turn (more roll moment per
+    # degree than the closed bend's at a held lean).
+    for family in FAMILIES[1:]:
+        kappa = measured_kappas(turns, family)["raw"]
+        cases = SR.task_cases(
+            ["balance"],
+            TUNED,
+            [f"steering.family={family}", f"steering.curvature_per_deg={kappa}"],
+        )
+        law[f"{family}_raw_{kappa}"] = _section(_sweep(cases, CASES), ["balance"])["balance"]
     return {
         "settings": {
             "slope_deg": 10.0,
