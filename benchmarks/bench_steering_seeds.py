@@ -10,15 +10,19 @@ contact phase in closed loop").
   contact phase or by the centroidal observer's, IMU seeds 1-3, 12 s; both phases'
   agreement with the plant's lowest module and their lag.
 
-The cases run on the sweep runner (studies/steering_runs.py, 2 workers), resumable from
-out/bench_steering_seeds/cases.jsonl. Quick mode asserts invariants, not times: a
-seed's run repeats exactly in another process, the seed changes the run, and the
-metrics and the truth column agree with a direct computation from the plant's states.
+The cases run on the sweep runner (studies/steering_runs.py, 2 workers) into
+out/bench_steering_seeds/cases.jsonl, which a full run empties first (a case's id does not
+change with the code, so resuming would report an older code's numbers); set
+COBRA_BENCH_RESUME=1 to resume an interrupted run of the same code. Quick mode asserts
+invariants, not times: a seed's run repeats exactly in another process, the seed changes
+the run, and the metrics and the truth column agree with a direct computation from the
+plant's states.
 """
 
 from __future__ import annotations
 
 import math
+import os
 import tempfile
 from pathlib import Path
 
@@ -170,6 +174,8 @@ def invariants() -> dict:
 def run(quick: bool = False) -> dict:
     if quick:
         return {"quick": True, "invariants": invariants()}
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        CASES.unlink(missing_ok=True)
     cases = SR.task_cases(TARGET_TASKS, HELD_OUT) + SR.task_cases(PHASE_TASKS, TUNED)
     records = _sweep(cases, CASES)
     turn_cases = DT.direct_turn_cases(direct_turn_rows(), STIFFNESS)
