@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.primitives import LogVectorOutput
 
+from cobra_drake.kinematics import loop_normal
 from cobra_drake.station.addon import AddOn
 from cobra_drake.systems import contact_forces as CF
 from cobra_drake.systems import lean_servo as LS
@@ -92,8 +93,6 @@ def spin_quantities(station, root_context, n: int) -> tuple[np.ndarray, np.ndarr
     angular momentum about its CoM and its rotational inertia about the CoM, from
     Drake's CalcSpatialMomentumInWorldAboutPoint and CalcSpatialInertia, along the
     loop normal n of the module centres."""
-    from cobra_drake.kinematics import loop_normal
-
     plant, instance = station.plant, station.instance
     context = plant.CreateDefaultContext()
     x = station.log_data("state_log", root_context, n)
