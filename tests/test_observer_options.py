@@ -6,13 +6,17 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from scipy.spatial import cKDTree
 
 from cobra_drake.config import ModelConfig, ObserverConfig
 from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import modules
-from cobra_drake.robot.plant import make_plant
+from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
+from cobra_drake.robot.posture import hexagon_posture
 from cobra_drake.systems.centroidal_observer import (
+    COP,
+    MODULE,
     CentroidalMomentumObserver,
     center_of_pressure,
     nearest_module,
@@ -210,3 +214,85 @@ def test_the_after_run_filter_is_the_exact_first_order_response_and_holds_on_a_r
     r = residuals_after_run(times, external, gain)
     expected = np.outer(1 - np.exp(-gain * times), e)
     np.testing.assert_allclose(r, expected, rtol=1e-12, atol=1e-15)
+
+
+def _shell_surface(start, end, radius):
+    """Points sampled on the closed cylinder from `start` to `end` (m), about 2 mm apart."""
+    axis = end - start
+    a = axis / np.linalg.norm(axis)
+    e1 = np.cross(a, [0.3, 0.5, 0.8])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    phi = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    rim = np.outer(np.cos(phi), e1) + np.outer(np.sin(phi), e2)
+    side = [start + s * axis + radius * rim for s in np.linspace(0, 1, 100)]
+    caps = [c + rr * rim for c in (start, end) for rr in np.linspace(0, radius, 25)]
+    return np.concatenate(side + caps)
+
+
+def test_the_estimate_port_puts_a_force_in_the_loop_plane_on_the_nearest_shell():
+    """The observer's online `estimate` at the hexagon posture, the loop placed and turned
+    away from the world's origin, the ground plane taken as the loop's plane: a normal
+    force through a point of the plane near the shells has that point as its centre of
+    pressure and, as the contact module, the module whose shell surface is nearest by
+    brute force. The shells are placed independently of the observer: each runs between
+    the frames Drake puts at its end faces (the joints' frames; the latch's socket on
+    L12 and plug on L01, latch_insertion inside its end face)."""
+    model = ModelConfig()
+    robot = make_plant(model)
+    plant, instance = robot.plant, robot.instance
+    context = plant.CreateDefaultContext()
+    _, joints = cobra_parts(plant, instance)
+    for joint, angle in zip(joints, hexagon_posture(model).q):
+        joint.set_angle(context, angle)
+    base = plant.GetUniqueFloatingBaseBodyOrThrow(instance)
+    plant.SetFreeBodyPose(context, base, RigidTransform(RollPitchYaw(0.3, -0.2, 0.5), [3, -2, 1.5]))
+    x = plant.GetPositionsAndVelocities(context)
+    p_cm = plant.CalcCenterOfMassPositionInWorld(context, [instance])
+
+    def at(frame):
+        return frame.CalcPoseInWorld(context).translation()
+
+    socket, plug = latch_frames(plant, instance)
+    mods = modules(model)
+    ends = [at(j.frame_on_parent()) for j in joints] + [at(socket)]
+    starts = [None] + [at(j.frame_on_child()) for j in joints]
+    u = (ends[0] - at(plug)) / np.linalg.norm(ends[0] - at(plug))
+    starts[0] = at(plug) - model.latch_insertion * u
+    for m, a, b in zip(mods, starts, ends):
+        assert np.linalg.norm(b - a) == pytest.approx(m.length, abs=1e-9)
+    surfaces = [_shell_surface(a, b, m.diameter / 2) for m, a, b in zip(mods, starts, ends)]
+    # the loop's plane: through the shells' centres
+    centres = np.array([(a + b) / 2 for a, b in zip(starts, ends)])
+    _, _, vt = np.linalg.svd(centres - centres.mean(axis=0))
+    ground = RigidTransform(RotationMatrix.MakeFromOneVector(vt[2], 2), centres.mean(axis=0))
+    R_G, o_G = ground.rotation().matrix(), ground.translation()
+    plane = RNG.uniform(-0.5, 0.5, size=(400, 2))
+    points = o_G + plane @ R_G[:, :2].T
+    distance = np.array([cKDTree(f).query(points)[0] for f in surfaces]).T
+    d = np.sort(distance, axis=1)
+    # near a shell, not a near tie, not inside one (there the deepest wins)
+    clear = (d[:, 0] < 0.05) & (d[:, 1] - d[:, 0] > 0.006) & (d[:, 0] > 0.003)
+    inside = [
+        (np.abs((p - c) @ (b - a) / np.linalg.norm(b - a)) <= m.length / 2)
+        & (np.linalg.norm(np.cross(p - c, (b - a) / np.linalg.norm(b - a))) <= m.diameter / 2)
+        for p in points
+        for m, a, b, c in zip(mods, starts, ends, centres)
+    ]
+    clear &= ~np.array(inside).reshape(len(points), len(mods)).any(axis=1)
+    assert clear.sum() > 40
+
+    shapes = [(m.length, m.diameter / 2) for m in mods]
+    cm = CentroidalMomentumObserver(plant, instance, ground, shapes, 300.0, 1000.0)
+    observer_context = cm.CreateDefaultContext()
+    cm.GetInputPort("state").FixValue(observer_context, x)
+    force = 20.0 * R_G[:, 2]
+    got = []
+    for point in points[clear]:
+        z = np.zeros(observer_context.get_discrete_state(0).size())
+        z[1:7] = np.concatenate([force, np.cross(point - p_cm, force)])  # r at t_k = t
+        observer_context.get_mutable_discrete_state(0).SetFromVector(z)
+        estimate = cm.GetOutputPort("estimate").Eval(observer_context)
+        np.testing.assert_allclose(estimate[COP], point, atol=1e-12)
+        got.append(estimate[MODULE])
+    np.testing.assert_array_equal(got, distance[clear].argmin(axis=1) + 1)
