@@ -207,6 +207,8 @@ def mutant_diff(name: str) -> str:
 # ------------------------------------------------------------------ report
 
 STRING = re.compile(r"""("[^"]*"|'[^']*')""")
+# a loop's or comprehension's `for x in y` (y not a string literal): iteration, not a test
+LOOP_IN = re.compile(r"""\bfor\s+[\w\s,()]+?\s+in\s+(?!"")""")
 
 
 def accepted_reason(name: str, diff: str, accepted: dict, rules: list) -> str | None:
@@ -230,15 +232,19 @@ def accepted_reason(name: str, diff: str, accepted: dict, rules: list) -> str | 
 def text_only(diff: str) -> bool:
     """True when a mutant changes nothing but the text of string literals outside any
     comparison: an error message, a label, a summary's key or description (no physical
-    result can change; a test may still want the text)."""
+    result can change; a test may still want the text). The comparisons are looked for
+    in the code around the strings (an " in " inside a message is text), and a `for x in
+    y` over something other than a string literal is iteration, not membership."""
     minus = [ln[1:] for ln in diff.splitlines() if ln.startswith("-")]
     plus = [ln[1:] for ln in diff.splitlines() if ln.startswith("+")]
     if not minus or len(minus) != len(plus):
         return False
     for a, b in zip(minus, plus):
-        if a == b or STRING.sub('""', a) != STRING.sub('""', b):
+        code = STRING.sub('""', a)
+        if a == b or code != STRING.sub('""', b):
             return False
-        if any(op in a for op in ("==", "!=", " in ", ".startswith(", ".endswith(")):
+        code = LOOP_IN.sub("for ", code)
+        if any(op in code for op in ("==", "!=", " in ", ".startswith(", ".endswith(")):
             return False
     return True
 

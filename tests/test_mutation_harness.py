@@ -69,6 +69,21 @@ def test_text_only_mutants_are_told_from_those_that_change_code():
     assert not mutation.text_only("-    if lever == 'com':\n+    if lever == 'XXcomXX':")
     assert not mutation.text_only("-    up = -(a + b) / 2\n+    up = -(a + b) * 2")
     assert not mutation.text_only('-    x = f("a", 1)\n+    x = f("a", 2)')
+    # " in " inside the message, or a comprehension's `for x in`, is not a comparison
+    assert mutation.text_only(
+        '-    raise ValueError("f: not in its discrete form")\n'
+        '+    raise ValueError("XXf: not in its discrete formXX")'
+    )
+    assert mutation.text_only(
+        '-    "com_chars": max(len(str(x)) for x in com),\n'
+        '+    "COM_CHARS": max(len(str(x)) for x in com),'
+    )
+    # but membership in a string, or iterating over one, can change a result
+    assert not mutation.text_only("-    if c in 'xyz':\n+    if c in 'XXxyzXX':")
+    assert not mutation.text_only('-    for c in "xyz":\n+    for c in "XXxyzXX":')
+    assert not mutation.text_only(
+        '-    n = sum(1 for c in s if c in "ab")\n+    n = sum(1 for c in s if c in "XXabXX")'
+    )
 
 
 def test_equivalents_are_accepted_by_name_or_by_a_rule_for_their_function_and_change():
