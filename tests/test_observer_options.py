@@ -167,6 +167,26 @@ def test_the_discrete_form_is_used_exactly_when_it_samples_once_per_plant_step(
     assert cm.discrete_form is discrete and gm.discrete_form is discrete
 
 
+def test_after_the_run_needs_the_discrete_form_and_says_so():
+    """The after-run arithmetic is the discrete form's; a continuous-form observer refuses
+    it in one line naming the method."""
+    robot = make_plant()
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    cm = CentroidalMomentumObserver(robot.plant, robot.instance, X_WG, shapes, 300.0, 1000.0)
+    gm = GeneralizedMomentumObserver(robot.plant, 300.0, 1000.0)
+    assert not cm.discrete_form and not gm.discrete_form
+    nx = robot.plant.num_positions() + robot.plant.num_velocities()
+    times, states = np.array([0.0, 1e-3]), np.zeros((2, nx))
+    with pytest.raises(
+        ValueError, match=r"^wrench_after_run: the observer is not in its discrete form$"
+    ):
+        cm.wrench_after_run(times, states)
+    with pytest.raises(
+        ValueError, match=r"^force_after_run: the observer is not in its discrete form$"
+    ):
+        gm.force_after_run(times, states, np.zeros((2, robot.plant.num_actuators())))
+
+
 @pytest.mark.parametrize("threshold, ok", [(0.5, True), (1e-6, True), (0.0, False), (-1.0, False)])
 def test_the_contact_threshold_must_be_a_positive_force(threshold, ok):
 
