@@ -196,6 +196,25 @@ def test_the_reported_peak_is_the_moments_maximum_not_the_grids(k, t0, duration)
     assert result.table.moment.max() < row["peak_moment"] * (1 - 1e-7)  # the grid misses it
 
 
+@pytest.mark.parametrize("t0, spin_sign, edge", [(1.0, 1, "end"), (0.0, -1, "start")])
+def test_a_peak_beyond_the_window_is_reported_at_its_edge(t0, spin_sign, edge):
+    """The window is [0, duration]: where |M| keeps growing past an edge, the reported
+    peak is the maximum over the window, at that edge (on a dense grid of the window
+    including both edges). Past the end: the sigmoid's inflection t0 = 1 s after a
+    0.5 s window. Before the start: t0 = 0 with the spin reversed, where the moment's
+    maximum comes just before the inflection."""
+    s = dc.replace(VALID, k=[5.0], t0=t0, duration=0.5, dt=0.01, spin=spin_sign * VALID.spin)
+    result = kick_analysis(s)
+    row = result.summary["per_k"][0]
+    args = (5.0, s.spin, math.radians(s.tilt_deg), s.t0)
+    t = np.linspace(0.0, s.duration, 50001)
+    m = np.linalg.norm(result.function(t, *args)["moment"], axis=0)
+    outside = s.duration + 0.01 if edge == "end" else -0.01
+    assert np.linalg.norm(result.function(outside, *args)["moment"]) > m.max()  # grows past it
+    assert row["t_peak"] == (s.duration if edge == "end" else 0.0) == t[m.argmax()]
+    assert row["peak_moment"] == pytest.approx(m.max(), rel=1e-12)
+
+
 def test_the_gyroscopic_estimate_is_the_peak_force_where_spin_dominates():
     """For a slow tilt (k = 0.5 /s at 10 rad/s, far below k* = sqrt 2 spin I_n / I_e)
     the whole kick is the gyroscopic spin I_n max(theta') over the lever arm, within the
