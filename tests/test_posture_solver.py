@@ -175,3 +175,44 @@ def test_a_scenarios_posture_follows_its_model_and_yaw():
     explicit = PostureConfig(shape="explicit", joint_positions_deg=list(np.degrees(solved.q)))
     measured = posture_angles(explicit, model)
     assert measured.position_error < 1e-9 and measured.angle_error < 1e-9
+
+
+def test_the_closed_postures_errors_are_the_residuals_distance_and_angle(monkeypatch):
+    """Closed within the 1e-6 limits but not exactly: the position error is the plug's
+    distance from the socket (the residual's first three entries, m), the angle error its
+    rotation (the last three, rad), each alone (3-4-5 triangles: 2e-7 m and 5e-7 rad)."""
+    q = np.array(hexagon_posture().q)
+    residual = np.array([1.2e-7, 0.0, 1.6e-7, 3e-7, 0.0, 4e-7])
+    monkeypatch.setattr(
+        "cobra_drake.robot.posture.solve_latch_pose", lambda *args, **kwargs: (q, residual)
+    )
+    closed = solve_closed_posture(ModelConfig(), q)
+    assert closed.position_error == pytest.approx(2e-7, rel=1e-12)
+    assert closed.angle_error == pytest.approx(5e-7, rel=1e-12)
+
+
+def test_the_closure_tolerance_is_where_the_solver_stops():
+    """From 0.01 rad off the hexagon a Gauss-Newton step brings the plug to about 3e-7 m
+    and the next to round-off: with tol = 1e-5 the solve stops after the first (the loop
+    counts as closed below 1e-6), with the default it goes on; the posture's reported
+    error is Drake's plug-to-socket distance at the angles it returns."""
+    model = ModelConfig()
+    seed = np.array(hexagon_posture(model).q)
+    seed[YAW_JOINTS] += 0.01
+    for tol, low, high in ((1e-5, 1e-8, 1e-6), (1e-12, 0.0, 1e-12)):
+        closed = solve_closed_posture(model, seed, tol=tol)
+        plant, context, instance, _ = kinematics(model, closed.q)
+        distance = np.linalg.norm(latch_residual(plant, context, instance)[:3])
+        assert low < distance < high, tol
+        assert closed.position_error == pytest.approx(distance, rel=1e-9)
+
+
+def test_a_seed_of_whole_radians_is_a_seed():
+    """Angles given as integers (rad) are solved as the same floats would be."""
+    model = ModelConfig()
+    seed = np.zeros(11, dtype=int)
+    seed[YAW_JOINTS] = 1  # 57 deg: the hexagon is near
+    q_int, r_int = solve_latch_pose(model, seed)
+    q_float, r_float = solve_latch_pose(model, seed.astype(float))
+    np.testing.assert_array_equal(q_int, q_float)
+    assert np.linalg.norm(r_int) < 1e-12 and q_int.dtype == float
