@@ -144,6 +144,38 @@ def test_off_the_ground_there_is_no_force_and_no_centre_of_pressure(pressed_loop
         plant.SetFreeBodyPose(pc, bodies[0], X)
 
 
+def test_a_light_touch_has_its_centre_of_pressure_at_the_touching_point(pressed_loop):
+    """The loop at rest, lowered so that only its lowest module reaches 1 um into the
+    plane: a normal force well below 1 N, and the centre of pressure at that module's
+    lowest point (found by hand), as for any force."""
+    plant, pc, ground, gc, bodies, lengths, radii = pressed_loop
+    n = X_WG.rotation().matrix()[:, 2]
+    X, v = plant.EvalBodyPoseInWorld(pc, bodies[0]), plant.GetVelocities(pc)
+
+    def lowest():
+        heights = []
+        for k, body in enumerate(bodies):
+            p_C = lowest_point_by_hand(plant.EvalBodyPoseInWorld(pc, body), lengths[k], radii[k], n)
+            heights.append(((p_C - X_WG.translation()) @ n, p_C))
+        return sorted(heights, key=lambda h: h[0])
+
+    try:
+        plant.SetVelocities(pc, np.zeros(plant.num_velocities()))
+        height = lowest()[0][0]
+        plant.SetFreeBodyPose(
+            pc, bodies[0], RigidTransform(X.rotation(), X.translation() - (height + 1e-6) * n)
+        )
+        (first, p_C), (second, _) = lowest()[:2]
+        assert first == pytest.approx(-1e-6, abs=1e-12) and second > 0  # one module touches
+        out = ground.GetOutputPort("module_forces").Eval(gc)
+        L = layout(len(bodies))
+        assert 0 < out[L["FN"]].sum() < 1.0
+        np.testing.assert_allclose(out[L["COP"]], p_C, atol=1e-12)
+    finally:
+        plant.SetFreeBodyPose(pc, bodies[0], X)
+        plant.SetVelocities(pc, v)
+
+
 def test_spring_energy_is_the_work_of_the_normal_force_without_a_ramp():
     bare = type(PARAMS)(**{**PARAMS.__dict__, "transition_width": 0.0})
     depths = np.array([0.0, 2e-3, 5e-3, -1e-3])  # the last is above the plane: no energy
