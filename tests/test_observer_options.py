@@ -167,6 +167,17 @@ def test_the_discrete_form_is_used_exactly_when_it_samples_once_per_plant_step(
     assert cm.discrete_form is discrete and gm.discrete_form is discrete
 
 
+@pytest.mark.parametrize("rate", [1.0, 1000.0])
+def test_without_a_time_step_the_observers_are_continuous_at_any_rate(rate):
+    """No time step given is a continuous plant's observer: the continuous form, also at
+    1 Hz, the one rate a 1 s plant step would match."""
+    robot = make_plant()
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    cm = CentroidalMomentumObserver(robot.plant, robot.instance, X_WG, shapes, 300.0, rate)
+    gm = GeneralizedMomentumObserver(robot.plant, 300.0, rate)
+    assert not cm.discrete_form and not gm.discrete_form
+
+
 def test_after_the_run_needs_the_discrete_form_and_says_so():
     """The after-run arithmetic is the discrete form's; a continuous-form observer refuses
     it in one line naming the method."""
