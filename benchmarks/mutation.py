@@ -16,7 +16,14 @@ out and not covered, the kill rate, and every survivor with its diff, marked acc
 (with the reason, from benchmarks/mutation_accepted.json) or not.
 
     python benchmarks/mutation.py [--children N] [--skip-code] [--skip-constants]
-                                  [--constants NAME ...]
+                                  [--constants NAME ...] [--rerun-open]
+
+`--rerun-open` reruns with mutmut only the code mutants the last report left open
+(survived, not text-only, not accepted by the current lists) against the current tests,
+and rewrites the report: those mutants get their new verdicts, every other mutant keeps
+the last run's (mutmut itself resets the verdicts of every function whose test files
+changed; that is sound only when tests were added, not weakened, since the last run),
+the constants keep their report. The report's `rerun` says which numbers are whose.
 """
 
 from __future__ import annotations
@@ -175,8 +182,10 @@ def mutate_constants(children: int, only: list[str] | None = None, timeout=1800.
 # ------------------------------------------------------------------ code (mutmut)
 
 
-def mutate_code(children: int) -> int:
+def mutate_code(children: int, names: list[str] | None = None) -> int:
+    """Runs mutmut on every mutant, or on the named ones only."""
     cmd = [str(Path(sys.executable).with_name("mutmut")), "run", "--max-children", str(children)]
+    cmd += names or []
     (REPO / "out").mkdir(exist_ok=True)
     with open(REPO / "out" / "mutmut.log", "w") as log:
         return subprocess.run(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT).returncode
@@ -193,6 +202,30 @@ def code_results() -> list[dict]:
         for key, code in json.loads(meta.read_text())["exit_code_by_key"].items():
             rows.append({"module": module, "name": key, "status": status_by_exit_code[code]})
     return rows
+
+
+def open_survivors(results: dict, accepted: dict, rules: list) -> list[str]:
+    """Names of the code mutants a report's `results` left open: survived, and neither
+    text-only nor accepted by the current lists."""
+    return [
+        x["name"]
+        for x in results.get("survivors", [])
+        if x["module"] != "cobra_drake/constants.py"
+        and not text_only(x["diff"])
+        and not accepted_reason(x["name"], x["diff"], accepted, rules)
+    ]
+
+
+def merged_rows(before: list[dict], after: list[dict], rerun: set[str]) -> list[dict]:
+    """The code rows after rerunning the mutants `rerun`: theirs (and those of mutants that
+    did not exist before) from `after`, every other one's from `before`."""
+    old = {(r["module"], r["name"]): r for r in before}
+    return [
+        r
+        if r["name"] in rerun or (r["module"], r["name"]) not in old
+        else old[r["module"], r["name"]]
+        for r in after
+    ]
 
 
 def mutant_diff(name: str) -> str:
@@ -291,6 +324,11 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--skip-constants", action="store_true")
     parser.add_argument("--constants", nargs="*", help="only these constants (by name)")
+    parser.add_argument(
+        "--rerun-open",
+        action="store_true",
+        help="rerun only the code mutants the last report left open, with the current tests",
+    )
     args = parser.parse_args(argv)
     sys.path.insert(0, str(HERE))
     from run_all import machine
@@ -299,6 +337,18 @@ def main(argv=None) -> int:
     accepted = json.loads(ACCEPTED.read_text()) if ACCEPTED.exists() else {}
     rules = json.loads(RULES.read_text()) if RULES.exists() else []
     rows = []
+    rerun = None
+    if args.rerun_open:
+        last = json.loads((RESULTS / "mutation.json").read_text())
+        names = open_survivors(last["results"], accepted, rules)
+        before = code_results()
+        mutate_code(args.children, names)
+        rows = merged_rows(before, code_results(), set(names))
+        rerun = {
+            "of_report": {"date": last["date"], "elapsed_s": last["elapsed_s"]},
+            "mutants": names,
+        }
+        args.skip_code = args.skip_constants = True  # the rows are complete; constants kept
     if not args.skip_code:
         if not args.code_report_only:
             mutate_code(args.children)
@@ -321,7 +371,9 @@ def main(argv=None) -> int:
         )
     accepted_names = {x["name"] for x in survivors if x["accepted"]}
     modules = summarize(rows, accepted_names)
-    kept = kept_from_last_report(skip_code=args.skip_code, skip_constants=args.skip_constants)
+    kept = kept_from_last_report(
+        skip_code=args.skip_code and rerun is None, skip_constants=args.skip_constants
+    )
     for module, counts, module_survivors in kept:
         for survivor in module_survivors:  # the accepted list may have grown since
             survivor["accepted"] = accepted_reason(
@@ -367,6 +419,7 @@ def main(argv=None) -> int:
             "total": total,
             "modules": modules,
             "survivors": survivors,
+            **({"rerun": rerun} if rerun else {}),
         },
     }
     RESULTS.mkdir(exist_ok=True)

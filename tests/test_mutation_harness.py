@@ -109,3 +109,34 @@ def test_equivalents_are_accepted_by_name_or_by_a_rule_for_their_function_and_ch
     assert mutation.accepted_reason(name, reorder + "\n+    x = 1", {}, rules) is None
     assert mutation.accepted_reason(name, "", {name: "by name"}, rules) == "by name"
     assert mutation.accepted_reason(name, "", {}, rules) is None
+
+
+def test_a_rerun_takes_the_open_survivors_and_keeps_every_other_verdict():
+    """--rerun-open: the open mutants are the code survivors neither text-only nor
+    accepted; after the rerun they have their new verdicts, the others their old ones
+    (mutmut resets those of functions whose tests changed), new mutants their own."""
+    results = {
+        "survivors": [
+            {"module": "m.py", "name": "m.x_f__mutmut_1", "diff": "-    a = b + 1\n+    a = b - 1"},
+            {
+                "module": "m.py",
+                "name": "m.x_f__mutmut_2",
+                "diff": '-    raise E("x")\n+    raise E("XXxXX")',
+            },
+            {"module": "m.py", "name": "m.x_f__mutmut_3", "diff": "-    c = 2\n+    c = 3"},
+            {"module": "cobra_drake/constants.py", "name": "G", "diff": "-9.81\n+10.791"},
+        ]
+    }
+    accepted = {"m.x_f__mutmut_3": "an unread value"}
+    assert mutation.open_survivors(results, accepted, []) == ["m.x_f__mutmut_1"]
+    before = [
+        {"module": "m.py", "name": "m.x_f__mutmut_1", "status": "survived"},
+        {"module": "m.py", "name": "m.x_f__mutmut_4", "status": "killed"},
+    ]
+    after = [
+        {"module": "m.py", "name": "m.x_f__mutmut_1", "status": "killed"},
+        {"module": "m.py", "name": "m.x_f__mutmut_4", "status": "not checked"},
+        {"module": "m.py", "name": "m.x_f__mutmut_5", "status": "survived"},
+    ]
+    merged = mutation.merged_rows(before, after, {"m.x_f__mutmut_1"})
+    assert [r["status"] for r in merged] == ["killed", "killed", "survived"]
