@@ -151,3 +151,48 @@ def test_probes_are_monotonic_unless_a_force_topples_below_an_upright_one():
 def test_the_search_note_is_text_when_there_is_nothing_to_say():
     lower, upper, status, note = bracket_and_bisect(Outcome(lambda f: f >= 50.0), ToppleConfig())
     assert status == "ok" and note == ""
+
+
+def test_the_search_stops_at_a_bracket_exactly_the_tolerance_wide():
+    """The contract is upper - lower <= rel_tol * upper: a bracket of exactly that width
+    is done. Toppling from 20 N with rel_tol 1/8: 20, 10, 15, 17.5 leave [17.5, 20], 2.5
+    N wide, 20 / 8 (all exact in binary)."""
+    topple = ToppleConfig(initial_force=20.0, rel_tol=0.125, bracket_factor=2.0)
+    probe = Outcome(lambda f: f >= 20.0)
+    lower, upper, status, _ = bracket_and_bisect(probe, topple)
+    assert status == "ok" and probe.calls == [20.0, 10.0, 15.0, 17.5]
+    assert (lower.magnitude, upper.magnitude) == (17.5, 20.0)
+
+
+def test_min_force_itself_is_probed_and_only_below_it_the_zero_kick():
+    """Shrinking by 2 from 20 N reaches 0.625 N exactly: with min_force 0.625 N that force
+    is still probed (it topples); the next, 0.3125 N, is below, so the zero kick is
+    tried in its place."""
+    topple = ToppleConfig(initial_force=20.0, min_force=0.625, bracket_factor=2.0, rel_tol=0.05)
+    probe = Outcome(lambda f: f >= 0.3)
+    lower, upper, status, _ = bracket_and_bisect(probe, topple)
+    assert status == "ok" and probe.calls[:7] == [20.0, 10.0, 5.0, 2.5, 1.25, 0.625, 0.0]
+    check_contract(lower, upper, topple, probe)
+
+
+@pytest.mark.parametrize("first_topples", [True, False])
+def test_the_bracket_asks_its_step_of_the_end_that_moves(first_topples):
+    """_bracket, shared by both searches (the interpolating one predicts its step from
+    the probe): shrink is asked about the smallest toppling probe so far, grow about the
+    largest upright one."""
+    from cobra_drake.studies.topple import _bracket
+
+    topple = ToppleConfig(initial_force=20.0, max_force=2000.0)
+    probe = Outcome(lambda f: f >= (5.0 if first_topples else 90.0))
+    asked = []
+
+    def step(p):
+        asked.append((p.magnitude, p.toppled))
+        return 2.0
+
+    lower, upper, status, _ = _bracket(probe, topple, probe(20.0), step, step)
+    assert status == "ok"
+    if first_topples:  # 20, 10, 5 topple, 2.5 does not
+        assert asked == [(20.0, True), (10.0, True), (5.0, True)]
+    else:  # 20, 40, 80 stay upright, 160 topples
+        assert asked == [(20.0, False), (40.0, False), (80.0, False)]
