@@ -6,16 +6,24 @@ import math
 
 import numpy as np
 import pytest
+from pydrake.common.value import Value
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ExternallyAppliedSpatialForce_
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput
 from scipy.spatial import cKDTree
 
 from cobra_drake.config import ModelConfig, ObserverConfig
 from cobra_drake.errors import ConfigError
-from cobra_drake.robot.model import modules
+from cobra_drake.robot.model import MODEL_URL, PACKAGE_XML, modules
 from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
 from cobra_drake.robot.posture import hexagon_posture
 from cobra_drake.systems.centroidal_observer import (
     COP,
+    FORCE,
     MODULE,
     CentroidalMomentumObserver,
     center_of_pressure,
@@ -176,6 +184,53 @@ def test_without_a_time_step_the_observers_are_continuous_at_any_rate(rate):
     cm = CentroidalMomentumObserver(robot.plant, robot.instance, X_WG, shapes, 300.0, rate)
     gm = GeneralizedMomentumObserver(robot.plant, 300.0, rate)
     assert not cm.discrete_form and not gm.discrete_form
+
+
+def test_two_robots_in_one_plant_each_observer_recovers_its_own_force():
+    """Two COBRAs falling side by side in one discrete plant (the second's velocities
+    come after the first's 17), a different constant force on a module of each: the
+    discrete-form observer of each robot recovers the force on its own robot."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 1e-3)
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    robots = [parser.AddModels(url=MODEL_URL)[0] for _ in range(2)]
+    plant.Finalize()
+    starts = [
+        plant.GetUniqueFloatingBaseBodyOrThrow(r).floating_velocities_start_in_v() for r in robots
+    ]
+    assert starts == [0, 17]
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    pushes = [("L05", [4.0, -3.0, 6.0]), ("L03", [-2.0, 5.0, 1.0])]
+    applied, logs = [], []
+    for robot, (module, force) in zip(robots, pushes):
+        f = ExternallyAppliedSpatialForce_[float]()
+        f.body_index = plant.GetBodyByName(module, robot).index()
+        f.p_BoBq_B = np.zeros(3)
+        f.F_Bq_W = SpatialForce(np.zeros(3), np.array(force))
+        applied.append(f)
+        cm = builder.AddSystem(
+            CentroidalMomentumObserver(plant, robot, X_WG, shapes, 3000.0, 1000.0, time_step=1e-3)
+        )
+        assert cm.discrete_form
+        builder.Connect(plant.get_state_output_port(), cm.GetInputPort("state"))
+        logs.append(LogVectorOutput(cm.GetOutputPort("contact_wrench"), builder, 1e-3))
+    source = builder.AddSystem(ConstantValueSource(Value(applied)))
+    builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.get_actuation_input_port().FixValue(plant_context, np.zeros(plant.num_actuators()))
+    second = plant.GetUniqueFloatingBaseBodyOrThrow(robots[1])
+    plant.SetFreeBodyPose(plant_context, second, RigidTransform([5.0, 0.0, 0.0]))
+    simulator.AdvanceTo(0.03)
+    for log, (_, force) in zip(logs, pushes):
+        data = log.FindLog(context)
+        settled = data.sample_times() > 0.01  # the filter's transient e^-30
+        est = data.data()[FORCE][:, settled].T
+        np.testing.assert_allclose(est, np.tile(force, (len(est), 1)), rtol=0, atol=1e-6 * 8)
 
 
 def test_after_the_run_needs_the_discrete_form_and_says_so():
