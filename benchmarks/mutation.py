@@ -23,7 +23,8 @@ out and not covered, the kill rate, and every survivor with its diff, marked acc
 and rewrites the report: those mutants get their new verdicts, every other mutant keeps
 the last run's (mutmut itself resets the verdicts of every function whose test files
 changed; that is sound only when tests were added, not weakened, since the last run),
-the constants keep their report. The report's `rerun` says which numbers are whose.
+the constants keep their report; mutants that had no tests and that a changed test now
+covers are run too. The report's `rerun` says which numbers are whose.
 """
 
 from __future__ import annotations
@@ -228,6 +229,18 @@ def merged_rows(before: list[dict], after: list[dict], rerun: set[str]) -> list[
     ]
 
 
+def newly_covered(before: list[dict], after: list[dict]) -> list[str]:
+    """Mutants that had no tests before and that mutmut reset (to "not checked") because
+    a changed test now covers their function: they must be run, not given the old
+    verdict."""
+    old = {(r["module"], r["name"]): r["status"] for r in before}
+    return [
+        r["name"]
+        for r in after
+        if r["status"] == "not checked" and old.get((r["module"], r["name"])) == "no tests"
+    ]
+
+
 def mutant_diff(name: str) -> str:
     mutmut = str(Path(sys.executable).with_name("mutmut"))
     done = subprocess.run([mutmut, "show", name], cwd=REPO, capture_output=True, text=True)
@@ -343,10 +356,14 @@ def main(argv=None) -> int:
         names = open_survivors(last["results"], accepted, rules)
         before = code_results()
         mutate_code(args.children, names)
-        rows = merged_rows(before, code_results(), set(names))
+        covered = newly_covered(before, code_results())
+        if covered:
+            mutate_code(args.children, covered)
+        rows = merged_rows(before, code_results(), set(names) | set(covered))
         rerun = {
             "of_report": {"date": last["date"], "elapsed_s": last["elapsed_s"]},
             "mutants": names,
+            "newly_covered": covered,
         }
         args.skip_code = args.skip_constants = True  # the rows are complete; constants kept
     if not args.skip_code:

@@ -140,3 +140,7 @@ def test_a_rerun_takes_the_open_survivors_and_keeps_every_other_verdict():
     ]
     merged = mutation.merged_rows(before, after, {"m.x_f__mutmut_1"})
     assert [r["status"] for r in merged] == ["killed", "killed", "survived"]
+    # a mutant without tests before that a changed test now covers is run, not kept
+    before.append({"module": "m.py", "name": "m.x_g__mutmut_1", "status": "no tests"})
+    after.append({"module": "m.py", "name": "m.x_g__mutmut_1", "status": "not checked"})
+    assert mutation.newly_covered(before, after) == ["m.x_g__mutmut_1"]
