@@ -16,7 +16,7 @@ out and not covered, the kill rate, and every survivor with its diff, marked acc
 (with the reason, from benchmarks/mutation_accepted.json) or not.
 
     python benchmarks/mutation.py [--children N] [--skip-code] [--skip-constants]
-                                  [--constants NAME ...] [--rerun-open]
+                                  [--constants NAME ...] [--rerun-open] [--reclassify]
 
 `--rerun-open` reruns with mutmut only the code mutants the last report left open
 (survived, not text-only, not accepted by the current lists) against the current tests,
@@ -24,7 +24,10 @@ and rewrites the report: those mutants get their new verdicts, every other mutan
 the last run's (mutmut itself resets the verdicts of every function whose test files
 changed; that is sound only when tests were added, not weakened, since the last run),
 the constants keep their report; mutants that had no tests and that a changed test now
-covers are run too. The report's `rerun` says which numbers are whose.
+covers are run too. The report's `rerun` says which numbers are whose. After a rerun,
+out/mutants no longer holds the verdicts it merged: the next rerun needs `make mutate`.
+`--reclassify` judges the last report's survivors again with the current accepted
+lists and text-only rule, without running anything (dated in `reclassified`).
 """
 
 from __future__ import annotations
@@ -253,8 +256,8 @@ def mutant_diff(name: str) -> str:
 # ------------------------------------------------------------------ report
 
 STRING = re.compile(r"""("[^"]*"|'[^']*')""")
-# a loop's or comprehension's `for x in y` (y not a string literal): iteration, not a test
-LOOP_IN = re.compile(r"""\bfor\s+[\w\s,()]+?\s+in\s+(?!"")""")
+# a loop's or comprehension's `for x in y`, y without string literals: iteration, not a test
+LOOP_IN = re.compile(r"""\bfor\s+[\w\s,()]+?\s+in\s+(?![^"]*"")""")
 
 
 def accepted_reason(name: str, diff: str, accepted: dict, rules: list) -> str | None:
@@ -280,7 +283,7 @@ def text_only(diff: str) -> bool:
     comparison: an error message, a label, a summary's key or description (no physical
     result can change; a test may still want the text). The comparisons are looked for
     in the code around the strings (an " in " inside a message is text), and a `for x in
-    y` over something other than a string literal is iteration, not membership."""
+    y` over no string literal is iteration, not membership."""
     minus = [ln[1:] for ln in diff.splitlines() if ln.startswith("-")]
     plus = [ln[1:] for ln in diff.splitlines() if ln.startswith("+")]
     if not minus or len(minus) != len(plus):
@@ -338,11 +341,18 @@ def main(argv=None) -> int:
     parser.add_argument("--skip-constants", action="store_true")
     parser.add_argument("--constants", nargs="*", help="only these constants (by name)")
     parser.add_argument(
+        "--reclassify",
+        action="store_true",
+        help="judge the last report's survivors again with the current lists, without running",
+    )
+    parser.add_argument(
         "--rerun-open",
         action="store_true",
         help="rerun only the code mutants the last report left open, with the current tests",
     )
     args = parser.parse_args(argv)
+    if args.reclassify:
+        args.skip_code = args.skip_constants = True
     sys.path.insert(0, str(HERE))
     from run_all import machine
 
@@ -351,11 +361,15 @@ def main(argv=None) -> int:
     rules = json.loads(RULES.read_text()) if RULES.exists() else []
     rows = []
     rerun = None
+    last = json.loads((RESULTS / "mutation.json").read_text()) if args.rerun_open else None
+    if args.rerun_open and "rerun" in last["results"]:
+        # mutmut reset the verdicts the last rerun merged: out/mutants no longer has them
+        raise SystemExit("--rerun-open: the last report is a rerun already; run make mutate")
     if args.rerun_open:
-        last = json.loads((RESULTS / "mutation.json").read_text())
         names = open_survivors(last["results"], accepted, rules)
         before = code_results()
-        mutate_code(args.children, names)
+        if names:
+            mutate_code(args.children, names)
         covered = newly_covered(before, code_results())
         if covered:
             mutate_code(args.children, covered)
@@ -388,9 +402,18 @@ def main(argv=None) -> int:
         )
     accepted_names = {x["name"] for x in survivors if x["accepted"]}
     modules = summarize(rows, accepted_names)
-    kept = kept_from_last_report(
-        skip_code=args.skip_code and rerun is None, skip_constants=args.skip_constants
-    )
+    if args.reclassify:
+        last = json.loads((RESULTS / "mutation.json").read_text())
+        rerun = last["results"].get("rerun")
+        survivors_of = last["results"]["survivors"]
+        kept = [
+            (module, counts, [x for x in survivors_of if x["module"] == module])
+            for module, counts in last["results"]["modules"].items()
+        ]
+    else:
+        kept = kept_from_last_report(
+            skip_code=args.skip_code and rerun is None, skip_constants=args.skip_constants
+        )
     for module, counts, module_survivors in kept:
         for survivor in module_survivors:  # the accepted list may have grown since
             survivor["accepted"] = accepted_reason(
@@ -439,6 +462,11 @@ def main(argv=None) -> int:
             **({"rerun": rerun} if rerun else {}),
         },
     }
+    if args.reclassify:  # the runs' record stays; the judgement is dated apart
+        report.update(date=last["date"], elapsed_s=last["elapsed_s"], machine=last["machine"])
+        report["results"]["load_average_at_end"] = last["results"]["load_average_at_end"]
+        report["results"]["children"] = last["results"]["children"]
+        report["results"]["reclassified"] = time.strftime("%Y-%m-%d %H:%M:%S %Z")
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "mutation.json").write_text(json.dumps(report, indent=2) + "\n")
     print(json.dumps({"total": total}, indent=2))

@@ -82,6 +82,10 @@ def test_text_only_mutants_are_told_from_those_that_change_code():
     assert not mutation.text_only("-    if c in 'xyz':\n+    if c in 'XXxyzXX':")
     assert not mutation.text_only('-    for c in "xyz":\n+    for c in "XXxyzXX":')
     assert not mutation.text_only(
+        '-    for i, name in enumerate(("qw", "qx")):\n'
+        '+    for i, name in enumerate(("XXqwXX", "qx")):'
+    )
+    assert not mutation.text_only(
         '-    n = sum(1 for c in s if c in "ab")\n+    n = sum(1 for c in s if c in "XXabXX")'
     )
 
@@ -144,3 +148,50 @@ def test_a_rerun_takes_the_open_survivors_and_keeps_every_other_verdict():
     before.append({"module": "m.py", "name": "m.x_g__mutmut_1", "status": "no tests"})
     after.append({"module": "m.py", "name": "m.x_g__mutmut_1", "status": "not checked"})
     assert mutation.newly_covered(before, after) == ["m.x_g__mutmut_1"]
+
+
+def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, monkeypatch):
+    """--reclassify: the last report's verdicts and its runs' record stay; its survivors
+    are judged again with the current accepted list and text-only rule."""
+    import json
+
+    module = "cobra_drake/x.py"
+    last = {
+        "benchmark": "mutation",
+        "quick": False,
+        "machine": {"cpu": "the full run's"},
+        "date": "2026-12-15 13:27:19 UTC",
+        "elapsed_s": 3902.1,
+        "results": {
+            "load_average_at_end": [3.0, 3.5, 4.1],
+            "children": 2,
+            "tests": [],
+            "total": {},
+            "modules": {module: {"mutants": 4, "killed": 2, "survived": 2}},
+            "survivors": [
+                {"module": module, "name": "a", "diff": "-    a = 1\n+    a = 2", "accepted": None},
+                {
+                    "module": module,
+                    "name": "b",
+                    "diff": '-    raise E("not in it")\n+    raise E("XXnot in itXX")',
+                    "accepted": None,
+                },
+            ],
+            "rerun": {"mutants": ["a"]},
+        },
+    }
+    (tmp_path / "mutation.json").write_text(json.dumps(last))
+    (tmp_path / "accepted.json").write_text(json.dumps({"a": "an unread value"}))
+    (tmp_path / "rules.json").write_text("[]")
+    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
+    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
+    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    monkeypatch.setattr(mutation, "mutate_code", lambda *a, **k: pytest.fail("ran mutmut"))
+    monkeypatch.setattr(mutation, "mutate_constants", lambda *a, **k: pytest.fail("ran"))
+    assert mutation.main(["--reclassify"]) == 0
+    report = json.loads((tmp_path / "mutation.json").read_text())
+    total = report["results"]["total"]
+    assert total["survived_code_not_accepted"] == 0 and total["survived_text_only"] == 1
+    assert total["accepted_equivalent"] == 1 and total["kill_rate_code"] == 1.0
+    assert report["date"] == last["date"] and report["elapsed_s"] == 3902.1
+    assert report["results"]["rerun"] == {"mutants": ["a"]} and report["results"]["reclassified"]
