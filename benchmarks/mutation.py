@@ -16,7 +16,18 @@ out and not covered, the kill rate, and every survivor with its diff, marked acc
 (with the reason, from benchmarks/mutation_accepted.json) or not.
 
     python benchmarks/mutation.py [--children N] [--skip-code] [--skip-constants]
-                                  [--constants NAME ...]
+                                  [--constants NAME ...] [--rerun-open] [--reclassify]
+
+`--rerun-open` reruns with mutmut only the code mutants the last report left open
+(survived, not text-only, not accepted by the current lists) against the current tests,
+and rewrites the report: those mutants get their new verdicts, every other mutant keeps
+the last run's (mutmut itself resets the verdicts of every function whose test files
+changed; that is sound only when tests were added, not weakened, since the last run),
+the constants keep their report; mutants that had no tests and that a changed test now
+covers are run too. The report's `rerun` says which numbers are whose. After a rerun,
+out/mutants no longer holds the verdicts it merged: the next rerun needs `make mutate`.
+`--reclassify` judges the last report's survivors again with the current accepted
+lists and text-only rule, without running anything (dated in `reclassified`).
 """
 
 from __future__ import annotations
@@ -175,8 +186,10 @@ def mutate_constants(children: int, only: list[str] | None = None, timeout=1800.
 # ------------------------------------------------------------------ code (mutmut)
 
 
-def mutate_code(children: int) -> int:
+def mutate_code(children: int, names: list[str] | None = None) -> int:
+    """Runs mutmut on every mutant, or on the named ones only."""
     cmd = [str(Path(sys.executable).with_name("mutmut")), "run", "--max-children", str(children)]
+    cmd += names or []
     (REPO / "out").mkdir(exist_ok=True)
     with open(REPO / "out" / "mutmut.log", "w") as log:
         return subprocess.run(cmd, cwd=REPO, stdout=log, stderr=subprocess.STDOUT).returncode
@@ -195,6 +208,42 @@ def code_results() -> list[dict]:
     return rows
 
 
+def open_survivors(results: dict, accepted: dict, rules: list) -> list[str]:
+    """Names of the code mutants a report's `results` left open: survived, and neither
+    text-only nor accepted by the current lists."""
+    return [
+        x["name"]
+        for x in results.get("survivors", [])
+        if x["module"] != "cobra_drake/constants.py"
+        and not text_only(x["diff"])
+        and not accepted_reason(x["name"], x["diff"], accepted, rules)
+    ]
+
+
+def merged_rows(before: list[dict], after: list[dict], rerun: set[str]) -> list[dict]:
+    """The code rows after rerunning the mutants `rerun`: theirs (and those of mutants that
+    did not exist before) from `after`, every other one's from `before`."""
+    old = {(r["module"], r["name"]): r for r in before}
+    return [
+        r
+        if r["name"] in rerun or (r["module"], r["name"]) not in old
+        else old[r["module"], r["name"]]
+        for r in after
+    ]
+
+
+def newly_covered(before: list[dict], after: list[dict]) -> list[str]:
+    """Mutants that had no tests before and that mutmut reset (to "not checked") because
+    a changed test now covers their function: they must be run, not given the old
+    verdict."""
+    old = {(r["module"], r["name"]): r["status"] for r in before}
+    return [
+        r["name"]
+        for r in after
+        if r["status"] == "not checked" and old.get((r["module"], r["name"])) == "no tests"
+    ]
+
+
 def mutant_diff(name: str) -> str:
     mutmut = str(Path(sys.executable).with_name("mutmut"))
     done = subprocess.run([mutmut, "show", name], cwd=REPO, capture_output=True, text=True)
@@ -207,6 +256,8 @@ def mutant_diff(name: str) -> str:
 # ------------------------------------------------------------------ report
 
 STRING = re.compile(r"""("[^"]*"|'[^']*')""")
+# a loop's or comprehension's `for x in y`, y without string literals: iteration, not a test
+LOOP_IN = re.compile(r"""\bfor\s+[\w\s,()]+?\s+in\s+(?![^"]*"")""")
 
 
 def accepted_reason(name: str, diff: str, accepted: dict, rules: list) -> str | None:
@@ -230,15 +281,19 @@ def accepted_reason(name: str, diff: str, accepted: dict, rules: list) -> str | 
 def text_only(diff: str) -> bool:
     """True when a mutant changes nothing but the text of string literals outside any
     comparison: an error message, a label, a summary's key or description (no physical
-    result can change; a test may still want the text)."""
+    result can change; a test may still want the text). The comparisons are looked for
+    in the code around the strings (an " in " inside a message is text), and a `for x in
+    y` over no string literal is iteration, not membership."""
     minus = [ln[1:] for ln in diff.splitlines() if ln.startswith("-")]
     plus = [ln[1:] for ln in diff.splitlines() if ln.startswith("+")]
     if not minus or len(minus) != len(plus):
         return False
     for a, b in zip(minus, plus):
-        if a == b or STRING.sub('""', a) != STRING.sub('""', b):
+        code = STRING.sub('""', a)
+        if a == b or code != STRING.sub('""', b):
             return False
-        if any(op in a for op in ("==", "!=", " in ", ".startswith(", ".endswith(")):
+        code = LOOP_IN.sub("for ", code)
+        if any(op in code for op in ("==", "!=", " in ", ".startswith(", ".endswith(")):
             return False
     return True
 
@@ -285,7 +340,19 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--skip-constants", action="store_true")
     parser.add_argument("--constants", nargs="*", help="only these constants (by name)")
+    parser.add_argument(
+        "--reclassify",
+        action="store_true",
+        help="judge the last report's survivors again with the current lists, without running",
+    )
+    parser.add_argument(
+        "--rerun-open",
+        action="store_true",
+        help="rerun only the code mutants the last report left open, with the current tests",
+    )
     args = parser.parse_args(argv)
+    if args.reclassify:
+        args.skip_code = args.skip_constants = True
     sys.path.insert(0, str(HERE))
     from run_all import machine
 
@@ -293,6 +360,26 @@ def main(argv=None) -> int:
     accepted = json.loads(ACCEPTED.read_text()) if ACCEPTED.exists() else {}
     rules = json.loads(RULES.read_text()) if RULES.exists() else []
     rows = []
+    rerun = None
+    last = json.loads((RESULTS / "mutation.json").read_text()) if args.rerun_open else None
+    if args.rerun_open and "rerun" in last["results"]:
+        # mutmut reset the verdicts the last rerun merged: out/mutants no longer has them
+        raise SystemExit("--rerun-open: the last report is a rerun already; run make mutate")
+    if args.rerun_open:
+        names = open_survivors(last["results"], accepted, rules)
+        before = code_results()
+        if names:
+            mutate_code(args.children, names)
+        covered = newly_covered(before, code_results())
+        if covered:
+            mutate_code(args.children, covered)
+        rows = merged_rows(before, code_results(), set(names) | set(covered))
+        rerun = {
+            "of_report": {"date": last["date"], "elapsed_s": last["elapsed_s"]},
+            "mutants": names,
+            "newly_covered": covered,
+        }
+        args.skip_code = args.skip_constants = True  # the rows are complete; constants kept
     if not args.skip_code:
         if not args.code_report_only:
             mutate_code(args.children)
@@ -315,7 +402,18 @@ def main(argv=None) -> int:
         )
     accepted_names = {x["name"] for x in survivors if x["accepted"]}
     modules = summarize(rows, accepted_names)
-    kept = kept_from_last_report(skip_code=args.skip_code, skip_constants=args.skip_constants)
+    if args.reclassify:
+        last = json.loads((RESULTS / "mutation.json").read_text())
+        rerun = last["results"].get("rerun")
+        survivors_of = last["results"]["survivors"]
+        kept = [
+            (module, counts, [x for x in survivors_of if x["module"] == module])
+            for module, counts in last["results"]["modules"].items()
+        ]
+    else:
+        kept = kept_from_last_report(
+            skip_code=args.skip_code and rerun is None, skip_constants=args.skip_constants
+        )
     for module, counts, module_survivors in kept:
         for survivor in module_survivors:  # the accepted list may have grown since
             survivor["accepted"] = accepted_reason(
@@ -361,8 +459,14 @@ def main(argv=None) -> int:
             "total": total,
             "modules": modules,
             "survivors": survivors,
+            **({"rerun": rerun} if rerun else {}),
         },
     }
+    if args.reclassify:  # the runs' record stays; the judgement is dated apart
+        report.update(date=last["date"], elapsed_s=last["elapsed_s"], machine=last["machine"])
+        report["results"]["load_average_at_end"] = last["results"]["load_average_at_end"]
+        report["results"]["children"] = last["results"]["children"]
+        report["results"]["reclassified"] = time.strftime("%Y-%m-%d %H:%M:%S %Z")
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "mutation.json").write_text(json.dumps(report, indent=2) + "\n")
     print(json.dumps({"total": total}, indent=2))

@@ -69,6 +69,25 @@ def test_text_only_mutants_are_told_from_those_that_change_code():
     assert not mutation.text_only("-    if lever == 'com':\n+    if lever == 'XXcomXX':")
     assert not mutation.text_only("-    up = -(a + b) / 2\n+    up = -(a + b) * 2")
     assert not mutation.text_only('-    x = f("a", 1)\n+    x = f("a", 2)')
+    # " in " inside the message, or a comprehension's `for x in`, is not a comparison
+    assert mutation.text_only(
+        '-    raise ValueError("f: not in its discrete form")\n'
+        '+    raise ValueError("XXf: not in its discrete formXX")'
+    )
+    assert mutation.text_only(
+        '-    "com_chars": max(len(str(x)) for x in com),\n'
+        '+    "COM_CHARS": max(len(str(x)) for x in com),'
+    )
+    # but membership in a string, or iterating over one, can change a result
+    assert not mutation.text_only("-    if c in 'xyz':\n+    if c in 'XXxyzXX':")
+    assert not mutation.text_only('-    for c in "xyz":\n+    for c in "XXxyzXX":')
+    assert not mutation.text_only(
+        '-    for i, name in enumerate(("qw", "qx")):\n'
+        '+    for i, name in enumerate(("XXqwXX", "qx")):'
+    )
+    assert not mutation.text_only(
+        '-    n = sum(1 for c in s if c in "ab")\n+    n = sum(1 for c in s if c in "XXabXX")'
+    )
 
 
 def test_equivalents_are_accepted_by_name_or_by_a_rule_for_their_function_and_change():
@@ -94,3 +113,85 @@ def test_equivalents_are_accepted_by_name_or_by_a_rule_for_their_function_and_ch
     assert mutation.accepted_reason(name, reorder + "\n+    x = 1", {}, rules) is None
     assert mutation.accepted_reason(name, "", {name: "by name"}, rules) == "by name"
     assert mutation.accepted_reason(name, "", {}, rules) is None
+
+
+def test_a_rerun_takes_the_open_survivors_and_keeps_every_other_verdict():
+    """--rerun-open: the open mutants are the code survivors neither text-only nor
+    accepted; after the rerun they have their new verdicts, the others their old ones
+    (mutmut resets those of functions whose tests changed), new mutants their own."""
+    results = {
+        "survivors": [
+            {"module": "m.py", "name": "m.x_f__mutmut_1", "diff": "-    a = b + 1\n+    a = b - 1"},
+            {
+                "module": "m.py",
+                "name": "m.x_f__mutmut_2",
+                "diff": '-    raise E("x")\n+    raise E("XXxXX")',
+            },
+            {"module": "m.py", "name": "m.x_f__mutmut_3", "diff": "-    c = 2\n+    c = 3"},
+            {"module": "cobra_drake/constants.py", "name": "G", "diff": "-9.81\n+10.791"},
+        ]
+    }
+    accepted = {"m.x_f__mutmut_3": "an unread value"}
+    assert mutation.open_survivors(results, accepted, []) == ["m.x_f__mutmut_1"]
+    before = [
+        {"module": "m.py", "name": "m.x_f__mutmut_1", "status": "survived"},
+        {"module": "m.py", "name": "m.x_f__mutmut_4", "status": "killed"},
+    ]
+    after = [
+        {"module": "m.py", "name": "m.x_f__mutmut_1", "status": "killed"},
+        {"module": "m.py", "name": "m.x_f__mutmut_4", "status": "not checked"},
+        {"module": "m.py", "name": "m.x_f__mutmut_5", "status": "survived"},
+    ]
+    merged = mutation.merged_rows(before, after, {"m.x_f__mutmut_1"})
+    assert [r["status"] for r in merged] == ["killed", "killed", "survived"]
+    # a mutant without tests before that a changed test now covers is run, not kept
+    before.append({"module": "m.py", "name": "m.x_g__mutmut_1", "status": "no tests"})
+    after.append({"module": "m.py", "name": "m.x_g__mutmut_1", "status": "not checked"})
+    assert mutation.newly_covered(before, after) == ["m.x_g__mutmut_1"]
+
+
+def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, monkeypatch):
+    """--reclassify: the last report's verdicts and its runs' record stay; its survivors
+    are judged again with the current accepted list and text-only rule."""
+    import json
+
+    module = "cobra_drake/x.py"
+    last = {
+        "benchmark": "mutation",
+        "quick": False,
+        "machine": {"cpu": "the full run's"},
+        "date": "2026-12-15 13:27:19 UTC",
+        "elapsed_s": 3902.1,
+        "results": {
+            "load_average_at_end": [3.0, 3.5, 4.1],
+            "children": 2,
+            "tests": [],
+            "total": {},
+            "modules": {module: {"mutants": 4, "killed": 2, "survived": 2}},
+            "survivors": [
+                {"module": module, "name": "a", "diff": "-    a = 1\n+    a = 2", "accepted": None},
+                {
+                    "module": module,
+                    "name": "b",
+                    "diff": '-    raise E("not in it")\n+    raise E("XXnot in itXX")',
+                    "accepted": None,
+                },
+            ],
+            "rerun": {"mutants": ["a"]},
+        },
+    }
+    (tmp_path / "mutation.json").write_text(json.dumps(last))
+    (tmp_path / "accepted.json").write_text(json.dumps({"a": "an unread value"}))
+    (tmp_path / "rules.json").write_text("[]")
+    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
+    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
+    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    monkeypatch.setattr(mutation, "mutate_code", lambda *a, **k: pytest.fail("ran mutmut"))
+    monkeypatch.setattr(mutation, "mutate_constants", lambda *a, **k: pytest.fail("ran"))
+    assert mutation.main(["--reclassify"]) == 0
+    report = json.loads((tmp_path / "mutation.json").read_text())
+    total = report["results"]["total"]
+    assert total["survived_code_not_accepted"] == 0 and total["survived_text_only"] == 1
+    assert total["accepted_equivalent"] == 1 and total["kill_rate_code"] == 1.0
+    assert report["date"] == last["date"] and report["elapsed_s"] == 3902.1
+    assert report["results"]["rerun"] == {"mutants": ["a"]} and report["results"]["reclassified"]

@@ -6,13 +6,25 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.common.value import Value
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph, ExternallyAppliedSpatialForce_
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantValueSource, LogVectorOutput
+from scipy.spatial import cKDTree
 
 from cobra_drake.config import ModelConfig, ObserverConfig
 from cobra_drake.errors import ConfigError
-from cobra_drake.robot.model import modules
-from cobra_drake.robot.plant import make_plant
+from cobra_drake.robot.model import MODEL_URL, PACKAGE_XML, modules
+from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
+from cobra_drake.robot.posture import hexagon_posture
 from cobra_drake.systems.centroidal_observer import (
+    COP,
+    FORCE,
+    MODULE,
     CentroidalMomentumObserver,
     center_of_pressure,
     nearest_module,
@@ -163,6 +175,84 @@ def test_the_discrete_form_is_used_exactly_when_it_samples_once_per_plant_step(
     assert cm.discrete_form is discrete and gm.discrete_form is discrete
 
 
+@pytest.mark.parametrize("rate", [1.0, 1000.0])
+def test_without_a_time_step_the_observers_are_continuous_at_any_rate(rate):
+    """No time step given is a continuous plant's observer: the continuous form, also at
+    1 Hz, the one rate a 1 s plant step would match."""
+    robot = make_plant()
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    cm = CentroidalMomentumObserver(robot.plant, robot.instance, X_WG, shapes, 300.0, rate)
+    gm = GeneralizedMomentumObserver(robot.plant, 300.0, rate)
+    assert not cm.discrete_form and not gm.discrete_form
+
+
+def test_two_robots_in_one_plant_each_observer_recovers_its_own_force():
+    """Two COBRAs falling side by side in one discrete plant (the second's velocities
+    come after the first's 17), a different constant force on a module of each: the
+    discrete-form observer of each robot recovers the force on its own robot."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlantSceneGraph(builder, 1e-3)
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    parser.package_map().AddPackageXml(str(PACKAGE_XML))
+    robots = [parser.AddModels(url=MODEL_URL)[0] for _ in range(2)]
+    plant.Finalize()
+    starts = [
+        plant.GetUniqueFloatingBaseBodyOrThrow(r).floating_velocities_start_in_v() for r in robots
+    ]
+    assert starts == [0, 17]
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    pushes = [("L05", [4.0, -3.0, 6.0]), ("L03", [-2.0, 5.0, 1.0])]
+    applied, logs = [], []
+    for robot, (module, force) in zip(robots, pushes):
+        f = ExternallyAppliedSpatialForce_[float]()
+        f.body_index = plant.GetBodyByName(module, robot).index()
+        f.p_BoBq_B = np.zeros(3)
+        f.F_Bq_W = SpatialForce(np.zeros(3), np.array(force))
+        applied.append(f)
+        cm = builder.AddSystem(
+            CentroidalMomentumObserver(plant, robot, X_WG, shapes, 3000.0, 1000.0, time_step=1e-3)
+        )
+        assert cm.discrete_form
+        builder.Connect(plant.get_state_output_port(), cm.GetInputPort("state"))
+        logs.append(LogVectorOutput(cm.GetOutputPort("contact_wrench"), builder, 1e-3))
+    source = builder.AddSystem(ConstantValueSource(Value(applied)))
+    builder.Connect(source.get_output_port(), plant.get_applied_spatial_force_input_port())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.get_actuation_input_port().FixValue(plant_context, np.zeros(plant.num_actuators()))
+    second = plant.GetUniqueFloatingBaseBodyOrThrow(robots[1])
+    plant.SetFreeBodyPose(plant_context, second, RigidTransform([5.0, 0.0, 0.0]))
+    simulator.AdvanceTo(0.03)
+    for log, (_, force) in zip(logs, pushes):
+        data = log.FindLog(context)
+        settled = data.sample_times() > 0.01  # the filter's transient e^-30
+        est = data.data()[FORCE][:, settled].T
+        np.testing.assert_allclose(est, np.tile(force, (len(est), 1)), rtol=0, atol=1e-6 * 8)
+
+
+def test_after_the_run_needs_the_discrete_form_and_says_so():
+    """The after-run arithmetic is the discrete form's; a continuous-form observer refuses
+    it in one line naming the method."""
+    robot = make_plant()
+    shapes = [(m.length, m.diameter / 2) for m in modules(ModelConfig())]
+    cm = CentroidalMomentumObserver(robot.plant, robot.instance, X_WG, shapes, 300.0, 1000.0)
+    gm = GeneralizedMomentumObserver(robot.plant, 300.0, 1000.0)
+    assert not cm.discrete_form and not gm.discrete_form
+    nx = robot.plant.num_positions() + robot.plant.num_velocities()
+    times, states = np.array([0.0, 1e-3]), np.zeros((2, nx))
+    with pytest.raises(
+        ValueError, match=r"^wrench_after_run: the observer is not in its discrete form$"
+    ):
+        cm.wrench_after_run(times, states)
+    with pytest.raises(
+        ValueError, match=r"^force_after_run: the observer is not in its discrete form$"
+    ):
+        gm.force_after_run(times, states, np.zeros((2, robot.plant.num_actuators())))
+
+
 @pytest.mark.parametrize("threshold, ok", [(0.5, True), (1e-6, True), (0.0, False), (-1.0, False)])
 def test_the_contact_threshold_must_be_a_positive_force(threshold, ok):
 
@@ -210,3 +300,85 @@ def test_the_after_run_filter_is_the_exact_first_order_response_and_holds_on_a_r
     r = residuals_after_run(times, external, gain)
     expected = np.outer(1 - np.exp(-gain * times), e)
     np.testing.assert_allclose(r, expected, rtol=1e-12, atol=1e-15)
+
+
+def _shell_surface(start, end, radius):
+    """Points sampled on the closed cylinder from `start` to `end` (m), about 2 mm apart."""
+    axis = end - start
+    a = axis / np.linalg.norm(axis)
+    e1 = np.cross(a, [0.3, 0.5, 0.8])
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(a, e1)
+    phi = np.linspace(0, 2 * np.pi, 180, endpoint=False)
+    rim = np.outer(np.cos(phi), e1) + np.outer(np.sin(phi), e2)
+    side = [start + s * axis + radius * rim for s in np.linspace(0, 1, 100)]
+    caps = [c + rr * rim for c in (start, end) for rr in np.linspace(0, radius, 25)]
+    return np.concatenate(side + caps)
+
+
+def test_the_estimate_port_puts_a_force_in_the_loop_plane_on_the_nearest_shell():
+    """The observer's online `estimate` at the hexagon posture, the loop placed and turned
+    away from the world's origin, the ground plane taken as the loop's plane: a normal
+    force through a point of the plane near the shells has that point as its centre of
+    pressure and, as the contact module, the module whose shell surface is nearest by
+    brute force. The shells are placed independently of the observer: each runs between
+    the frames Drake puts at its end faces (the joints' frames; the latch's socket on
+    L12 and plug on L01, latch_insertion inside its end face)."""
+    model = ModelConfig()
+    robot = make_plant(model)
+    plant, instance = robot.plant, robot.instance
+    context = plant.CreateDefaultContext()
+    _, joints = cobra_parts(plant, instance)
+    for joint, angle in zip(joints, hexagon_posture(model).q):
+        joint.set_angle(context, angle)
+    base = plant.GetUniqueFloatingBaseBodyOrThrow(instance)
+    plant.SetFreeBodyPose(context, base, RigidTransform(RollPitchYaw(0.3, -0.2, 0.5), [3, -2, 1.5]))
+    x = plant.GetPositionsAndVelocities(context)
+    p_cm = plant.CalcCenterOfMassPositionInWorld(context, [instance])
+
+    def at(frame):
+        return frame.CalcPoseInWorld(context).translation()
+
+    socket, plug = latch_frames(plant, instance)
+    mods = modules(model)
+    ends = [at(j.frame_on_parent()) for j in joints] + [at(socket)]
+    starts = [None] + [at(j.frame_on_child()) for j in joints]
+    u = (ends[0] - at(plug)) / np.linalg.norm(ends[0] - at(plug))
+    starts[0] = at(plug) - model.latch_insertion * u
+    for m, a, b in zip(mods, starts, ends):
+        assert np.linalg.norm(b - a) == pytest.approx(m.length, abs=1e-9)
+    surfaces = [_shell_surface(a, b, m.diameter / 2) for m, a, b in zip(mods, starts, ends)]
+    # the loop's plane: through the shells' centres
+    centres = np.array([(a + b) / 2 for a, b in zip(starts, ends)])
+    _, _, vt = np.linalg.svd(centres - centres.mean(axis=0))
+    ground = RigidTransform(RotationMatrix.MakeFromOneVector(vt[2], 2), centres.mean(axis=0))
+    R_G, o_G = ground.rotation().matrix(), ground.translation()
+    plane = RNG.uniform(-0.5, 0.5, size=(400, 2))
+    points = o_G + plane @ R_G[:, :2].T
+    distance = np.array([cKDTree(f).query(points)[0] for f in surfaces]).T
+    d = np.sort(distance, axis=1)
+    # near a shell, not a near tie, not inside one (there the deepest wins)
+    clear = (d[:, 0] < 0.05) & (d[:, 1] - d[:, 0] > 0.006) & (d[:, 0] > 0.003)
+    inside = [
+        (np.abs((p - c) @ (b - a) / np.linalg.norm(b - a)) <= m.length / 2)
+        & (np.linalg.norm(np.cross(p - c, (b - a) / np.linalg.norm(b - a))) <= m.diameter / 2)
+        for p in points
+        for m, a, b, c in zip(mods, starts, ends, centres)
+    ]
+    clear &= ~np.array(inside).reshape(len(points), len(mods)).any(axis=1)
+    assert clear.sum() > 40
+
+    shapes = [(m.length, m.diameter / 2) for m in mods]
+    cm = CentroidalMomentumObserver(plant, instance, ground, shapes, 300.0, 1000.0)
+    observer_context = cm.CreateDefaultContext()
+    cm.GetInputPort("state").FixValue(observer_context, x)
+    force = 20.0 * R_G[:, 2]
+    got = []
+    for point in points[clear]:
+        z = np.zeros(observer_context.get_discrete_state(0).size())
+        z[1:7] = np.concatenate([force, np.cross(point - p_cm, force)])  # r at t_k = t
+        observer_context.get_mutable_discrete_state(0).SetFromVector(z)
+        estimate = cm.GetOutputPort("estimate").Eval(observer_context)
+        np.testing.assert_allclose(estimate[COP], point, atol=1e-12)
+        got.append(estimate[MODULE])
+    np.testing.assert_array_equal(got, distance[clear].argmin(axis=1) + 1)
