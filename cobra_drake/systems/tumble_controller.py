@@ -84,7 +84,8 @@ class TumbleController(LeafSystem):
     (a waypoint counts as passed within it, or once the estimate is past it along the
     path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
     `start` s it asks for u = 0; with `open_loop_bend` (rad) it asks for that bend
-    from `start` on, with no feedback (the steer map). Input "contact_module" (1..12, 0
+    from `start` on, with no feedback (the steer map; a parameter of the Context, which
+    `set_open_loop_bend` changes). Input "contact_module" (1..12, 0
     none) is read only with `phase_weights` (12); `rate_gains` (6), `excitation`
     (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per rad, rolling radius
     m) select the other laws and the PRBS (module docstring)."""
@@ -124,7 +125,12 @@ class TumbleController(LeafSystem):
         self._tau_max = torque_margin * float(effort_limit)
         self._integral_limit = float(integral_limit)
         self._start = float(start)
-        self._open_loop = open_loop_bend
+        # The open-loop bend (rad) is a numeric parameter of the Context, so a study can
+        # command it from outside (studies/steering_bound.py) without a branch here.
+        self._open_loop = open_loop_bend is not None
+        self._bend = self.DeclareNumericParameter(
+            BasicVector([0.0 if open_loop_bend is None else float(open_loop_bend)])
+        )
         # Gain schedule: `gains_near` for |lean| <= schedule[0] rad, `gains` beyond
         # schedule[1], blended linearly in between.
         self._K_near = None if gains_near is None else np.asarray(gains_near, dtype=float)
@@ -182,6 +188,13 @@ class TumbleController(LeafSystem):
         w = float(np.clip((abs(lean) - a) / max(b - a, 1e-9), 0.0, 1.0))
         return (1.0 - w) * self._K_near + w * self._K
 
+    def set_open_loop_bend(self, context, bend: float) -> None:
+        """Commands the open-loop bend (rad) in this system's `context`: the controller
+        moves to it from its next update, within its rate and torque limits."""
+        if not self._open_loop:
+            raise ValueError("the open-loop bend is commanded only with steering.mode: open_loop")
+        context.get_mutable_numeric_parameter(self._bend).SetAtIndex(0, float(bend))
+
     def excitation_at(self, t: float) -> float:
         """The PRBS (rad) at time t: +-amplitude, a new sign each period from `start`."""
         if self._excitation is None or t < self._start - 1e-9:
@@ -220,8 +233,8 @@ class TumbleController(LeafSystem):
         if s[MEAN_SPIN] == 0.0:  # the first update: start the filter at the spin seen
             s[MEAN_SPIN] = e[SPIN]
         s[MEAN_SPIN] += (e[SPIN] - s[MEAN_SPIN]) * min(self._period / SPIN_FILTER, 1.0)
-        if self._open_loop is not None:  # the steer map's fixed bend, no feedback
-            s[FEEDBACK] = self._open_loop
+        if self._open_loop:  # the steer map's fixed bend, no feedback
+            s[FEEDBACK] = context.get_numeric_parameter(self._bend).GetAtIndex(0)
         elif self._K_rate is None:
             s[FEEDBACK] = -self.gains_at(e[LEAN]) @ features * self.curvature_scale(s[MEAN_SPIN])
         else:  # the rate law integrates its own part of the bend
