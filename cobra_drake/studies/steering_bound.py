@@ -58,7 +58,7 @@ class OracleSettings:
     horizon: float = 0.6
     decision_period: float = 0.15
     sample_period: float = 0.05
-    effort_weight: float = 0.01
+    effort_weight: float = 0.001
     heading_weight: float = 0.0
     fallen_deg: float = 60.0
 
