@@ -113,7 +113,7 @@ def _none_for_nan(x):
 
 def balance_metrics(df, duration: float) -> dict:
     """The issue's balance numbers from a run's table (true lean, deg)."""
-    t, lean = df["t"].to_numpy(), df["lean_deg"].to_numpy()
+    t, lean = df["t"].to_numpy(), df["tilt_deg"].to_numpy()  # the lean, with or without steering
     over = np.flatnonzero(np.abs(lean) > 45.0)
     below = np.flatnonzero(np.abs(lean) < 1.0)
     late = t >= 5.0
@@ -174,7 +174,7 @@ def heading_metrics(df, step_at: float = 2.0, target: float = 30.0) -> dict:
 def imitation_fit(df, decisions) -> dict:
     """Least squares of the committed bend (deg) on the true lean (deg) and lean rate
     (deg/s) at the decision times: the linear law closest to what the oracle did."""
-    t, lean = df["t"].to_numpy(), df["lean_deg"].to_numpy()
+    t, lean = df["t"].to_numpy(), df["tilt_deg"].to_numpy()  # the lean, with or without steering
     rate = np.gradient(lean, t)
     rows = [int(np.argmin(np.abs(t - d.t))) for d in decisions]
     u = np.degrees([d.candidates[d.best].bends[0] for d in decisions])
