@@ -78,6 +78,7 @@ nav:
   - Ground models: ground-models.md
   - Actuators and the stability law: actuators.md
   - Steering by posture: steering.md
+  - Steering bound (oracle): steering-bound.md
   - Rough crater slopes: terrain.md
   - Performance: performance.md
   - Benchmarks: benchmarks.md

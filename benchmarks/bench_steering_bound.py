@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ProcessPoolExecutor
+from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -71,18 +73,21 @@ def bends(fractions, u_max: float) -> tuple[float, ...]:
     return tuple(sorted({s * f * u_max + 0.0 for f in fractions for s in (-1.0, 1.0)}))
 
 
-# (label, family, fractions, horizon s, decision period s, segments, duration s), in the
-# order they run: the base setting, each doubled (horizon, candidates), two segments,
-# the other families.
+# (label, family, fractions, horizon s, decision period s, segments, duration s). The
+# base is the closed bend with a 1.2 s horizon (a 0.6 s one was measured weaker: the
+# wrong-way start fills most of it); the horizon halved and doubled, two segments, the
+# other families.
 BALANCE_SETTINGS = [
-    ("closed_bend_base", "closed_bend", GRADED, 0.6, 0.15, 1, 10.0),
-    ("closed_bend_H1.2", "closed_bend", GRADED, 1.2, 0.15, 1, 8.0),
-    ("closed_bend_N25", "closed_bend", GRADED_25, 0.6, 0.15, 1, 8.0),
-    ("lateral_shift_base", "lateral_shift", GRADED, 0.6, 0.15, 1, 10.0),
-    ("closed_bend_two_segment", "closed_bend", COARSE_5, 0.6, 0.15, 2, 8.0),
-    ("fold_base", "fold", COARSE_5 + (1 / 8, 1 / 2), 0.6, 0.15, 1, 8.0),
+    ("closed_bend_base", "closed_bend", GRADED, 1.2, 0.15, 1, 10.0),
+    ("closed_bend_H0.6", "closed_bend", GRADED, 0.6, 0.15, 1, 8.0),
+    ("closed_bend_H2.4", "closed_bend", GRADED, 2.4, 0.15, 1, 8.0),
+    ("closed_bend_two_segment", "closed_bend", COARSE_5, 1.2, 0.15, 2, 8.0),
+    ("lateral_shift_base", "lateral_shift", GRADED, 1.2, 0.15, 1, 8.0),
+    ("fold_base", "fold", COARSE_5 + (1 / 8, 1 / 2), 1.2, 0.15, 1, 8.0),
 ]
-HEADING_SETTING = ("closed_bend", GRADED, 0.6, 0.15, 12.0)
+HEADING_SETTING = ("closed_bend", GRADED, 1.2, 0.15, 12.0)
+# The oracle runs are independent: two worker processes (the machine has 2 cores).
+WORKERS = 2
 
 
 def _tilt(run) -> float:
@@ -328,33 +333,49 @@ def quick_invariants() -> dict:
     }
 
 
-def _settings(label: str):
-    return next(s for s in BALANCE_SETTINGS if s[0] == label)
+def _rollout_seconds(kind: str, setting) -> float:
+    """About how many seconds a run's rollouts simulate (for the order of the jobs)."""
+    if kind == "heading":
+        setting = ("heading", *setting[:4], 1, setting[4])
+    _, _, fractions, horizon, period, segments, duration = setting
+    n = 2 * len(fractions) - 1
+    per_decision = sum(n**d for d in range(1, segments + 1)) * horizon / segments
+    return duration / period * per_decision
+
+
+def _job(kind: str, setting) -> tuple[str, dict]:
+    """One oracle run in a worker: ("balance", label) or ("heading", "heading_step")."""
+    if kind == "heading":
+        return "heading_step", oracle_heading(*setting)
+    return setting[0], oracle_balance(*setting)
 
 
 def run(quick: bool = False) -> dict:
     if quick:
         return quick_invariants()
-    base = _settings("closed_bend_base")
+    base = BALANCE_SETTINGS[0]
     config = load_scenario(SCENARIOS / "balance_tumble.yaml", [*QUIET, *OPEN_LOOP, "duration=2"])
     out = {
         "scenario": "balance_tumble.yaml without its kick: 10 deg, point contact, 3.2 rad/s, "
         "5 deg lean; score integral of lean^2 + 0.001 bend^2 (deg^2 s), samples every 0.05 s",
+        "workers": WORKERS,
         "comparisons": comparisons(10.0),
         "replay_at_1s": _replay_check(
             config,
             OracleSettings(
                 bends_deg=bends(base[2], FAMILY_LIMIT[base[1]]),
-                horizon=base[3],
+                horizon=0.6,
                 decision_period=base[4],
             ),
             1.0,
         ),
         "balance": {},
     }
-    for setting in BALANCE_SETTINGS[:-1]:
-        out["balance"][setting[0]] = oracle_balance(*setting)
-    out["heading_step"] = oracle_heading(*HEADING_SETTING)
-    last = BALANCE_SETTINGS[-1]  # the fold: after the heading step
-    out["balance"][last[0]] = oracle_balance(*last)
+    jobs = [("balance", s) for s in BALANCE_SETTINGS] + [("heading", HEADING_SETTING)]
+    # The costliest first (simulated seconds per run), so the two workers end together.
+    jobs.sort(key=lambda job: -_rollout_seconds(*job))
+    with ProcessPoolExecutor(WORKERS, mp_context=get_context("spawn")) as pool:
+        done = dict(pool.map(_job, *zip(*jobs)))
+    out["balance"] = {s[0]: done[s[0]] for s in BALANCE_SETTINGS}
+    out["heading_step"] = done["heading_step"]
     return out
