@@ -26,6 +26,7 @@ committed period reaches the best rollout's state exactly; closure under 1 mm.""
 
 from __future__ import annotations
 
+import importlib
 import math
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -374,8 +375,11 @@ def run(quick: bool = False) -> dict:
     jobs = [("balance", s) for s in BALANCE_SETTINGS] + [("heading", HEADING_SETTING)]
     # The costliest first (simulated seconds per run), so the two workers end together.
     jobs.sort(key=lambda job: -_rollout_seconds(*job))
+    # By its importable name (run_all loads this file without registering it), so the
+    # workers can unpickle the job function.
+    worker = importlib.import_module(Path(__file__).stem)
     with ProcessPoolExecutor(WORKERS, mp_context=get_context("spawn")) as pool:
-        done = dict(pool.map(_job, *zip(*jobs)))
+        done = dict(pool.map(worker._job, *zip(*jobs)))
     out["balance"] = {s[0]: done[s[0]] for s in BALANCE_SETTINGS}
     out["heading_step"] = done["heading_step"]
     return out
