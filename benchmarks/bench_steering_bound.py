@@ -76,17 +76,19 @@ def bends(fractions, u_max: float) -> tuple[float, ...]:
 
 # (label, family, fractions, horizon s, decision period s, segments, duration s). The
 # base is the closed bend with a 1.2 s horizon (a 0.6 s one was measured weaker: the
-# wrong-way start fills most of it); the horizon halved and doubled, two segments, the
-# other families.
+# wrong-way start fills most of it); then the horizon halved; the decision period
+# doubled, and from there the horizon doubled and two segments (kept at 0.3 s for CPU);
+# the other families.
 BALANCE_SETTINGS = [
     ("closed_bend_base", "closed_bend", GRADED, 1.2, 0.15, 1, 10.0),
     ("closed_bend_H0.6", "closed_bend", GRADED, 0.6, 0.15, 1, 8.0),
-    ("closed_bend_H2.4", "closed_bend", GRADED, 2.4, 0.15, 1, 8.0),
-    ("closed_bend_two_segment", "closed_bend", COARSE_5, 1.2, 0.15, 2, 8.0),
+    ("closed_bend_P0.3", "closed_bend", GRADED, 1.2, 0.3, 1, 8.0),
+    ("closed_bend_P0.3_H2.4", "closed_bend", GRADED, 2.4, 0.3, 1, 8.0),
+    ("closed_bend_P0.3_two_segment", "closed_bend", COARSE_5, 1.2, 0.3, 2, 8.0),
     ("lateral_shift_base", "lateral_shift", GRADED, 1.2, 0.15, 1, 8.0),
-    ("fold_base", "fold", COARSE_5 + (1 / 8, 1 / 2), 1.2, 0.15, 1, 8.0),
+    ("fold_coarse", "fold", COARSE_5, 1.2, 0.15, 1, 8.0),
 ]
-HEADING_SETTING = ("closed_bend", GRADED, 1.2, 0.15, 12.0)
+HEADING_SETTING = ("closed_bend", GRADED, 1.2, 0.3, 12.0)
 # The oracle runs are independent: two worker processes (the machine has 2 cores).
 WORKERS = 2
 
