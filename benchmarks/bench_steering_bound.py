@@ -49,23 +49,8 @@ FAMILY_LIMIT = {"closed_bend": 45.0, "lateral_shift": 60.0, "fold": 45.0}
 NOISE_FREE = ["steering.imu.orientation_noise_deg=0", "steering.imu.rate_noise=0"]
 
 # Candidate bends as fractions of the family's |bend| limit: graded (finer near 0, where
-# a small lean wants a small bend), 13 of them, or 25 (the doubled set).
+# a small lean wants a small bend), 13 of them, or a coarse 5.
 GRADED = (0.0, 1 / 16, 1 / 8, 1 / 4, 1 / 2, 3 / 4, 1.0)
-GRADED_25 = (
-    0.0,
-    1 / 32,
-    1 / 16,
-    3 / 32,
-    1 / 8,
-    3 / 16,
-    1 / 4,
-    3 / 8,
-    1 / 2,
-    5 / 8,
-    3 / 4,
-    7 / 8,
-    1.0,
-)
 COARSE_5 = (0.0, 1 / 4, 1.0)
 
 
