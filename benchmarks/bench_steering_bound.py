@@ -282,7 +282,13 @@ def comparisons(duration: float) -> dict:
 def oracle_heading(family, fractions, horizon: float, period: float, duration: float) -> dict:
     config = load_scenario(
         SCENARIOS / "steer_tumble.yaml",
-        [*QUIET, *OPEN_LOOP, f"duration={duration}", f"steering.family={family}"],
+        [
+            *QUIET,
+            *OPEN_LOOP,
+            f"duration={duration}",
+            f"steering.family={family}",
+            f"steering.u_max_deg={FAMILY_LIMIT[family]}",
+        ],
     )
     candidates = bends(fractions, FAMILY_LIMIT[family])
     settings = OracleSettings(
