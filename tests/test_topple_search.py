@@ -1,16 +1,29 @@
-"""The threshold search on synthetic outcomes whose threshold is known, so every branch
-runs in microseconds: toppling above a step, at any force, never, diverging, and an
-outcome that is not monotonic in the force. The contract any search must keep: a
-toppling upper and an upright lower probe, `upper - lower <= rel_tol * upper`, only
-magnitudes within [0, max_force], and no probe wasted on a magnitude already known."""
+"""The threshold searches (`bracket_and_bisect`, `interpolate_search` and its
+`tilt_score`) on synthetic outcomes whose threshold is known, so every branch runs in
+microseconds: toppling above a step, at any force, never, diverging, a lean model whose
+tilt tells where the step is, and an outcome that is not monotonic in the force. The
+contract any search must keep: a toppling upper and an upright lower probe, `upper -
+lower <= rel_tol * upper`, only magnitudes within [0, max_force], and no probe wasted on
+a magnitude already known. Under mutation testing (`make mutate`): the simulated probes
+are in test_topple.py."""
 
+import dataclasses
 import math
 
 import pytest
+from conftest import SCENARIOS
 
 from cobra_drake.config import ToppleConfig
-from cobra_drake.errors import SimulationDiverged
-from cobra_drake.studies.topple import Probe, ThresholdResult, bracket_and_bisect, threshold_row
+from cobra_drake.errors import ConfigError, SimulationDiverged
+from cobra_drake.studies.topple import (
+    Probe,
+    ThresholdResult,
+    bracket_and_bisect,
+    interpolate_search,
+    load_topple,
+    monotonic_probes,
+    threshold_row,
+)
 
 
 class Outcome:
@@ -135,8 +148,6 @@ def test_a_row_reports_the_relative_gap_and_the_case():
 
 
 def test_probes_are_monotonic_unless_a_force_topples_below_an_upright_one():
-    from cobra_drake.studies.topple import monotonic_probes
-
     def probes(*outcomes):
         return [Probe(f, t, 60.0 if t else 10.0, math.nan, f) for f, t in outcomes]
 
@@ -196,3 +207,142 @@ def test_the_bracket_asks_its_step_of_the_end_that_moves(first_topples):
         assert asked == [(20.0, True), (10.0, True), (5.0, True)]
     else:  # 20, 40, 80 stay upright, 160 topples
         assert asked == [(20.0, False), (40.0, False), (80.0, False)]
+
+
+# ---------------------------------------------------------------- interpolating search
+
+
+def _lean_model(true: float, k: float, rate: float, horizon: float = 1.5, tilt: float = 60.0):
+    """A probe of a lean that grows as F^k below the threshold `true` (its largest tilt
+    reaches `tilt` at F = true, at the horizon's end) and, above it, exponentially at
+    `rate` 1/s, so that it passes `tilt` ln(F^k / true^k) / rate before the horizon's end."""
+
+    def probe(f):
+        if f < true:
+            return Probe(f, False, tilt * (f / true) ** k, math.nan, 0.0)
+        t = max(horizon - k * math.log(f / true) / rate, 0.0)
+        return Probe(f, True, tilt * 1.01, t, 0.0, rate)
+
+    return probe
+
+
+class Recorded:
+    """Any probe(magnitude) -> Probe, recording the magnitudes asked of it."""
+
+    def __init__(self, probe):
+        self.probe, self.calls = probe, []
+
+    def __call__(self, f):
+        self.calls.append(f)
+        return self.probe(f)
+
+
+def _checked(search, probe, topple, true):
+    """The number of probes `search` needs to find the step at `true` on `probe`, the
+    contract checked."""
+    recorded = Recorded(probe)
+    lower, upper, status, _ = search(recorded, topple)
+    assert status == "ok"
+    check_contract(lower, upper, topple, recorded)
+    assert lower.magnitude < true <= upper.magnitude
+    return len(recorded.calls)
+
+
+@pytest.mark.parametrize("rel_tol", [0.2, 0.02, 0.001])
+@pytest.mark.parametrize("true", [0.01, 0.37, 37.3, 4321.0])
+def test_interpolating_search_honours_tolerance_on_a_step_with_no_tilt_to_go_by(rel_tol, true):
+    """Every probe reports no tilt and no rate: the interpolation has nothing to go by, and
+    the fallback to bisection must still close the bracket, in about the bisection's
+    number of probes (the bracket halves at least every second probe)."""
+    topple = ToppleConfig(rel_tol=rel_tol)
+    n = _checked(
+        interpolate_search, lambda f: Probe(f, f >= true, 0.0, math.nan, 0.0), topple, true
+    )
+    grow = abs(math.log(true / topple.initial_force)) / math.log(topple.bracket_factor**3) + 3
+    assert n <= grow + 2 * math.ceil(math.log2(topple.bracket_factor**3 / rel_tol)) + 1
+
+
+@pytest.mark.parametrize("true", [1.3, 37.3, 160.0, 1500.0])
+@pytest.mark.parametrize("k", [1.0, 2.0, 4.0])
+def test_interpolating_search_uses_the_tilt_to_save_probes(true, k):
+    """On a lean model (the tilt grows as F^k to the threshold, then falls sooner the
+    harder the kick) the tilts tell where the threshold is: the interpolating search
+    keeps the tolerance and needs well under the bisection's probes (5 of 7 to 3 of 14)."""
+    topple = ToppleConfig(rel_tol=0.02, max_force=5000.0)
+    probe = _lean_model(true, k, rate=4.0)
+    bisect = _checked(bracket_and_bisect, probe, topple, true)
+    interpolate = _checked(interpolate_search, probe, topple, true)
+    assert interpolate <= max(0.7 * bisect, 5)
+
+
+@pytest.mark.parametrize("true", [1.3, 37.3, 1500.0])
+@pytest.mark.parametrize("k", [1.0, 4.0])
+@pytest.mark.parametrize("rate_error", [0.1, 10.0])
+def test_interpolating_search_stays_bounded_when_the_fall_rate_misleads(true, k, rate_error):
+    """The toppled probes report a fall rate 10 times too small or too large, so the
+    interpolation aims wrong: the fallbacks (the bracket growing at least as the
+    bisection's once a prediction failed, a bisection after every step that did not
+    halve the bracket) keep it within twice the bisection's probes."""
+    topple = ToppleConfig(rel_tol=0.02, max_force=5000.0)
+    lean = _lean_model(true, k, rate=4.0)
+
+    def probe(f):
+        p = lean(f)
+        return dataclasses.replace(p, tilt_rate=p.tilt_rate * rate_error) if p.toppled else p
+
+    bisect = _checked(bracket_and_bisect, probe, topple, true)
+    assert _checked(interpolate_search, probe, topple, true) <= 2 * bisect
+
+
+def test_interpolating_search_keeps_the_tolerance_where_the_outcome_is_not_monotonic():
+    """Topples in [100, 140) and from 150 N on (as measured at 10 rad/s, 200 ms): the
+    search may find either flip, but always with a toppling and an upright probe within
+    the tolerance."""
+    topple = ToppleConfig(rel_tol=0.02)
+
+    def probe(f):
+        toppled = 100.0 <= f < 140.0 or f >= 150.0
+        return Probe(f, toppled, 61.0 if toppled else 60.0 * min(f / 100.0, 0.99), 1.0, 0.0, 2.0)
+
+    lower, upper, status, _ = interpolate_search(probe, topple)
+    assert status == "ok" and upper.toppled and not lower.toppled
+    assert upper.magnitude - lower.magnitude <= 0.02 * upper.magnitude
+    assert upper.magnitude == pytest.approx(100.0, rel=0.02) or upper.magnitude == pytest.approx(
+        150.0, rel=0.02
+    )
+
+
+def test_interpolating_search_reports_no_threshold_and_a_fall_without_kick():
+    topple = ToppleConfig(max_force=500.0)
+    lower, upper, status, note = interpolate_search(
+        lambda f: Probe(f, False, 1.0, math.nan, 0.0), topple
+    )
+    assert status == "no_topple_up_to_max_force" and upper is None
+    assert lower.magnitude == 500.0 and "500" in note
+    _, upper, status, _ = interpolate_search(lambda f: Probe(f, True, 61.0, 0.1, 0.0), topple)
+    assert status == "topples_without_kick" and upper.magnitude == 0.0
+
+
+def test_the_search_setting_is_checked():
+    with pytest.raises(ConfigError, match=r"topple\.search: must be one of bisect, interpolate"):
+        load_topple(SCENARIOS / "topple_paper.yaml", ["topple.search=secant"])
+
+
+def test_probes_that_topple_below_an_upright_one_are_flagged():
+    """As measured at 2 rad/s with a 50 ms pulse: 55.2 N topples, 56.25 N does not,
+    56.9 N does. Consistent probes (every toppled one above every upright one) are not
+    flagged, whatever their order."""
+
+    def probes(*pairs):
+        return [Probe(f, t, 0.0, math.nan, 0.0) for f, t in pairs]
+
+    assert monotonic_probes(probes((20, False), (80, True), (40, False), (60, True)))
+    assert monotonic_probes(probes((20, True), (2.5, True))) and monotonic_probes([])
+    assert not monotonic_probes(probes((55.16, True), (56.25, False), (56.875, True)))
+    nan = math.nan
+    result = ThresholdResult(
+        *(56.875, 56.25, nan, nan, nan, nan, nan, nan, 4, "ok", ""),
+        probes=probes((55.16, True), (56.25, False), (56.875, True)),
+        wall_time=0.0,
+    )
+    assert threshold_row(result, ToppleConfig(), {})["probes_monotonic"] is False
