@@ -17,6 +17,7 @@ out and not covered, the kill rate, and every survivor with its diff, marked acc
 
     python benchmarks/mutation.py [--children N] [--skip-code] [--skip-constants]
                                   [--constants NAME ...] [--rerun-open] [--reclassify]
+                                  [--merge-no-tests GLOB ...]
 
 `--rerun-open` reruns with mutmut only the code mutants the last report left open
 (survived, not text-only, not accepted by the current lists) against the current tests,
@@ -28,6 +29,14 @@ covers are run too. The report's `rerun` says which numbers are whose. After a r
 out/mutants no longer holds the verdicts it merged: the next rerun needs `make mutate`.
 `--reclassify` judges the last report's survivors again with the current accepted
 lists and text-only rule, without running anything (dated in `reclassified`).
+`--merge-no-tests GLOB ...` runs mutmut on the code mutants whose names match (say the
+functions a moved test now covers) and merges their verdicts into the last report in
+place of the "no tests" it gave them (with `--code-report-only`, the verdicts mutmut
+recorded in out/mutants, without running). The report keeps counts, not each mutant's
+verdict, so it refuses what it can tell was not "no tests" (a survivor, a mutant merged
+before, more mutants than a module's "no tests"); the caller checks the rest (the full
+run's out/mutants). Every other verdict and the runs' record stay; `merged` says when
+and what.
 """
 
 from __future__ import annotations
@@ -244,6 +253,27 @@ def newly_covered(before: list[dict], after: list[dict]) -> list[str]:
     ]
 
 
+def merged_no_tests(results: dict, rows: list[dict]) -> dict:
+    """The per-module counts of a report's `results` with the code mutants `rows`, which
+    it counted as having no tests, under their new verdicts (rows still without tests
+    stay so). Raises ValueError for a row not run, or one the report cannot have
+    counted as without tests: a survivor, merged before, beyond its module's count."""
+    known = {x["name"] for x in results.get("survivors", [])}
+    known.update(n for m in results.get("merged", []) for n in m["names"])
+    modules = {module: dict(counts) for module, counts in results["modules"].items()}
+    for r in rows:
+        if r["status"] == "no tests":
+            continue
+        counts = modules.get(r["module"], {})
+        if r["status"] == "not checked":
+            raise ValueError(f"{r['name']} was not run")
+        if r["name"] in known or counts.get("no tests", 0) < 1:
+            raise ValueError(f"{r['name']} did not have 'no tests' in the last report")
+        counts["no tests"] -= 1
+        counts[r["status"]] = counts.get(r["status"], 0) + 1
+    return modules
+
+
 def mutant_diff(name: str) -> str:
     mutmut = str(Path(sys.executable).with_name("mutmut"))
     done = subprocess.run([mutmut, "show", name], cwd=REPO, capture_output=True, text=True)
@@ -350,6 +380,13 @@ def main(argv=None) -> int:
         action="store_true",
         help="rerun only the code mutants the last report left open, with the current tests",
     )
+    parser.add_argument(
+        "--merge-no-tests",
+        nargs="+",
+        metavar="GLOB",
+        help="run the code mutants named (globs) that the last report had without tests, "
+        "and merge their verdicts into it",
+    )
     args = parser.parse_args(argv)
     if args.reclassify:
         args.skip_code = args.skip_constants = True
@@ -380,6 +417,33 @@ def main(argv=None) -> int:
             "newly_covered": covered,
         }
         args.skip_code = args.skip_constants = True  # the rows are complete; constants kept
+    merge = None
+    if args.merge_no_tests:
+        last = json.loads((RESULTS / "mutation.json").read_text())
+        if not args.code_report_only:
+            mutate_code(args.children, args.merge_no_tests)
+        rows = [
+            r
+            for r in code_results()
+            if any(fnmatch.fnmatchcase(r["name"], g) for g in args.merge_no_tests)
+        ]
+        try:
+            merged_modules = merged_no_tests(last["results"], rows)
+        except ValueError as e:
+            raise SystemExit(f"--merge-no-tests: {e}") from None
+        verdicts = {}
+        for r in rows:
+            verdicts[r["status"]] = verdicts.get(r["status"], 0) + 1
+        merge = {
+            "mutants": args.merge_no_tests,
+            "names": [r["name"] for r in rows if r["status"] != "no tests"],
+            "verdicts": verdicts,
+            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+            "elapsed_s": round(time.perf_counter() - start, 1),
+            "load_average_at_end": list(os.getloadavg()),
+            "children": args.children,
+        }
+        args.skip_code = args.skip_constants = True
     if not args.skip_code:
         if not args.code_report_only:
             mutate_code(args.children)
@@ -402,13 +466,14 @@ def main(argv=None) -> int:
         )
     accepted_names = {x["name"] for x in survivors if x["accepted"]}
     modules = summarize(rows, accepted_names)
-    if args.reclassify:
+    if args.reclassify or merge:
         last = json.loads((RESULTS / "mutation.json").read_text())
         rerun = last["results"].get("rerun")
-        survivors_of = last["results"]["survivors"]
+        survivors_of = last["results"]["survivors"] + survivors
+        survivors = []
         kept = [
             (module, counts, [x for x in survivors_of if x["module"] == module])
-            for module, counts in last["results"]["modules"].items()
+            for module, counts in (merged_modules if merge else last["results"]["modules"]).items()
         ]
     else:
         kept = kept_from_last_report(
@@ -462,11 +527,18 @@ def main(argv=None) -> int:
             **({"rerun": rerun} if rerun else {}),
         },
     }
-    if args.reclassify:  # the runs' record stays; the judgement is dated apart
+    if args.reclassify or merge:  # the runs' record stays; a judgement or merge is dated apart
         report.update(date=last["date"], elapsed_s=last["elapsed_s"], machine=last["machine"])
         report["results"]["load_average_at_end"] = last["results"]["load_average_at_end"]
         report["results"]["children"] = last["results"]["children"]
+        report["results"]["tests"] = last["results"]["tests"]
+        for key in ("reclassified", "merged"):
+            if key in last["results"]:
+                report["results"][key] = last["results"][key]
+    if args.reclassify:
         report["results"]["reclassified"] = time.strftime("%Y-%m-%d %H:%M:%S %Z")
+    if merge:
+        report["results"]["merged"] = report["results"].get("merged", []) + [merge]
     RESULTS.mkdir(exist_ok=True)
     (RESULTS / "mutation.json").write_text(json.dumps(report, indent=2) + "\n")
     print(json.dumps({"total": total}, indent=2))

@@ -195,3 +195,73 @@ def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, m
     assert total["accepted_equivalent"] == 1 and total["kill_rate_code"] == 1.0
     assert report["date"] == last["date"] and report["elapsed_s"] == 3902.1
     assert report["results"]["rerun"] == {"mutants": ["a"]} and report["results"]["reclassified"]
+
+
+def test_merging_mutants_without_tests_replaces_their_no_tests_and_keeps_the_rest(
+    tmp_path, monkeypatch
+):
+    """--merge-no-tests: the named mutants, which the last report had without tests, are
+    counted under their new verdicts (a survivor listed, judged); every other count and
+    the runs' record stay; what it cannot have counted as without tests is refused."""
+    import json
+
+    module = "cobra_drake/x.py"
+    last = {
+        "benchmark": "mutation",
+        "quick": False,
+        "machine": {"cpu": "the full run's"},
+        "date": "2026-12-15 13:27:19 UTC",
+        "elapsed_s": 3902.1,
+        "results": {
+            "load_average_at_end": [3.0, 3.5, 4.1],
+            "children": 2,
+            "tests": ["tests/a.py"],
+            "total": {},
+            "modules": {module: {"mutants": 6, "killed": 2, "survived": 1, "no tests": 3}},
+            "survivors": [
+                {"module": module, "name": "m.x_f__mutmut_1", "diff": "-a = 1\n+a = 2"},
+            ],
+        },
+    }
+    rows = [
+        {"module": module, "name": "m.x_g__mutmut_1", "status": "killed"},
+        {"module": module, "name": "m.x_g__mutmut_2", "status": "survived"},
+        {"module": module, "name": "m.x_h__mutmut_1", "status": "no tests"},  # not matched
+    ]
+    (tmp_path / "mutation.json").write_text(json.dumps(last))
+    (tmp_path / "accepted.json").write_text(json.dumps({"m.x_g__mutmut_2": "unread"}))
+    (tmp_path / "rules.json").write_text("[]")
+    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
+    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
+    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    ran = []
+    monkeypatch.setattr(mutation, "mutate_code", lambda children, names: ran.append(names))
+    monkeypatch.setattr(mutation, "code_results", lambda: rows)
+    monkeypatch.setattr(mutation, "mutant_diff", lambda name: "-b = 1\n+b = 2")
+    monkeypatch.setattr(mutation, "mutate_constants", lambda *a, **k: pytest.fail("ran"))
+    assert mutation.main(["--merge-no-tests", "m.x_g__*"]) == 0
+    assert ran == [["m.x_g__*"]]
+    report = json.loads((tmp_path / "mutation.json").read_text())
+    counts = report["results"]["modules"][module]
+    assert counts["no tests"] == 1 and counts["killed"] == 3 and counts["survived"] == 2
+    assert counts["mutants"] == 6 and counts["accepted_equivalent"] == 1
+    assert [x["name"] for x in report["results"]["survivors"]] == [
+        "m.x_f__mutmut_1",
+        "m.x_g__mutmut_2",
+    ]
+    assert report["results"]["total"]["survived_code_not_accepted"] == 1
+    assert report["date"] == last["date"] and report["results"]["tests"] == ["tests/a.py"]
+    merged = report["results"]["merged"]
+    assert merged[0]["verdicts"] == {"killed": 1, "survived": 1}
+    assert merged[0]["names"] == ["m.x_g__mutmut_1", "m.x_g__mutmut_2"]
+    # the same mutants again, a survivor, or more than the module's "no tests": refused
+    with pytest.raises(SystemExit, match="m.x_g__mutmut_1"):
+        mutation.main(["--merge-no-tests", "m.x_g__*", "--code-report-only"])
+    assert ran == [["m.x_g__*"]]  # --code-report-only: not run
+    results = {**last["results"], "modules": {module: {"mutants": 6, "no tests": 1}}}
+    with pytest.raises(ValueError, match="m.x_f__mutmut_1"):
+        mutation.merged_no_tests(results, [{**rows[0], "name": "m.x_f__mutmut_1"}])
+    with pytest.raises(ValueError, match="mutmut_2"):
+        mutation.merged_no_tests(results, rows)
+    with pytest.raises(ValueError, match="not run"):
+        mutation.merged_no_tests(results, [{**rows[0], "status": "not checked"}])
