@@ -346,3 +346,137 @@ def test_probes_that_topple_below_an_upright_one_are_flagged():
         wall_time=0.0,
     )
     assert threshold_row(result, ToppleConfig(), {})["probes_monotonic"] is False
+
+
+# ---------------------------------------------------------------- under mutation
+# Each of these pins one promise of the interpolating search or of tilt_score that the
+# tests above leave free (the mutants of benchmarks/results/mutation.json they kill).
+
+
+def test_a_topple_scenario_loads_alike_from_a_file_a_string_or_a_tree():
+    """load_topple reads the file, the string or the dict it is given (the scenario's
+    own max_force, 2000 N, not the 5000 N default) and applies the overrides to each."""
+    import yaml
+
+    path = SCENARIOS / "topple_paper.yaml"
+    text = path.read_text()
+    set_horizon = ["topple.horizon=2.5"]
+    loaded = [
+        load_topple(path, set_horizon),
+        load_topple(data=text, overrides=set_horizon),
+        load_topple(tree=yaml.safe_load(text), overrides=set_horizon),
+    ]
+    for config, topple in loaded:
+        assert topple.max_force == yaml.safe_load(text)["topple"]["max_force"] == 2000.0
+        assert topple.horizon == 2.5 and config == loaded[0][0]
+
+
+@pytest.mark.parametrize("k", [1.0, 2.0])
+def test_the_tilt_score_is_the_log_of_the_kick_the_lean_needs(k):
+    """On the lean model (tilt 60 (F / true)^k below the threshold, a fall at 4/s above)
+    a kick of e^-score times F tips the balance at the horizon's end: the score is
+    k ln(F / true) on both sides, small upright tilts (0.3 deg at 0.5 N) included."""
+    from cobra_drake.studies.topple import tilt_score
+
+    topple = ToppleConfig()
+    probe = _lean_model(100.0, k, rate=4.0, horizon=topple.horizon, tilt=topple.tilt_deg)
+    for f in (0.5, 10.0, 60.0, 150.0, 400.0):
+        assert tilt_score(probe(f), topple) == pytest.approx(k * math.log(f / 100.0), rel=1e-9)
+
+
+def test_the_tilt_score_tells_the_outcome_and_invents_no_growth():
+    """Its sign is the outcome (toppled > 0 even right at the criterion, with no time
+    left; upright <= 0); a toppled probe that overshot to 120 deg with no time left
+    would, if its lean is linear in the kick, have toppled at half the kick (ln 2); a
+    fall rate or a topple time that was not measured adds no growth."""
+    from cobra_drake.studies.topple import tilt_score
+
+    topple = ToppleConfig()  # tilt_deg 60, horizon 1.5 s
+    at_the_end = Probe(100.0, True, 60.0, topple.horizon, 0.0, 4.0)
+    assert tilt_score(at_the_end, topple) > 0.0
+    assert tilt_score(Probe(100.0, False, 60.0, math.nan, 0.0), topple) <= 0.0
+    overshot = Probe(100.0, True, 120.0, topple.horizon, 0.0, 4.0)
+    assert tilt_score(overshot, topple) == pytest.approx(math.log(2.0))
+    no_rate = Probe(100.0, True, 60.0, 0.5, 0.0, math.nan)  # 1 s left, rate unknown
+    no_time = Probe(100.0, True, 60.0, math.nan, 0.0, 4.0)
+    assert tilt_score(no_rate, topple) < 1e-6 and tilt_score(no_time, topple) < 1e-6
+
+
+def test_the_interpolating_bracket_follows_the_tilt_s_prediction_to_the_near_side():
+    """The bracket's next force is the tilt's prediction, aimed to land past the
+    threshold: on a linear lean (true 100 N) from an upright 20 N probe, the next
+    topples within 10 % above 100 N; from a toppling 20 N probe (true 10 N, fall rate
+    exact) the next stays upright within 10 % below 10 N."""
+    up = Recorded(_lean_model(100.0, 1.0, rate=4.0))
+    interpolate_search(up, ToppleConfig())
+    assert 100.0 < up.calls[1] <= 110.0
+    down = Recorded(_lean_model(10.0, 1.0, rate=4.0))
+    interpolate_search(down, ToppleConfig())
+    assert 9.0 <= down.calls[1] < 10.0
+
+
+def test_the_interpolating_bracket_grows_by_at_most_bracket_factor_cubed():
+    """An upright probe of 0.5 deg predicts a threshold 120 times higher; the growth is
+    kept to bracket_factor**3 (64 with a factor 4) a probe, up to max_force."""
+    topple = ToppleConfig(bracket_factor=4.0, max_force=5000.0)
+    probe = Recorded(lambda f: Probe(f, f >= 3000.0, 61.0 if f >= 3000.0 else 0.5, 1.0, 0.0, 2.0))
+    interpolate_search(probe, topple)
+    assert probe.calls[:3] == [20.0, 20.0 * 4.0**3, 5000.0]
+
+
+def test_without_a_fall_rate_the_interpolating_bracket_shrinks_by_bracket_factor():
+    """Toppling probes with a topple time but no fall rate give nothing to predict from:
+    the bracket shrinks by bracket_factor, as the bisection's does."""
+    probe = Outcome(lambda f: f >= 3.0)  # toppled probes: topple time 0.3 s, no rate
+    lower, upper, status, _ = interpolate_search(probe, ToppleConfig())
+    assert status == "ok" and probe.calls[:4] == [20.0, 10.0, 5.0, 2.5]
+    check_contract(lower, upper, ToppleConfig(), probe)
+
+
+@pytest.mark.parametrize(("seed", "first"), [(30.0, 30.0), (1e5, 5000.0), (0.001, 0.05)])
+def test_a_seeded_interpolating_search_starts_at_the_seed_within_the_force_range(seed, first):
+    topple = ToppleConfig()  # min_force 0.05 N, max_force 5000 N
+    probe = Outcome(lambda f: f >= 101.0)
+    lower, upper, status, note = interpolate_search(probe, topple, seed=seed)
+    assert status == "ok" and note == "" and probe.calls[0] == first
+    check_contract(lower, upper, topple, probe)
+
+
+def test_the_interpolating_search_stops_at_a_bracket_exactly_the_tolerance_wide():
+    """20 N topples; 10 N is below min_force (15 N), so the zero kick is tried (upright);
+    the bracket [0, 20] is bisected to [10, 20], exactly rel_tol = 0.5 of 20 N: done."""
+    topple = ToppleConfig(min_force=15.0, rel_tol=0.5)
+    probe = Recorded(lambda f: Probe(f, f >= 12.0, 0.0, math.nan, 0.0))
+    lower, upper, status, _ = interpolate_search(probe, topple)
+    assert status == "ok" and probe.calls == [20.0, 0.0, 10.0]
+    assert (lower.magnitude, upper.magnitude) == (10.0, 20.0)
+
+
+def test_a_step_that_exactly_halved_the_bracket_is_followed_by_an_interpolation():
+    """As above with rel_tol 0.25: [0, 20] bisected to [10, 20] halved the bracket, so the
+    next step interpolates (with no tilt to go by it aims at the toppling end), not the
+    bisection's midpoint, 15 N."""
+    topple = ToppleConfig(min_force=15.0, rel_tol=0.25)
+    probe = Recorded(lambda f: Probe(f, f >= 12.0, 0.0, math.nan, 0.0))
+    interpolate_search(probe, topple)
+    assert probe.calls[:3] == [20.0, 0.0, 10.0] and probe.calls[3] > 15.0
+
+
+def test_a_step_near_an_end_goes_where_a_flip_would_finish_the_search():
+    """The interpolation aims next to an end (no tilt to go by: at the toppling 20 N;
+    an upright 59.9 deg against a 600 deg fall: at the upright 20 N): the step goes just
+    inside the tolerance from it, so that if the outcome flips there the search is done
+    in that one probe (3 in all)."""
+    topple = ToppleConfig()  # rel_tol 0.02
+    near_upper = Recorded(lambda f: Probe(f, f >= 19.7, 0.0, math.nan, 0.0))
+    lower, upper, _, _ = interpolate_search(near_upper, topple)
+    assert near_upper.calls[:2] == [20.0, 10.0] and len(near_upper.calls) == 3
+
+    def leaning(f):
+        toppled = f >= 20.2
+        return Probe(f, toppled, 600.0 if toppled else 59.9, math.nan, 0.0)
+
+    near_lower = Recorded(leaning)
+    lower, upper, status, _ = interpolate_search(near_lower, topple)
+    assert status == "ok" and near_lower.calls[0] == 20.0 and len(near_lower.calls) == 3
+    check_contract(lower, upper, topple, near_lower)
