@@ -480,3 +480,21 @@ def test_a_step_near_an_end_goes_where_a_flip_would_finish_the_search():
     lower, upper, status, _ = interpolate_search(near_lower, topple)
     assert status == "ok" and near_lower.calls[0] == 20.0 and len(near_lower.calls) == 3
     check_contract(lower, upper, topple, near_lower)
+
+
+def test_a_violent_fall_far_above_the_threshold_does_not_overflow_the_search():
+    """A toppled probe whose lean still had e^1500 of growth left (a fall rate of 1000 1/s
+    with the whole 1.5 s horizon to go: a kick 40 times the threshold on a fast-falling
+    loop) is a cut no float holds; the search must still close the bracket to the
+    tolerance, cutting by at most bracket_factor^3 a probe as its contract says."""
+    topple = ToppleConfig(rel_tol=0.02)
+    true = 0.5  # N; the search starts at initial_force, 20 N
+    lean = _lean_model(true, k=1.0, rate=1000.0)
+
+    def probe(f):  # the fall rate of a violent topple, measured early in the horizon
+        p = lean(f)
+        return dataclasses.replace(p, topple_time=0.0) if p.toppled else p
+
+    n = _checked(interpolate_search, probe, topple, true)
+    grow = math.log(topple.initial_force / true) / math.log(topple.bracket_factor**3) + 3
+    assert n <= grow + 2 * math.ceil(math.log2(topple.bracket_factor**3 / topple.rel_tol)) + 1

@@ -389,19 +389,25 @@ def _bracket(
     return lower, upper, "ok", ""
 
 
+# A violent fall (1000 1/s with the horizon to go) would score e^1500: past what a float
+# holds (e^709.8). The search cuts by at most bracket_factor^3 a probe anyway.
+SCORE_CAP = 700.0
+
+
 def tilt_score(p: Probe, topple: ToppleConfig) -> float:
     """How far a probe was from the topple criterion, a number that passes through 0 at
     the threshold where the outcome is decided by the horizon's end (where it is not, it
     jumps there): for an upright probe ln(max tilt / tilt_deg) <= 0; for a toppled one
     the log-growth its tilt still had left, tilt_rate x (horizon - topple_time) >= 0 (an
     exponentially growing lean kicked e^-score times as hard would pass tilt_deg at the
-    horizon's end). Used only to choose where to probe, never to judge a probe."""
+    horizon's end), at most SCORE_CAP. Used only to choose where to probe, never to judge
+    a probe."""
     if not p.toppled:
         return math.log(max(p.max_tilt_deg, 1e-9) / topple.tilt_deg)
     left = max(topple.horizon - p.topple_time, 0.0) if math.isfinite(p.topple_time) else 0.0
     rate = p.tilt_rate if math.isfinite(p.tilt_rate) and p.tilt_rate > 0 else 0.0
     over = math.log(max(p.max_tilt_deg, topple.tilt_deg) / topple.tilt_deg)
-    return max(rate * left, over, 1e-9)
+    return min(max(rate * left, over, 1e-9), SCORE_CAP)
 
 
 # The interpolating search's bracket: grow by at least GROW_MIN, at most
