@@ -210,17 +210,16 @@ def _replay_check(config, settings: OracleSettings, at: float) -> dict:
     return {"replay_identical": same, "candidates": len(first.candidates)}
 
 
+def _oracle_scenario(name: str, family: str, duration: float):
+    """The scenario `name` in open-loop mode for the oracle, quiet, with `family` at its
+    bend limit."""
+    overrides = [f"duration={duration}", f"steering.family={family}"]
+    overrides.append(f"steering.u_max_deg={FAMILY_LIMIT[family]}")
+    return load_scenario(SCENARIOS / name, [*QUIET, *OPEN_LOOP, *overrides])
+
+
 def oracle_balance(label, family, fractions, horizon, period, segments, duration) -> dict:
-    config = load_scenario(
-        SCENARIOS / "balance_tumble.yaml",
-        [
-            *QUIET,
-            *OPEN_LOOP,
-            f"duration={duration}",
-            f"steering.family={family}",
-            f"steering.u_max_deg={FAMILY_LIMIT[family]}",
-        ],
-    )
+    config = _oracle_scenario("balance_tumble.yaml", family, duration)
     candidates = bends(fractions, FAMILY_LIMIT[family])
     settings = OracleSettings(
         bends_deg=candidates, horizon=horizon, decision_period=period, segments=segments
@@ -280,16 +279,7 @@ def comparisons(duration: float) -> dict:
 
 
 def oracle_heading(family, fractions, horizon: float, period: float, duration: float) -> dict:
-    config = load_scenario(
-        SCENARIOS / "steer_tumble.yaml",
-        [
-            *QUIET,
-            *OPEN_LOOP,
-            f"duration={duration}",
-            f"steering.family={family}",
-            f"steering.u_max_deg={FAMILY_LIMIT[family]}",
-        ],
-    )
+    config = _oracle_scenario("steer_tumble.yaml", family, duration)
     candidates = bends(fractions, FAMILY_LIMIT[family])
     settings = OracleSettings(
         bends_deg=candidates, horizon=horizon, decision_period=period, heading_weight=1.0

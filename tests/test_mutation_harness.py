@@ -150,23 +150,28 @@ def test_a_rerun_takes_the_open_survivors_and_keeps_every_other_verdict():
     assert mutation.newly_covered(before, after) == ["m.x_g__mutmut_1"]
 
 
+def _last_report(results: dict) -> dict:
+    """A last mutation.json as the full run of 13:27 wrote it, with `results` in it."""
+    run = {"load_average_at_end": [3.0, 3.5, 4.1], "children": 2, "total": {}}
+    return {
+        "benchmark": "mutation",
+        "quick": False,
+        "machine": {"cpu": "the full run's"},
+        "date": "2026-12-15 13:27:19 UTC",
+        "elapsed_s": 3902.1,
+        "results": {**run, **results},
+    }
+
+
 def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, monkeypatch):
     """--reclassify: the last report's verdicts and its runs' record stay; its survivors
     are judged again with the current accepted list and text-only rule."""
     import json
 
     module = "cobra_drake/x.py"
-    last = {
-        "benchmark": "mutation",
-        "quick": False,
-        "machine": {"cpu": "the full run's"},
-        "date": "2026-12-15 13:27:19 UTC",
-        "elapsed_s": 3902.1,
-        "results": {
-            "load_average_at_end": [3.0, 3.5, 4.1],
-            "children": 2,
+    last = _last_report(
+        {
             "tests": [],
-            "total": {},
             "modules": {module: {"mutants": 4, "killed": 2, "survived": 2}},
             "survivors": [
                 {"module": module, "name": "a", "diff": "-    a = 1\n+    a = 2", "accepted": None},
@@ -178,8 +183,8 @@ def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, m
                 },
             ],
             "rerun": {"mutants": ["a"]},
-        },
-    }
+        }
+    )
     (tmp_path / "mutation.json").write_text(json.dumps(last))
     (tmp_path / "accepted.json").write_text(json.dumps({"a": "an unread value"}))
     (tmp_path / "rules.json").write_text("[]")
@@ -206,23 +211,15 @@ def test_merging_mutants_without_tests_replaces_their_no_tests_and_keeps_the_res
     import json
 
     module = "cobra_drake/x.py"
-    last = {
-        "benchmark": "mutation",
-        "quick": False,
-        "machine": {"cpu": "the full run's"},
-        "date": "2026-12-15 13:27:19 UTC",
-        "elapsed_s": 3902.1,
-        "results": {
-            "load_average_at_end": [3.0, 3.5, 4.1],
-            "children": 2,
+    last = _last_report(
+        {
             "tests": ["tests/a.py"],
-            "total": {},
             "modules": {module: {"mutants": 6, "killed": 2, "survived": 1, "no tests": 3}},
             "survivors": [
                 {"module": module, "name": "m.x_f__mutmut_1", "diff": "-a = 1\n+a = 2"},
             ],
-        },
-    }
+        }
+    )
     rows = [
         {"module": module, "name": "m.x_g__mutmut_1", "status": "killed"},
         {"module": module, "name": "m.x_g__mutmut_2", "status": "survived"},
