@@ -82,34 +82,6 @@ def test_just_below_stays_upright_and_just_above_topples_resimulated(fast):
     assert below.applied_impulse == pytest.approx(r.below * 0.2 * 2 / math.pi, rel=0.02)
 
 
-@pytest.mark.parametrize("rel_tol", [0.2, 0.02, 0.001])
-@pytest.mark.parametrize("true", [0.01, 0.37, 37.3, 4321.0])
-def test_bisection_honours_tolerance_on_a_known_step(rel_tol, true):
-    calls = []
-
-    def probe(f):
-        calls.append(f)
-        return Probe(f, f >= true, 0.0, math.nan, 0.0)
-
-    topple = ToppleConfig(rel_tol=rel_tol)
-    lower, upper, status, _ = bracket_and_bisect(probe, topple)
-    assert status == "ok"
-    assert lower.magnitude < true <= upper.magnitude
-    assert upper.magnitude - lower.magnitude <= rel_tol * upper.magnitude
-    # Bracketing by factors of 2 from 20 N, then halving to the tolerance.
-    bracketing = abs(math.log2(true / topple.initial_force)) + 3
-    assert len(calls) <= bracketing + math.ceil(math.log2(1 / rel_tol)) + 1
-
-
-def test_no_threshold_up_to_max_force_is_reported_not_invented():
-    topple = ToppleConfig(max_force=500.0)
-    lower, upper, status, note = bracket_and_bisect(
-        lambda f: Probe(f, False, 1.0, math.nan, 0.0), topple
-    )
-    assert status == "no_topple_up_to_max_force" and upper is None
-    assert lower.magnitude == 500.0 and "500" in note
-
-
 @pytest.mark.parametrize(
     "override, field",
     [

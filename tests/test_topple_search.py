@@ -47,10 +47,10 @@ def check_contract(lower, upper, topple, probe):
     assert len(set(probe.calls)) == len(probe.calls)  # no magnitude probed twice
 
 
-@pytest.mark.parametrize("true", [0.7, 13.0, 20.0, 33.3, 140.0, 1999.0])
-@pytest.mark.parametrize("rel_tol", [0.02, 0.1])
+@pytest.mark.parametrize("true", [0.01, 0.37, 0.7, 13.0, 20.0, 33.3, 140.0, 1999.0, 4321.0])
+@pytest.mark.parametrize("rel_tol", [0.001, 0.02, 0.1, 0.2])
 def test_a_step_is_found_to_the_tolerance_from_either_side(true, rel_tol):
-    topple = ToppleConfig(rel_tol=rel_tol, initial_force=20.0, max_force=2000.0)
+    topple = ToppleConfig(rel_tol=rel_tol, initial_force=20.0, max_force=5000.0)
     probe = Outcome(lambda f: f >= true)
     lower, upper, status, _ = bracket_and_bisect(probe, topple)
     assert status == "ok"
