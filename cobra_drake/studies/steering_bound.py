@@ -30,8 +30,9 @@ import numpy as np
 
 from cobra_drake.config import ScenarioConfig
 from cobra_drake.errors import ConfigError
-from cobra_drake.kinematics import loop_normal
+from cobra_drake.kinematics import loop_normal, tilt_deg
 from cobra_drake.run.runner import DIVERGED, INTERRUPTED, Run, RunResult
+from cobra_drake.studies.topple import LoopGauge
 from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
 
 # A rollout that falls past `fallen_deg` (or diverges) counts this lean for the rest of
@@ -157,7 +158,8 @@ class BendOracle:
         self.station = run.station
         self.controller = self.station.diagram.GetSubsystemByName("tumble_controller")
         self.bends = bend_grid(settings, run.config)
-        self.n_ground = self.station.X_WG.rotation().col(2)
+        self.gauge = LoopGauge(self.station)
+        self.n_ground = self.gauge.n_G
         self.R_WG = self.station.X_WG.rotation().matrix()
         self.rollout_sim_s = 0.0
 
@@ -168,15 +170,8 @@ class BendOracle:
 
     def lean_and_heading(self, run: Run) -> tuple[float, float]:
         """The true lean (deg, the time series' tilt_deg) and heading (rad) of `run`."""
-        plant = self.station.plant
-        context = plant.GetMyContextFromRoot(run.root)
-        p = np.array(
-            [plant.EvalBodyPoseInWorld(context, b).translation() for b in self.station.bodies]
-        )
-        n = loop_normal(p)
-        return math.degrees(math.asin(np.clip(n @ self.n_ground, -1.0, 1.0))), heading_of(
-            n, self.R_WG
-        )[0]
+        n = loop_normal(self.gauge.positions(self.station.plant.GetMyContextFromRoot(run.root)))
+        return float(tilt_deg(n, self.n_ground)), heading_of(n, self.R_WG)[0]
 
     def state(self, run: Run) -> np.ndarray:
         """The plant's [q; v] and the controller's command state, concatenated."""

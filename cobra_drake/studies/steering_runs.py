@@ -21,10 +21,10 @@ import yaml
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.config.loading import config_from_tree
-from cobra_drake.kinematics import loop_normal
 from cobra_drake.run.runner import Run, RunResult
 from cobra_drake.studies import sweeps
 from cobra_drake.studies.terrain_study import wilson_interval
+from cobra_drake.studies.topple import LoopGauge
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 STOP_DEG = 60.0
@@ -103,25 +103,17 @@ TASKS = {
 }
 
 
-def tilt_deg(run: Run) -> float:
-    """The loop's lean now (deg): the angle of its plane's normal from the slope's."""
-    station = run.station
-    context = station.plant.GetMyContextFromRoot(run.root)
-    p = np.array(
-        [station.plant.EvalBodyPoseInWorld(context, b).translation() for b in station.bodies]
-    )
-    return math.degrees(math.asin(loop_normal(p) @ station.X_WG.rotation().col(2)))
-
-
 def run_until_fallen(config, stop_deg: float = STOP_DEG, chunk: float = 0.5) -> RunResult:
     """The run of `config`, stopped `chunk` s after |lean| passes `stop_deg` (deg; checked
     every `chunk` s)."""
     run = Run(config, record=False)
+    gauge = LoopGauge(run.station)
+    plant_context = run.station.plant.GetMyContextFromRoot(run.root)
     t = 0.0
     while t < config.duration - 1e-9:
         t = min(t + chunk, config.duration)
         run.advance(t)
-        if abs(tilt_deg(run)) > stop_deg:
+        if abs(gauge.tilt(plant_context)) > stop_deg:
             run.advance(min(t + chunk, config.duration))
             break
     return run.collect()
