@@ -359,6 +359,60 @@ def kept_from_last_report(skip_code: bool, skip_constants: bool) -> list:
     ]
 
 
+def rerun_open(children: int, accepted: dict, rules: list) -> tuple[list[dict], dict]:
+    """--rerun-open: mutmut on the code mutants the last report left open (and on those
+    without tests that a changed test now covers); (every code row, the `rerun` record)."""
+    last = json.loads((RESULTS / "mutation.json").read_text())
+    if "rerun" in last["results"]:
+        # mutmut reset the verdicts the last rerun merged: out/mutants no longer has them
+        raise SystemExit("--rerun-open: the last report is a rerun already; run make mutate")
+    names = open_survivors(last["results"], accepted, rules)
+    before = code_results()
+    if names:
+        mutate_code(children, names)
+    covered = newly_covered(before, code_results())
+    if covered:
+        mutate_code(children, covered)
+    rows = merged_rows(before, code_results(), set(names) | set(covered))
+    rerun = {
+        "of_report": {"date": last["date"], "elapsed_s": last["elapsed_s"]},
+        "mutants": names,
+        "newly_covered": covered,
+    }
+    return rows, rerun
+
+
+def merge_no_tests(args, start: float) -> tuple[list[dict], dict, dict]:
+    """--merge-no-tests: mutmut on the mutants matching args.merge_no_tests (unless
+    --code-report-only); (their rows, the last report's per-module counts with them
+    merged, the `merged` record)."""
+    last = json.loads((RESULTS / "mutation.json").read_text())
+    if not args.code_report_only:
+        mutate_code(args.children, args.merge_no_tests)
+    rows = [
+        r
+        for r in code_results()
+        if any(fnmatch.fnmatchcase(r["name"], g) for g in args.merge_no_tests)
+    ]
+    try:
+        merged_modules = merged_no_tests(last["results"], rows)
+    except ValueError as e:
+        raise SystemExit(f"--merge-no-tests: {e}") from None
+    verdicts = {}
+    for r in rows:
+        verdicts[r["status"]] = verdicts.get(r["status"], 0) + 1
+    merge = {
+        "mutants": args.merge_no_tests,
+        "names": [r["name"] for r in rows if r["status"] != "no tests"],
+        "verdicts": verdicts,
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "elapsed_s": round(time.perf_counter() - start, 1),
+        "load_average_at_end": list(os.getloadavg()),
+        "children": args.children,
+    }
+    return rows, merged_modules, merge
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--children", type=int, default=os.cpu_count() or 1)
@@ -397,52 +451,12 @@ def main(argv=None) -> int:
     accepted = json.loads(ACCEPTED.read_text()) if ACCEPTED.exists() else {}
     rules = json.loads(RULES.read_text()) if RULES.exists() else []
     rows = []
-    rerun = None
-    last = json.loads((RESULTS / "mutation.json").read_text()) if args.rerun_open else None
-    if args.rerun_open and "rerun" in last["results"]:
-        # mutmut reset the verdicts the last rerun merged: out/mutants no longer has them
-        raise SystemExit("--rerun-open: the last report is a rerun already; run make mutate")
+    rerun = merge = None
     if args.rerun_open:
-        names = open_survivors(last["results"], accepted, rules)
-        before = code_results()
-        if names:
-            mutate_code(args.children, names)
-        covered = newly_covered(before, code_results())
-        if covered:
-            mutate_code(args.children, covered)
-        rows = merged_rows(before, code_results(), set(names) | set(covered))
-        rerun = {
-            "of_report": {"date": last["date"], "elapsed_s": last["elapsed_s"]},
-            "mutants": names,
-            "newly_covered": covered,
-        }
+        rows, rerun = rerun_open(args.children, accepted, rules)
         args.skip_code = args.skip_constants = True  # the rows are complete; constants kept
-    merge = None
     if args.merge_no_tests:
-        last = json.loads((RESULTS / "mutation.json").read_text())
-        if not args.code_report_only:
-            mutate_code(args.children, args.merge_no_tests)
-        rows = [
-            r
-            for r in code_results()
-            if any(fnmatch.fnmatchcase(r["name"], g) for g in args.merge_no_tests)
-        ]
-        try:
-            merged_modules = merged_no_tests(last["results"], rows)
-        except ValueError as e:
-            raise SystemExit(f"--merge-no-tests: {e}") from None
-        verdicts = {}
-        for r in rows:
-            verdicts[r["status"]] = verdicts.get(r["status"], 0) + 1
-        merge = {
-            "mutants": args.merge_no_tests,
-            "names": [r["name"] for r in rows if r["status"] != "no tests"],
-            "verdicts": verdicts,
-            "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-            "elapsed_s": round(time.perf_counter() - start, 1),
-            "load_average_at_end": list(os.getloadavg()),
-            "children": args.children,
-        }
+        rows, merged_modules, merge = merge_no_tests(args, start)
         args.skip_code = args.skip_constants = True
     if not args.skip_code:
         if not args.code_report_only:

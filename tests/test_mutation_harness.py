@@ -262,3 +262,45 @@ def test_merging_mutants_without_tests_replaces_their_no_tests_and_keeps_the_res
         mutation.merged_no_tests(results, rows)
     with pytest.raises(ValueError, match="not run"):
         mutation.merged_no_tests(results, [{**rows[0], "status": "not checked"}])
+
+
+def test_rerun_open_runs_only_the_open_survivors_keeps_the_other_verdicts_and_runs_once(
+    tmp_path, monkeypatch
+):
+    """--rerun-open: mutmut runs the last report's open survivor alone; a mutant whose
+    test files changed (mutmut reset it to "not checked") keeps the last run's kill; a
+    second rerun in a row is refused (out/mutants no longer holds what it merged)."""
+    import json
+
+    module = "cobra_drake/x.py"
+    f, k, h = "m.x_f__mutmut_1", "m.x_k__mutmut_1", "m.x_h__mutmut_1"
+    last = _last_report(
+        {
+            "tests": [],
+            "modules": {module: {"mutants": 3, "killed": 1, "survived": 1, "no tests": 1}},
+            "survivors": [{"module": module, "name": f, "diff": "-a = 1\n+a = 2"}],
+        }
+    )
+    (tmp_path / "mutation.json").write_text(json.dumps(last))
+    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
+    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
+    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    before = [(f, "survived"), (k, "killed"), (h, "no tests")]
+    after = [(f, "killed"), (k, "not checked"), (h, "no tests")]
+    calls = []
+
+    def code_results():
+        rows = before if not calls else after
+        return [{"module": module, "name": n, "status": s} for n, s in rows]
+
+    monkeypatch.setattr(mutation, "code_results", code_results)
+    monkeypatch.setattr(mutation, "mutate_code", lambda children, names=None: calls.append(names))
+    monkeypatch.setattr(mutation, "mutate_constants", lambda *a, **k: pytest.fail("ran"))
+    monkeypatch.setattr(mutation, "kept_from_last_report", lambda **k: [])
+    assert mutation.main(["--rerun-open"]) == 0
+    assert calls == [[f]]
+    report = json.loads((tmp_path / "mutation.json").read_text())["results"]
+    assert report["total"]["killed"] == 2 and report["total"]["survived"] == 0
+    assert report["rerun"]["mutants"] == [f] and report["rerun"]["newly_covered"] == []
+    with pytest.raises(SystemExit, match="a rerun already"):
+        mutation.main(["--rerun-open"])
