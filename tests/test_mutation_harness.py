@@ -163,6 +163,20 @@ def _last_report(results: dict) -> dict:
     }
 
 
+def _use_report(tmp_path, monkeypatch, last: dict, accepted: dict | None = None) -> None:
+    """The harness reads `last` as its last report and `accepted` (by name, no rules)
+    from `tmp_path` instead of benchmarks/."""
+    import json
+
+    (tmp_path / "mutation.json").write_text(json.dumps(last))
+    if accepted is not None:
+        (tmp_path / "accepted.json").write_text(json.dumps(accepted))
+        (tmp_path / "rules.json").write_text("[]")
+    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
+    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
+    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+
+
 def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, monkeypatch):
     """--reclassify: the last report's verdicts and its runs' record stay; its survivors
     are judged again with the current accepted list and text-only rule."""
@@ -185,12 +199,7 @@ def test_reclassify_judges_the_last_survivors_again_and_runs_nothing(tmp_path, m
             "rerun": {"mutants": ["a"]},
         }
     )
-    (tmp_path / "mutation.json").write_text(json.dumps(last))
-    (tmp_path / "accepted.json").write_text(json.dumps({"a": "an unread value"}))
-    (tmp_path / "rules.json").write_text("[]")
-    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
-    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
-    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    _use_report(tmp_path, monkeypatch, last, {"a": "an unread value"})
     monkeypatch.setattr(mutation, "mutate_code", lambda *a, **k: pytest.fail("ran mutmut"))
     monkeypatch.setattr(mutation, "mutate_constants", lambda *a, **k: pytest.fail("ran"))
     assert mutation.main(["--reclassify"]) == 0
@@ -225,12 +234,7 @@ def test_merging_mutants_without_tests_replaces_their_no_tests_and_keeps_the_res
         {"module": module, "name": "m.x_g__mutmut_2", "status": "survived"},
         {"module": module, "name": "m.x_h__mutmut_1", "status": "no tests"},  # not matched
     ]
-    (tmp_path / "mutation.json").write_text(json.dumps(last))
-    (tmp_path / "accepted.json").write_text(json.dumps({"m.x_g__mutmut_2": "unread"}))
-    (tmp_path / "rules.json").write_text("[]")
-    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
-    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
-    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    _use_report(tmp_path, monkeypatch, last, {"m.x_g__mutmut_2": "unread"})
     ran = []
     monkeypatch.setattr(mutation, "mutate_code", lambda children, names: ran.append(names))
     monkeypatch.setattr(mutation, "code_results", lambda: rows)
@@ -281,10 +285,7 @@ def test_rerun_open_runs_only_the_open_survivors_keeps_the_other_verdicts_and_ru
             "survivors": [{"module": module, "name": f, "diff": "-a = 1\n+a = 2"}],
         }
     )
-    (tmp_path / "mutation.json").write_text(json.dumps(last))
-    monkeypatch.setattr(mutation, "RESULTS", tmp_path)
-    monkeypatch.setattr(mutation, "ACCEPTED", tmp_path / "accepted.json")
-    monkeypatch.setattr(mutation, "RULES", tmp_path / "rules.json")
+    _use_report(tmp_path, monkeypatch, last)
     before = [(f, "survived"), (k, "killed"), (h, "no tests")]
     after = [(f, "killed"), (k, "not checked"), (h, "no tests")]
     calls = []
