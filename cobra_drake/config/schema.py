@@ -951,6 +951,7 @@ class ToppleConfig:
 # --- Steering and balancing by posture (station/steering.py; docs/steering.md) ---
 
 STEERING_FAMILIES = ("lateral_shift", "closed_bend", "fold")
+STEERING_MODES = ("closed_loop", "open_loop", "predictive")
 # Phase schedules of the bend (steering.phase_pattern): a weight per contacting module
 # L01..L12. The hexagon's sides are (L02, L03) with J02 at their middle, (L04, L05) J04,
 # (L06, L07) J06, (L08, L09) J08, (L10, L11) J10, (L12, L01) the latch; a pitch joint on
@@ -1008,6 +1009,76 @@ class HeadingStep:
 
 
 @dc.dataclass
+class PredictiveConfig:
+    """The predictive bend (`steering.mode: predictive`; station/predictive.py): every
+    `decision_period` s the robot rebuilds the plant's state from its own sensors (the
+    IMU's attitude through a complementary filter with the gyro, the encoders, rolling
+    without slip at the lowest point), simulates each candidate bend held for `horizon`
+    s on its own model of the loop (the nominal slope, no kicks), and commands the one
+    of least cost: integral of lean^2 + heading_weight x heading error^2 +
+    effort_weight x bend^2 (deg^2 s), sampled every `sample_period` s; a rollout whose
+    |lean| passes `fallen_deg` counts 90 deg from then on."""
+
+    horizon: float = 1.2  # s
+    decision_period: float = 0.15  # s, a multiple of steering.period and sample_period
+    sample_period: float = 0.05  # s
+    # the candidates, as fractions of u_max_deg: finer near 0, where a small lean wants
+    # a small bend (the oracle's "graded" set, docs/steering-bound.md)
+    bend_fractions: list[float] = dc.field(
+        default_factory=lambda: (
+            [0.0, 1 / 16, -1 / 16, 1 / 8, -1 / 8, 1 / 4, -1 / 4]
+            + [1 / 2, -1 / 2, 3 / 4, -3 / 4, 1.0, -1.0]
+        )
+    )
+    effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
+    heading_weight: float = 0.0  # per deg^2 of heading error
+    fallen_deg: float = 60.0
+    # s, the attitude filter's time constant (the IMU attitude's weight per second is
+    # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
+    attitude_time_constant: float = 0.5
+    # m, how deep the rebuilt state puts the lowest point into the ground (point
+    # contact's compliance at the loop's weight; docs/steering-predictive.md)
+    contact_depth: float = 0.0
+
+    def validate(self, period: float, prefix: str = "steering.predictive.") -> None:
+        finite_fields(self, prefix)
+        for name in ("horizon", "decision_period", "sample_period"):
+            value = getattr(self, name)
+            require(value > 0, f"{prefix}{name}: must be > 0 s, got {value}")
+        for name, b, what in (
+            ("horizon", self.sample_period, "sample_period"),
+            ("decision_period", self.sample_period, "sample_period"),
+            ("decision_period", period, "steering.period"),
+        ):
+            k = getattr(self, name) / b
+            require(
+                abs(k - round(k)) < 1e-6,
+                f"{prefix}{name}: {getattr(self, name):g} s must be a multiple of {what} ({b:g} s)",
+            )
+        require(
+            self.decision_period <= self.horizon + 1e-9,
+            f"{prefix}decision_period: {self.decision_period} s is longer than the horizon "
+            f"({self.horizon} s)",
+        )
+        require(
+            self.bend_fractions and all(abs(f) <= 1 for f in self.bend_fractions),
+            f"{prefix}bend_fractions: expected fractions of u_max_deg in [-1, 1], "
+            f"got {self.bend_fractions}",
+        )
+        for name in ("effort_weight", "heading_weight", "attitude_time_constant"):
+            value = getattr(self, name)
+            require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        require(
+            0 < self.fallen_deg <= 90,
+            f"{prefix}fallen_deg: must be in (0, 90] deg, got {self.fallen_deg}",
+        )
+        require(
+            0 <= self.contact_depth < 0.01,
+            f"{prefix}contact_depth: must be in [0, 0.01) m, got {self.contact_depth}",
+        )
+
+
+@dc.dataclass
 class SteeringConfig:
     """The tumbling controller (systems/tumble_controller.py): a heading or a path of
     waypoints, lean regulation inside, posture set-points of one bend family solved for
@@ -1018,8 +1089,10 @@ class SteeringConfig:
     family: str = "lateral_shift"  # the bend it commands (robot/posture.py, BEND_FAMILIES)
     period: float = 0.01  # s between its updates
     start: float = 0.0  # s; before, it holds the rolling posture (u = 0)
-    # "closed_loop" (the feedback below) or "open_loop": the fixed bend `bend_deg` from
-    # `start` on (ramped at u_rate_max_deg), no feedback (`cobra-drake steer-map`).
+    # "closed_loop" (the feedback below), "open_loop": the fixed bend `bend_deg` from
+    # `start` on (ramped at u_rate_max_deg), no feedback (`cobra-drake steer-map`), or
+    # "predictive": the bend chosen by simulating candidates on the robot's own model
+    # from its sensors (`predictive`, station/predictive.py).
     mode: str = "closed_loop"
     bend_deg: float = 0.0  # deg, the open-loop bend amplitude
     # u = -K . [lean rad, lean rate rad/s, heading error rad, heading rate rad/s,
@@ -1064,6 +1137,7 @@ class SteeringConfig:
     encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
     encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
     imu: ImuConfig = dc.field(default_factory=ImuConfig)
+    predictive: PredictiveConfig = dc.field(default_factory=PredictiveConfig)
 
     def validate(self, joint_limit_deg: float, prefix: str = "steering.") -> None:
         finite_fields(self, prefix)
@@ -1073,9 +1147,10 @@ class SteeringConfig:
         )
         require(self.period > 0, f"{prefix}period: must be > 0 s, got {self.period}")
         require(
-            self.mode in ("closed_loop", "open_loop"),
-            f"{prefix}mode: unknown '{self.mode}' (choose closed_loop or open_loop)",
+            self.mode in STEERING_MODES,
+            f"{prefix}mode: unknown '{self.mode}' (choose from {', '.join(STEERING_MODES)})",
         )
+        self.predictive.validate(self.period, f"{prefix}predictive.")
         require(
             abs(self.bend_deg) <= self.u_max_deg,
             f"{prefix}bend_deg: {self.bend_deg} deg is beyond u_max_deg = {self.u_max_deg}",

@@ -9,6 +9,7 @@ from cobra_drake.station.ground import DrakeContact, PaperGroundLaw
 from cobra_drake.station.kicks import Kicks
 from cobra_drake.station.maneuver import Maneuver
 from cobra_drake.station.observers import Observers
+from cobra_drake.station.predictive import PredictiveSteering
 from cobra_drake.station.station import Station, build_station, make_meshcat
 from cobra_drake.station.steering import Steering
 from cobra_drake.station.terrain import Terrain
@@ -24,6 +25,12 @@ REGISTRY = [
     (lambda c: c.maneuver.enabled, Maneuver),
     (lambda c: c.observer.enabled, lambda c: Observers()),
     (lambda c: c.steering.enabled, Steering),
+    # After the steering: it takes the tumbling controller's bend. The planner's model is
+    # a station of its own, built with addons_for.
+    (
+        lambda c: c.steering.enabled and c.steering.mode == "predictive",
+        lambda c: PredictiveSteering(c, addons_for),
+    ),
 ]
 
 

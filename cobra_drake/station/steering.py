@@ -129,6 +129,7 @@ class Steering(AddOn):
                 integral_limit=s.integral_limit,
                 start=s.start,
                 open_loop_bend=math.radians(s.bend_deg) if s.mode == "open_loop" else None,
+                external_bend=s.mode == "predictive",
                 gains_near=s.gains_near or None,
                 schedule=np.radians(s.schedule_lean_deg),
                 rate_gains=s.rate_gains or None,
@@ -162,6 +163,10 @@ class Steering(AddOn):
         station.ports.update(
             steering_estimate=estimator.GetOutputPort("estimate"),
             steering_command=controller.GetOutputPort("command"),
+            imu_orientation=imu.GetOutputPort("orientation"),
+            imu_angular_rate=imu.GetOutputPort("angular_rate"),
+            encoder_position=encoders.GetOutputPort("position"),
+            encoder_velocity=encoders.GetOutputPort("velocity"),
         )
         dt = config.output.log_period
         LogVectorOutput(estimator.GetOutputPort("estimate"), builder, dt).set_name(

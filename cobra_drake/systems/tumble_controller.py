@@ -85,7 +85,8 @@ class TumbleController(LeafSystem):
     path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
     `start` s it asks for u = 0; with `open_loop_bend` (rad) it asks for that bend
     from `start` on, with no feedback (the steer map; a parameter of the Context, which
-    `set_open_loop_bend` changes). Input "contact_module" (1..12, 0
+    `set_open_loop_bend` changes); with `external_bend` it asks for input
+    "bend_command" (rad) instead, read at each update. Input "contact_module" (1..12, 0
     none) is read only with `phase_weights` (12); `rate_gains` (6), `excitation`
     (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per rad, rolling radius
     m) select the other laws and the PRBS (module docstring)."""
@@ -112,6 +113,7 @@ class TumbleController(LeafSystem):
         excitation=None,
         phase_weights=None,
         curvature=None,
+        external_bend: bool = False,
     ):
         super().__init__()
         self._table = table
@@ -149,6 +151,10 @@ class TumbleController(LeafSystem):
         # Phase-scheduled bends: the bend is u x phase_weights[m - 1] while module m
         # (1..12, input "contact_module"; 0: no contact, weight 0) touches the ground.
         self._phase_weights = None if phase_weights is None else np.asarray(phase_weights)
+        # With `external_bend`, the wanted bend comes from input "bend_command" (rad), as
+        # the open-loop bend does from the parameter (the predictive bend decides it).
+        self._external = bool(external_bend)
+        self._bend_command = self.DeclareVectorInputPort("bend_command", 1)
         self._estimate = self.DeclareVectorInputPort("estimate", len(ESTIMATE_NAMES))
         self._contact = self.DeclareVectorInputPort("contact_module", 1)
         self._q = self.DeclareVectorInputPort("joint_position", n)
@@ -235,6 +241,8 @@ class TumbleController(LeafSystem):
         s[MEAN_SPIN] += (e[SPIN] - s[MEAN_SPIN]) * min(self._period / SPIN_FILTER, 1.0)
         if self._open_loop:  # the steer map's fixed bend, no feedback
             s[FEEDBACK] = context.get_numeric_parameter(self._bend).GetAtIndex(0)
+        elif self._external:
+            s[FEEDBACK] = self._bend_command.Eval(context)[0]
         elif self._K_rate is None:
             s[FEEDBACK] = -self.gains_at(e[LEAN]) @ features * self.curvature_scale(s[MEAN_SPIN])
         else:  # the rate law integrates its own part of the bend

@@ -1,0 +1,254 @@
+"""The predictive bend as an add-on (`steering.mode: predictive`; docs/steering-predictive.md):
+receding-horizon shooting on the robot's OWN model from its OWN sensors.
+
+The oracle bound (studies/steering_bound.py) showed that a search over held bends on the
+true plant from the true state balances the loop; this is the same search as the robot
+could run it. Every `steering.predictive.decision_period` s:
+
+1. the state is rebuilt from the sensors only (systems/loop_state_estimator.py: the
+   IMU's attitude through a complementary filter, systems/attitude_filter.py; the
+   gyro; the encoders; rolling without slip at the lowest point);
+2. the planner's model (a second station of the same robot on the nominal slope, with
+   no kicks, no terrain, no observers; its tumbling controller in open-loop mode) is
+   set to that state, at that time, with the tumbling controller's own command state;
+3. each candidate bend is held on the model for the horizon, through the same rate
+   limit, torque budget, posture table, PID, gearmotor and effort limit as on the robot,
+   and scored (`rollout_cost`);
+4. the least costly is commanded (input "bend_command" of the tumbling controller).
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+import time
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, InitializeParams, Simulator
+from pydrake.systems.primitives import LogVectorOutput
+
+from cobra_drake.config import ScenarioConfig
+from cobra_drake.config.drake import simulator_config
+from cobra_drake.config.schema import TerrainConfig
+from cobra_drake.kinematics import loop_normal, loop_tilt
+from cobra_drake.robot.model import MODULE_NAMES, modules
+from cobra_drake.robot.state_kinematics import state_kinematics
+from cobra_drake.station.addon import AddOn
+from cobra_drake.station.station import build_station
+from cobra_drake.systems import predictive_bend as PB
+from cobra_drake.systems import tumble_controller as TC
+from cobra_drake.systems.attitude_filter import AttitudeFilter
+from cobra_drake.systems.loop_state_estimator import LoopStateEstimator
+from cobra_drake.systems.predictive_bend import PredictiveBend
+from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
+
+# A rollout that falls past `fallen_deg` (or diverges) counts this lean for the rest of
+# its horizon: a fall is worse than any lean on the way to it.
+FALLEN_LEAN_DEG = 90.0
+
+
+def rollout_cost(lean_deg, heading_error_deg, bend_deg, dt: float, heading_weight, effort_weight):
+    """The cost (deg^2 s) of one rollout's samples every `dt` s: the sum of dt x (lean^2
+    + heading_weight x heading error^2 + effort_weight x bend^2), all in deg."""
+    lean, error = np.asarray(lean_deg), np.asarray(heading_error_deg)
+    bend = np.broadcast_to(np.asarray(bend_deg, dtype=float), lean.shape)
+    return float(dt * np.sum(lean**2 + heading_weight * error**2 + effort_weight * bend**2))
+
+
+def planner_config(config: ScenarioConfig) -> ScenarioConfig:
+    """The scenario the planner's model is built from: the same robot, contact, slope and
+    gravity, the tumbling controller in open-loop mode (the planner sets its bend),
+    without what the robot cannot know ahead (kicks, the terrain) or does not need
+    (observers, recording)."""
+    s = config.steering
+    return dc.replace(
+        config,
+        kicks=[],
+        environment=dc.replace(config.environment, terrain=TerrainConfig()),
+        observer=dc.replace(config.observer, enabled=False),
+        output=dc.replace(config.output, recording=False),
+        steering=dc.replace(
+            s, mode="open_loop", bend_deg=0.0, phase_pattern="none", phase_source="sensors"
+        ),
+    )
+
+
+class BendPlanner:
+    """The planner of `config` (steering.mode predictive): `__call__(t, x, command,
+    bend)` returns (bend rad, cost, worst cost, candidates fallen) for the rebuilt plant
+    state `x` ([q; v]) and the tumbling controller's command state at time t (s), `bend`
+    (rad) the bend commanded until now. As on the robot, the tumbling controller's update
+    at t still reads `bend`; the candidates take over from its next update. The model is
+    built with `addons_for` (cobra_drake.station.addons_for, passed in: this module is
+    one of the add-ons it picks). `cpu_s` is the process time its decisions took."""
+
+    def __init__(self, config: ScenarioConfig, addons_for):
+        self.settings = p = config.steering.predictive
+        model = planner_config(config)
+        self.station = build_station(model, addons_for(model))
+        self.plant = self.station.plant
+        self.controller = self.station.diagram.GetSubsystemByName("tumble_controller")
+        self.simulator = Simulator(self.station.diagram)
+        sim_config = simulator_config(model)
+        if sim_config is not None:
+            ApplySimulatorConfig(sim_config, self.simulator)
+        self.context = self.simulator.get_mutable_context()
+        self.fresh = self.station.diagram.CreateDefaultContext()
+        self.base = self.station.diagram.CreateDefaultContext()
+        self.n_G = self.station.X_WG.rotation().col(2)
+        self.R_WG = self.station.X_WG.rotation().matrix()
+        u_max = math.radians(config.steering.u_max_deg)
+        self.bends = np.asarray(p.bend_fractions, dtype=float) * u_max
+        self.steps = int(round(p.horizon / p.sample_period))
+        self.period = config.steering.period
+        self.cpu_s = 0.0
+        self.decisions = 0
+
+    def lean_and_heading(self) -> tuple[float, float]:
+        """The model's lean (deg, as the time series' tilt_deg) and heading (rad)."""
+        ctx = self.plant.GetMyContextFromRoot(self.context)
+        p = np.array(
+            [self.plant.EvalBodyPoseInWorld(ctx, b).translation() for b in self.station.bodies]
+        )
+        return loop_tilt(p, self.n_G), heading_of(loop_normal(p), self.R_WG)[0]
+
+    def set_bend(self, bend: float) -> None:
+        """Commands the model's open-loop bend (rad)."""
+        self.controller.set_open_loop_bend(
+            self.controller.GetMyMutableContextFromRoot(self.context), bend
+        )
+
+    def rollout(self, bend: float, t0: float) -> tuple[float, bool]:
+        """(cost deg^2 s, fell) of holding `bend` (rad) from the base context, sampled
+        every sample_period from t0 (s)."""
+        p = self.settings
+        self.context.SetTimeStateAndParametersFrom(self.base)
+        self.set_bend(bend)
+        self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
+        heading_c = self._heading_command
+        leans, errors, fell = [], [], False
+        for k in range(1, self.steps + 1):
+            if not fell:
+                try:
+                    self.simulator.AdvanceTo(round(t0 + k * p.sample_period, 9))
+                    lean, heading = self.lean_and_heading()
+                    fell = abs(lean) > p.fallen_deg
+                except RuntimeError:  # the model diverged: as bad as a fall
+                    fell = True
+            if fell:
+                lean, error = FALLEN_LEAN_DEG, 180.0
+            else:
+                error = math.degrees(wrap_angle(heading - heading_c))
+            leans.append(lean)
+            errors.append(error)
+        cost = rollout_cost(
+            leans, errors, math.degrees(bend), p.sample_period, p.heading_weight, p.effort_weight
+        )
+        return cost, fell
+
+    def __call__(self, t: float, x: np.ndarray, command: np.ndarray, bend: float):
+        cpu = time.process_time()
+        # The state at t, then the shared first controller period with the old bend.
+        self.context.SetTimeStateAndParametersFrom(self.fresh)
+        self.context.SetTime(t)
+        self.plant.SetPositionsAndVelocities(
+            self.plant.GetMyMutableContextFromRoot(self.context), x
+        )
+        self.controller.GetMyMutableContextFromRoot(self.context).SetDiscreteState(command)
+        self.set_bend(bend)
+        self._heading_command = float(command[TC.HEADING_COMMAND])
+        self.simulator.Initialize()
+        try:
+            self.simulator.AdvanceTo(round(t + self.period, 9))
+        except RuntimeError:  # the model fails from this state: keep the bend
+            self.cpu_s += time.process_time() - cpu
+            return bend, math.inf, math.inf, len(self.bends)
+        self.base.SetTimeStateAndParametersFrom(self.context)
+        costs, falls = zip(*(self.rollout(b, t) for b in self.bends))
+        best = int(np.argmin(costs))
+        self.cpu_s += time.process_time() - cpu
+        self.decisions += 1
+        return float(self.bends[best]), costs[best], max(costs), int(sum(falls))
+
+
+class PredictiveSteering(AddOn):
+    """Adds "attitude_filter", "loop_state_estimator" and "predictive_bend" to a station
+    with the steering add-on (before it in the list), whose tumbling controller then
+    takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
+    "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
+    est_state_lean_deg, est_state_vcom_error."""
+
+    name = "predictive"
+
+    def __init__(self, config: ScenarioConfig, addons_for):
+        self.config = config
+        self.planner = BendPlanner(config, addons_for)
+
+    def add_to(self, builder, station) -> None:
+        config, plant = station.config, station.plant
+        s, p = config.steering, config.steering.predictive
+        ports = station.ports
+        attitude = builder.AddNamedSystem(
+            "attitude_filter", AttitudeFilter(s.imu.rate, p.attitude_time_constant)
+        )
+        builder.Connect(ports["imu_orientation"], attitude.GetInputPort("imu_orientation"))
+        builder.Connect(ports["imu_angular_rate"], attitude.GetInputPort("imu_angular_rate"))
+        mods = modules(config.model)
+        estimator = builder.AddNamedSystem(
+            "loop_state_estimator",
+            LoopStateEstimator(
+                plant,
+                station.bodies,
+                station.joints,
+                station.bodies[0],
+                station.bodies[MODULE_NAMES.index(s.imu.module)],
+                station.X_WG,
+                [m.length for m in mods],
+                [m.diameter / 2 for m in mods],
+                p.contact_depth,
+            ),
+        )
+        builder.Connect(
+            attitude.GetOutputPort("orientation"), estimator.GetInputPort("imu_orientation")
+        )
+        builder.Connect(ports["imu_angular_rate"], estimator.GetInputPort("imu_angular_rate"))
+        builder.Connect(ports["encoder_position"], estimator.GetInputPort("joint_position"))
+        builder.Connect(ports["encoder_velocity"], estimator.GetInputPort("joint_velocity"))
+        bend = builder.AddNamedSystem(
+            "predictive_bend",
+            PredictiveBend(
+                self.planner, plant.num_multibody_states(), len(TC.COMMAND_NAMES), p.decision_period
+            ),
+        )
+        builder.Connect(estimator.GetOutputPort("plant_state"), bend.GetInputPort("plant_state"))
+        builder.Connect(ports["steering_command"], bend.GetInputPort("command"))
+        controller = builder.GetMutableSubsystemByName("tumble_controller")
+        builder.Connect(bend.GetOutputPort("bend_command"), controller.GetInputPort("bend_command"))
+        dt = config.output.log_period
+        LogVectorOutput(bend.GetOutputPort("plan"), builder, dt).set_name("predictive_plan_log")
+        LogVectorOutput(estimator.GetOutputPort("plant_state"), builder, dt).set_name(
+            "state_estimate_log"
+        )
+        station.ports.update(state_estimate=estimator.GetOutputPort("plant_state"))
+
+    def columns(self, station, root_context, n, columns, kinematics) -> dict:
+        plan = station.log_data("predictive_plan_log", root_context, n)
+        x = station.log_data("state_estimate_log", root_context, n)
+        est = state_kinematics(station.plant, station.instance, x)
+        n_G = station.X_WG.rotation().col(2)
+        return {
+            "plan_bend_deg": np.degrees(plan[PB.BEND]),
+            "plan_cost": plan[PB.COST],
+            "plan_fallen": np.rint(plan[PB.FALLEN]).astype(int),
+            "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
+            "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
+        }
+
+    def summary(self, station, root_context, df) -> dict:
+        lean_error = df["est_state_lean_deg"] - df["lean_deg"]
+        return {
+            "planner_decisions": self.planner.decisions,
+            "planner_cpu_s": self.planner.cpu_s,
+            "est_state_lean_rms_error_deg": float(np.sqrt(np.mean(lean_error**2))),
+            "est_state_vcom_rms_error": float(np.sqrt(np.mean(df["est_state_vcom_error"] ** 2))),
+        }

@@ -1,0 +1,340 @@
+"""The predictive bend (steering.mode: predictive; docs/steering-predictive.md): its
+attitude filter against the theory of a first-order filter, the state it rebuilds from
+the sensors against the plant's own, its wiring (sensors only), and that a decision
+depends on the sensors' noise and on nothing outside the Context."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+
+from cobra_drake.config import load_scenario
+from cobra_drake.errors import ConfigError
+from cobra_drake.robot.model import MODULE_NAMES, modules
+from cobra_drake.run.runner import Run, run_scenario
+from cobra_drake.station.predictive import rollout_cost
+from cobra_drake.systems.attitude_filter import AttitudeFilter, rotation_vector, wxyz
+from cobra_drake.systems.robot_sensors import quaternion_to_matrix, rotation_from_vector
+
+SCENARIO = "scenarios/balance_predictive.yaml"
+# A planner cheap enough for tests: 3 candidates over 0.3 s.
+FAST = [
+    "steering.predictive.horizon=0.3",
+    "steering.predictive.bend_fractions=[0, 1, -1]",
+]
+EXACT = [
+    "steering.imu.orientation_noise_deg=0",
+    "steering.imu.rate_noise=0",
+    "steering.encoder_resolution_deg=0",
+    "steering.encoder_velocity_resolution=0",
+]
+
+
+def config(duration, *extra):
+    return load_scenario(SCENARIO, [f"duration={duration}", "output.figures=false", *extra])
+
+
+# ---------------------------------------------------------------- the attitude filter
+
+
+class SpinningImu(LeafSystem):
+    """A module turning at the constant rate `w` (module frame) from R0, and an IMU on
+    it whose attitude has a fresh error of `sigma` rad per axis and whose gyro one of
+    `sigma_g` rad/s per axis each 1/rate s (drawn here, independently of the code's
+    noise)."""
+
+    def __init__(self, R0, w, sigma, sigma_g, rate, n, seed=3):
+        super().__init__()
+        rng = np.random.default_rng(seed)
+        self.R0, self.w, self.rate = R0, np.asarray(w), rate
+        self.attitude_noise = sigma * rng.standard_normal((n, 3))
+        self.rate_noise = sigma_g * rng.standard_normal((n, 3))
+        self.DeclareVectorOutputPort("orientation", 4, self._orientation)
+        self.DeclareVectorOutputPort("angular_rate", 3, self._rate)
+
+    def k(self, context):
+        return int(math.floor(context.get_time() * self.rate + 1e-6))
+
+    def truth(self, t):
+        return self.R0 @ rotation_from_vector(self.w * t)
+
+    def _orientation(self, context, output):
+        k = self.k(context)
+        R = self.truth(context.get_time()) @ rotation_from_vector(self.attitude_noise[k])
+        output.SetFromVector(wxyz(R))
+
+    def _rate(self, context, output):
+        output.SetFromVector(self.w + self.rate_noise[self.k(context)])
+
+
+def filter_errors(tau, sigma, sigma_g, w=(0.0, 0.0, 0.0), seconds=40.0, rate=200.0):
+    """The filter's attitude error (rad, rotation vectors, module frame) at every update
+    after 5 tau, against the module's true attitude."""
+    n = int(seconds * rate) + 2
+    builder = DiagramBuilder()
+    imu = builder.AddSystem(
+        SpinningImu(rotation_from_vector([0.3, -0.2, 0.4]), w, sigma, sigma_g, rate, n)
+    )
+    filt = builder.AddSystem(AttitudeFilter(rate, tau))
+    builder.Connect(imu.GetOutputPort("orientation"), filt.GetInputPort("imu_orientation"))
+    builder.Connect(imu.GetOutputPort("angular_rate"), filt.GetInputPort("imu_angular_rate"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    fc = filt.GetMyContextFromRoot(context)
+    out = filt.GetOutputPort("orientation")
+    errors = []
+    for k in range(1, n - 1):
+        t = (k + 0.5) / rate  # between the updates at k / rate and (k + 1) / rate
+        simulator.AdvanceTo(t)
+        if t > 5 * tau:
+            R = quaternion_to_matrix(out.Eval(fc))
+            errors.append(rotation_vector(imu.truth(t).T @ R))
+    return np.array(errors)
+
+
+def first_order_std(tau, sigma, sigma_g, rate):
+    """Stationary std per axis of e' = (1 - a)(e + dt g) + a n (a = dt / tau)."""
+    dt = 1.0 / rate
+    a = dt / tau
+    return math.sqrt((a * a * sigma**2 + (1 - a) ** 2 * dt * dt * sigma_g**2) / (1 - (1 - a) ** 2))
+
+
+@pytest.mark.parametrize(
+    "w, sigma_g", [((0.0, 0.0, 0.0), 0.02), ((0.5, 3.2, -0.4), 0.02), ((0.5, 3.2, -0.4), 0.0)]
+)
+def test_the_attitude_filter_has_a_first_order_filters_error(w, sigma_g):
+    """White attitude noise of 0.5 deg and gyro noise of 0.02 rad/s at 200 Hz, tau 0.5 s:
+    the error's std per axis is the first-order filter's (about 0.06 deg, an eighth of
+    the raw 0.5 deg) within 12 %, with no bias, also while the module turns at 3.2
+    rad/s (the gyro carries the turning: without it the filter would lag by tau w,
+    about 90 deg). Without gyro noise the attitude's share alone, sigma sqrt(a / (2 -
+    a)), which doubles the filter's gain would make 1.4 times larger."""
+    sigma, tau = math.radians(0.5), 0.5
+    e = filter_errors(tau, sigma, sigma_g, w)
+    expected = first_order_std(tau, sigma, sigma_g, 200.0)
+    assert expected < sigma / 5
+    # pooled over the 3 axes: about 225 independent samples of the variance (the error's
+    # correlation time is tau), so its std is known to about 5 %
+    assert math.sqrt(np.mean(e**2)) == pytest.approx(expected, rel=0.12)
+    # the mean of each axis, over about 75 correlation times, to about 0.16 of the std
+    assert np.abs(e.mean(axis=0)).max() < 0.6 * expected
+
+
+def test_with_no_time_constant_the_filter_passes_the_imus_attitude():
+    e = filter_errors(0.0, math.radians(0.5), 0.02, seconds=0.5)
+    # the error is the raw attitude noise: std 0.5 deg per axis (300 samples, +-15 %)
+    assert e.std(axis=0) == pytest.approx([math.radians(0.5)] * 3, rel=0.15)
+
+
+# ---------------------------------------------------------------- the rebuilt state
+
+
+@pytest.fixture(scope="module", params=["L01", "L07"])
+def station_run(request):
+    """A built station with the predictive bend (its state estimator and plant), the
+    IMU on the floating base (L01) or on L07, whose attitude and rate the joints then
+    carry."""
+    return Run(config(0.05, *EXACT, *FAST, f"steering.imu.module={request.param}"))
+
+
+def random_states(station, n=8, seed=7):
+    """Plant contexts of the loop in its rolling posture plus up to 0.3 rad on each
+    joint, turned anyhow, moving with random joint rates (up to 2 rad/s) and base
+    velocity (up to 3 rad/s, 1 m/s): no physics, only kinematics, is asked of them."""
+    plant = station.plant
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        context = plant.CreateDefaultContext()
+        for joint, q in zip(station.joints, station.posture.q):
+            joint.set_angle(context, q + rng.uniform(-0.3, 0.3))
+            joint.set_angular_rate(context, rng.uniform(-2, 2))
+        R = rotation_from_vector(rng.uniform(-2, 2, 3))
+        plant.SetFreeBodyPose(
+            context, station.bodies[0], RigidTransform(RotationMatrix(R), rng.uniform(-1, 1, 3))
+        )
+        plant.SetFreeBodySpatialVelocity(
+            context,
+            station.bodies[0],
+            SpatialVelocity(rng.uniform(-3, 3, 3), rng.uniform(-1, 1, 3)),
+        )
+        out.append(context)
+    return out
+
+
+def rebuilt(station, estimator, context):
+    """The estimator's state from exact sensors of the plant `context`: the IMU
+    module's rotation and its angular velocity in its own frame, the joints' angles and
+    rates, all read from the plant here."""
+    plant = station.plant
+    imu = station.bodies[MODULE_NAMES.index(station.config.steering.imu.module)]
+    R_WI = plant.EvalBodyPoseInWorld(context, imu).rotation().matrix()
+    w_I = R_WI.T @ plant.EvalBodySpatialVelocityInWorld(context, imu).rotational()
+    q = [j.get_angle(context) for j in station.joints]
+    qdot = [j.get_angular_rate(context) for j in station.joints]
+    x = estimator.estimate(R_WI, w_I, q, qdot)
+    out = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(out, x)
+    return out
+
+
+def lowest_rim_point(station, context):
+    """(body, point in its frame) of the lowest of rim points every 0.1 deg on every
+    module's two end circles, along the slope's normal: a brute-force search."""
+    plant, n = station.plant, station.X_WG.rotation().col(2)
+    a = np.linspace(0, 2 * math.pi, 3601)
+    best = (math.inf, None, None)
+    for body, m in zip(station.bodies, modules(station.config.model)):
+        X = plant.EvalBodyPoseInWorld(context, body)
+        for end in (-0.5, 0.5):
+            r = m.diameter / 2
+            rim = np.column_stack([r * np.cos(a), r * np.sin(a), np.full_like(a, end * m.length)])
+            h = (rim @ X.rotation().matrix().T + X.translation()) @ n
+            if h.min() < best[0]:
+                best = (h.min(), body, rim[np.argmin(h)])
+    return best[1], best[2]
+
+
+def test_the_rebuilt_state_has_the_plants_shape_orientation_and_angular_velocities(
+    station_run,
+):
+    """From exact sensors the rebuilt state differs from the plant's only by where on
+    the plane the loop is and by one common velocity: every module's orientation and
+    angular velocity are the plant's (to round-off), every module's centre and velocity
+    differ from the plant's by one translation and one velocity."""
+    station = station_run.station
+    plant = station.plant
+    estimator = station.diagram.GetSubsystemByName("loop_state_estimator")
+    for true in random_states(station):
+        hat = rebuilt(station, estimator, true)
+        dp, dv = [], []
+        for body in station.bodies:
+            X, X_hat = plant.EvalBodyPoseInWorld(true, body), plant.EvalBodyPoseInWorld(hat, body)
+            V = plant.EvalBodySpatialVelocityInWorld(true, body)
+            V_hat = plant.EvalBodySpatialVelocityInWorld(hat, body)
+            assert np.abs(X.rotation().matrix() - X_hat.rotation().matrix()).max() < 1e-12
+            assert np.abs(V.rotational() - V_hat.rotational()).max() < 1e-9
+            dp.append(X_hat.translation() - X.translation())
+            dv.append(V_hat.translational() - V.translational())
+        dp, dv = np.array(dp), np.array(dv)
+        assert np.abs(dp - dp[0]).max() < 1e-12
+        assert np.abs(dv - dv[0]).max() < 1e-9
+
+
+def test_the_rebuilt_loop_rolls_on_its_lowest_point_which_touches_the_plane(station_run):
+    """The common velocity error is minus the plant's velocity of its lowest point (a
+    brute-force search over rim points), where the rebuilt loop rolls without slip; in
+    the rebuilt state that point lies on the slope plane (contact_depth 0)."""
+    station = station_run.station
+    plant = station.plant
+    estimator = station.diagram.GetSubsystemByName("loop_state_estimator")
+    n, origin = station.X_WG.rotation().col(2), station.X_WG.translation()
+    base = station.bodies[0]
+    for true in random_states(station):
+        hat = rebuilt(station, estimator, true)
+        body, p_B = lowest_rim_point(station, true)
+        V = plant.EvalBodySpatialVelocityInWorld(true, body)
+        X = plant.EvalBodyPoseInWorld(true, body)
+        v_point = V.translational() + np.cross(V.rotational(), X.rotation() @ p_B)
+        dv = (
+            plant.EvalBodySpatialVelocityInWorld(hat, base).translational()
+            - plant.EvalBodySpatialVelocityInWorld(true, base).translational()
+        )
+        assert np.linalg.norm(v_point) > 0.1  # it moves: the test sees something
+        # the rim's 0.1 deg steps place the point within 0.2 mm: up to 1 mm/s at 5 rad/s
+        assert dv == pytest.approx(-v_point, abs=2e-3)
+        low = (plant.EvalBodyPoseInWorld(hat, body) @ p_B - origin) @ n
+        assert low == pytest.approx(0.0, abs=1e-6)
+
+
+def test_the_estimators_port_rebuilds_from_the_sensors_in_a_run():
+    """In a run with exact sensors, the port's state is the estimate of the plant's own
+    IMU module and encoders at that instant (the attitude filter off)."""
+    run = Run(config(0.3, *EXACT, *FAST, "steering.predictive.attitude_time_constant=0"))
+    run.advance(0.3)
+    station = run.station
+    estimator = station.diagram.GetSubsystemByName("loop_state_estimator")
+    port = estimator.GetOutputPort("plant_state").Eval(estimator.GetMyContextFromRoot(run.root))
+    true = station.plant.GetMyContextFromRoot(run.root)
+    direct = station.plant.GetPositionsAndVelocities(rebuilt(station, estimator, true))
+    assert np.abs(port - direct).max() < 1e-9
+
+
+# ---------------------------------------------------------------- the controller
+
+
+def test_the_predictive_bend_is_wired_only_to_the_robots_sensors():
+    run = Run(config(0.05, *FAST))
+    allowed = {
+        "attitude_filter": {"imu"},
+        "loop_state_estimator": {"attitude_filter", "imu", "encoders"},
+        "predictive_bend": {"loop_state_estimator", "tumble_controller"},
+        "tumble_controller": {"tumble_estimator", "encoders", "predictive_bend"},
+    }
+    seen = set()
+    for (system, _), (source, _) in run.station.diagram.connection_map().items():
+        name = system.get_name()
+        if name in allowed:
+            assert source.get_name() in allowed[name], (name, source.get_name())
+            seen.add(name)
+    assert seen == set(allowed)
+
+
+def test_its_bend_changes_when_the_imu_noise_is_raised_and_a_run_repeats():
+    """If it read the truth, the IMU's noise would not reach its bend; the same sensors
+    give the same bends (a decision is a function of the Context)."""
+    quiet = run_scenario(config(0.6, *FAST)).timeseries
+    again = run_scenario(config(0.6, *FAST)).timeseries
+    noisy = run_scenario(config(0.6, *FAST, "steering.imu.orientation_noise_deg=6")).timeseries
+    assert np.array_equal(quiet.plan_bend_deg, again.plan_bend_deg)
+    assert np.array_equal(quiet.lean_deg, again.lean_deg)
+    assert not np.array_equal(quiet.plan_cost, noisy.plan_cost)
+
+
+def test_a_forked_run_repeats_the_decisions():
+    """Everything a decision uses is in the Context: a run forked between samples (at
+    0.205 s) makes the same decisions and reaches the same state, bit for bit."""
+    run = Run(config(0.6, *FAST))
+    run.advance(0.205)
+    fork = run.fork()
+    run.advance(0.6)
+    fork.advance(0.6)
+    a, b = run.collect(), fork.collect()
+    ta, tb = a.timeseries, b.timeseries
+    cost_a = ta.plan_cost[ta.t > 0.21].to_numpy()
+    assert len(np.unique(cost_a)) >= 3  # decisions at 0.3, 0.45, 0.6 s were made
+    assert np.array_equal(cost_a, tb.plan_cost[tb.t > 0.21].to_numpy())
+    assert np.array_equal(a.states[-1], b.states[-1])
+
+
+def test_rollout_cost_is_the_sampled_integral():
+    # lean 2 deg and heading error 10 deg for 4 samples of 0.05 s, bend 30 deg
+    cost = rollout_cost([2.0] * 4, [10.0] * 4, 30.0, 0.05, 0.1, 0.001)
+    assert cost == pytest.approx(4 * 0.05 * (4.0 + 0.1 * 100.0 + 0.001 * 900.0))
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("steering.predictive.horizon=0.33", "steering.predictive.horizon"),
+        ("steering.predictive.decision_period=0.155", "steering.predictive.decision_period"),
+        ("steering.predictive.decision_period=2.4", "steering.predictive.decision_period"),
+        ("steering.predictive.bend_fractions=[0, 1.5]", "steering.predictive.bend_fractions"),
+        ("steering.predictive.bend_fractions=[]", "steering.predictive.bend_fractions"),
+        (
+            "steering.predictive.attitude_time_constant=-1",
+            "steering.predictive.attitude_time_constant",
+        ),
+        ("steering.predictive.contact_depth=0.5", "steering.predictive.contact_depth"),
+        ("steering.mode=predictve", "steering.mode"),
+    ],
+)
+def test_bad_settings_are_one_line_errors_that_name_the_field(override, field):
+    with pytest.raises(ConfigError) as e:
+        config(1.0, override)
+    assert field in str(e.value) and "\n" not in str(e.value)
