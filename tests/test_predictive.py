@@ -3,6 +3,7 @@ attitude filter against the theory of a first-order filter, the state it rebuild
 the sensors against the plant's own, its wiring (sensors only), and that a decision
 depends on the sensors' noise and on nothing outside the Context."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -265,6 +266,48 @@ def test_the_estimators_port_rebuilds_from_the_sensors_in_a_run():
     assert np.abs(port - direct).max() < 1e-9
 
 
+def test_the_blend_takes_the_predicted_coms_height_and_velocity_and_keeps_the_rest(
+    station_run,
+):
+    """prediction_weight w moves the rebuilt CoM's height and velocity w of the way to
+    the prediction's (w = 1: the prediction's, to round-off; w = 0.5: halfway); the
+    rebuilt rotations, joint angles, angular velocities and joint rates stay."""
+    station = station_run.station
+    predictive = station.addon("predictive")
+    planner = predictive.planner
+    plant = station.plant
+    x, predicted = (plant.GetPositionsAndVelocities(c) for c in random_states(station, 2, 11))
+    n, origin = station.X_WG.rotation().col(2), station.X_WG.translation()
+
+    def com(state):
+        context = plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(context, state)
+        p = plant.CalcCenterOfMassPositionInWorld(context)
+        return (p - origin) @ n, plant.CalcCenterOfMassTranslationalVelocityInWorld(context)
+
+    h, v = com(x)
+    h_pred, v_pred = com(predicted)
+    for w in (1.0, 0.5):
+        planner.settings = dataclasses.replace(planner.settings, prediction_weight=w)
+        blended = planner.blend(x, predicted)
+        h_b, v_b = com(blended)
+        assert h_b == pytest.approx(h + w * (h_pred - h), abs=1e-12)
+        assert v_b == pytest.approx(v + w * (v_pred - v), abs=1e-12)
+        a, b = plant.CreateDefaultContext(), plant.CreateDefaultContext()
+        plant.SetPositionsAndVelocities(a, x)
+        plant.SetPositionsAndVelocities(b, blended)
+        for body in station.bodies:
+            Xa, Xb = plant.EvalBodyPoseInWorld(a, body), plant.EvalBodyPoseInWorld(b, body)
+            assert np.abs(Xa.rotation().matrix() - Xb.rotation().matrix()).max() < 1e-12
+            wa = plant.EvalBodySpatialVelocityInWorld(a, body).rotational()
+            wb = plant.EvalBodySpatialVelocityInWorld(b, body).rotational()
+            assert np.abs(wa - wb).max() < 1e-12
+    planner.settings = dataclasses.replace(planner.settings, prediction_weight=0.0)
+    assert np.array_equal(planner.blend(x, predicted), x)
+    assert np.array_equal(planner.blend(x, None), x)
+    assert abs(h_pred - h) > 0.01 and np.linalg.norm(v_pred - v) > 0.1  # the test sees it
+
+
 # ---------------------------------------------------------------- the controller
 
 
@@ -297,9 +340,10 @@ def test_its_bend_changes_when_the_imu_noise_is_raised_and_a_run_repeats():
 
 
 def test_a_forked_run_repeats_the_decisions():
-    """Everything a decision uses is in the Context: a run forked between samples (at
-    0.205 s) makes the same decisions and reaches the same state, bit for bit."""
-    run = Run(config(0.6, *FAST))
+    """Everything a decision uses is in the Context (the last decision's prediction
+    too): a run forked between samples (at 0.205 s) makes the same decisions and
+    reaches the same state, bit for bit."""
+    run = Run(config(0.6, *FAST, "steering.predictive.prediction_weight=1"))
     run.advance(0.205)
     fork = run.fork()
     run.advance(0.6)

@@ -179,3 +179,22 @@ def module_agreement(t, estimate, truth, max_lag: float = 0.1) -> dict:
         "agreement_at_lag": agree[best],
         "none": float((est == 0).mean()),
     }
+
+
+def predictive_metrics(df) -> dict:
+    """The predictive bend's own numbers (steering.mode predictive): how far the state
+    it rebuilt from the sensors was from the plant's (RMS and largest lean error, deg;
+    RMS CoM speed error, m/s, up to a topple), and the fraction of its decisions at
+    which some candidate fell within the horizon."""
+    fell, when = toppled(df)
+    up = (df.t < when).to_numpy() if fell else np.ones(len(df), bool)
+    error = (df.est_state_lean_deg - df.lean_deg).to_numpy()[up]
+    decided = df.plan_cost.to_numpy()[up] > 0
+    return {
+        "est_lean_rms_error_deg": float(np.sqrt(np.mean(error**2))),
+        "est_lean_max_error_deg": float(np.abs(error).max()),
+        "est_vcom_rms_error": float(np.sqrt(np.mean(df.est_state_vcom_error.to_numpy()[up] ** 2))),
+        "samples_with_a_falling_candidate": float(
+            np.mean(df.plan_fallen.to_numpy()[up][decided] > 0)
+        ),
+    }

@@ -1039,6 +1039,10 @@ class PredictiveConfig:
     # m, how deep the rebuilt state puts the lowest point into the ground (point
     # contact's compliance at the loop's weight; docs/steering-predictive.md)
     contact_depth: float = 0.0
+    # How far (0..1) the rebuilt CoM height and velocity move toward those the last
+    # decision's best rollout predicted for now: rolling without slip at the lowest
+    # point misses the bounce, the model's own prediction carries it; 0: sensors only.
+    prediction_weight: float = 0.0
 
     def validate(self, period: float, prefix: str = "steering.predictive.") -> None:
         finite_fields(self, prefix)
@@ -1071,6 +1075,10 @@ class PredictiveConfig:
         require(
             0 < self.fallen_deg <= 90,
             f"{prefix}fallen_deg: must be in (0, 90] deg, got {self.fallen_deg}",
+        )
+        require(
+            0 <= self.prediction_weight <= 1,
+            f"{prefix}prediction_weight: must be in [0, 1], got {self.prediction_weight}",
         )
         require(
             0 <= self.contact_depth < 0.01,

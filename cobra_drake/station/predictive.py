@@ -24,6 +24,7 @@ import math
 import time
 
 import numpy as np
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.analysis import ApplySimulatorConfig, InitializeParams, Simulator
 from pydrake.systems.primitives import LogVectorOutput
 
@@ -101,6 +102,9 @@ class BendPlanner:
         self.bends = np.asarray(p.bend_fractions, dtype=float) * u_max
         self.steps = int(round(p.horizon / p.sample_period))
         self.period = config.steering.period
+        self.decision_step = int(round(p.decision_period / p.sample_period))
+        self.n_G, self.origin = self.station.X_WG.rotation().col(2), self.station.X_WG.translation()
+        self.scratch = self.plant.CreateDefaultContext()
         self.cpu_s = 0.0
         self.decisions = 0
 
@@ -118,15 +122,16 @@ class BendPlanner:
             self.controller.GetMyMutableContextFromRoot(self.context), bend
         )
 
-    def rollout(self, bend: float, t0: float) -> tuple[float, bool]:
-        """(cost deg^2 s, fell) of holding `bend` (rad) from the base context, sampled
-        every sample_period from t0 (s)."""
+    def rollout(self, bend: float, t0: float) -> tuple[float, bool, np.ndarray | None]:
+        """(cost deg^2 s, fell, the plant's state one decision period after t0 or None
+        if it fell by then) of holding `bend` (rad) from the base context, sampled every
+        sample_period from t0 (s)."""
         p = self.settings
         self.context.SetTimeStateAndParametersFrom(self.base)
         self.set_bend(bend)
         self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         heading_c = self._heading_command
-        leans, errors, fell = [], [], False
+        leans, errors, fell, at_decision = [], [], False, None
         for k in range(1, self.steps + 1):
             if not fell:
                 try:
@@ -141,13 +146,51 @@ class BendPlanner:
                 error = math.degrees(wrap_angle(heading - heading_c))
             leans.append(lean)
             errors.append(error)
+            if k == self.decision_step and not fell:
+                at_decision = self.plant.GetPositionsAndVelocities(
+                    self.plant.GetMyContextFromRoot(self.context)
+                ).copy()
         cost = rollout_cost(
             leans, errors, math.degrees(bend), p.sample_period, p.heading_weight, p.effort_weight
         )
-        return cost, fell
+        return cost, fell, at_decision
 
-    def __call__(self, t: float, x: np.ndarray, command: np.ndarray, bend: float):
+    def com_height_and_velocity(self, x: np.ndarray) -> tuple[float, np.ndarray]:
+        """The CoM's height above the slope plane (m) and velocity (m/s, world) of the
+        plant state `x`."""
+        plant, ctx = self.plant, self.scratch
+        plant.SetPositionsAndVelocities(ctx, x)
+        com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        return float(
+            (com - self.origin) @ self.n_G
+        ), plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+
+    def blend(self, x: np.ndarray, predicted: np.ndarray | None) -> np.ndarray:
+        """The rebuilt state `x` with its CoM's height and velocity moved
+        `prediction_weight` of the way to those of the state the last decision
+        predicted for now (the rest of x, measured, is kept): the prediction carries the
+        loop's bounce, which rolling without slip at the lowest point misses."""
+        w = self.settings.prediction_weight
+        if predicted is None or w == 0:
+            return x
+        h, v = self.com_height_and_velocity(x)
+        h_pred, v_pred = self.com_height_and_velocity(predicted)
+        plant, ctx = self.plant, self.scratch
+        plant.SetPositionsAndVelocities(ctx, x)
+        base = self.station.bodies[0]
+        X = plant.GetFreeBodyPose(ctx, base)
+        V = plant.EvalBodySpatialVelocityInWorld(ctx, base)
+        # A common translation and velocity: the shape and the rotation are kept.
+        X.set_translation(X.translation() + w * (h_pred - h) * self.n_G)
+        plant.SetFreeBodyPose(ctx, base, X)
+        plant.SetFreeBodySpatialVelocity(
+            ctx, base, SpatialVelocity(V.rotational(), V.translational() + w * (v_pred - v))
+        )
+        return plant.GetPositionsAndVelocities(ctx).copy()
+
+    def __call__(self, t: float, x: np.ndarray, command: np.ndarray, bend: float, predicted=None):
         cpu = time.process_time()
+        x = self.blend(x, predicted)
         # The state at t, then the shared first controller period with the old bend.
         self.context.SetTimeStateAndParametersFrom(self.fresh)
         self.context.SetTime(t)
@@ -162,13 +205,13 @@ class BendPlanner:
             self.simulator.AdvanceTo(round(t + self.period, 9))
         except RuntimeError:  # the model fails from this state: keep the bend
             self.cpu_s += time.process_time() - cpu
-            return bend, math.inf, math.inf, len(self.bends)
+            return bend, math.inf, math.inf, len(self.bends), None
         self.base.SetTimeStateAndParametersFrom(self.context)
-        costs, falls = zip(*(self.rollout(b, t) for b in self.bends))
+        costs, falls, states = zip(*(self.rollout(b, t) for b in self.bends))
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
-        return float(self.bends[best]), costs[best], max(costs), int(sum(falls))
+        return float(self.bends[best]), costs[best], max(costs), int(sum(falls)), states[best]
 
 
 class PredictiveSteering(AddOn):

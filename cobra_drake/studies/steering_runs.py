@@ -79,6 +79,12 @@ TASKS = {
         ("duration=35.0", "kicks=[]"),
         lambda df, c: SM.balance_metrics(df, c.duration),
     ),
+    # The predictive bend (docs/steering-predictive.md): the same 35 s balance.
+    "predictive_balance": Task(
+        "balance_predictive.yaml",
+        ("duration=35.0",),
+        lambda df, c: SM.balance_metrics(df, c.duration) | SM.predictive_metrics(df),
+    ),
     "heading_step": Task(
         "steer_tumble.yaml",
         ("duration=12.0",),

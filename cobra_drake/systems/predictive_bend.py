@@ -16,35 +16,44 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 BEND, COST, WORST, FALLEN = range(4)
 PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen")
 
-Planner = typing.Callable[[float, np.ndarray, np.ndarray, float], tuple[float, float, float, int]]
+Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None]]
 
 
 class PredictiveBend(LeafSystem):
     """Inputs "plant_state" (`nx`, the rebuilt [q; v]) and "command" (`n_command`, the
     tumbling controller's command state). Outputs "bend_command" (1, rad; 0 before the
-    first decision) and "plan" (PLAN_NAMES). `planner(t, x, command, bend)` returns
-    (bend rad, cost, worst cost, candidates fallen) given the bend commanded until now
-    (rad; the tumbling controller, updating at the same instant, still reads it); it is
-    called every `period` s from t = 0."""
+    first decision) and "plan" (PLAN_NAMES). Every `period` s from t = 0,
+    `planner(t, x, command, bend, predicted)` returns (bend rad, cost, worst cost,
+    candidates fallen, the state it predicts for the next decision or None), given the
+    bend commanded until now (rad; the tumbling controller, updating at the same
+    instant, still reads it) and the state the last decision predicted for now (None at
+    the first). The prediction is the second group of this system's discrete state
+    ([q; v], then 1 when set), so a cloned Context carries it."""
 
     def __init__(self, planner: Planner, nx: int, n_command: int, period: float):
         super().__init__()
         self._planner = planner
         self._x = self.DeclareVectorInputPort("plant_state", nx)
         self._command = self.DeclareVectorInputPort("command", n_command)
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(len(PLAN_NAMES))))
+        self._plan = self.DeclareDiscreteState(BasicVector(np.zeros(len(PLAN_NAMES))))
+        self._prediction = self.DeclareDiscreteState(BasicVector(np.zeros(nx + 1)))
         self.DeclarePeriodicDiscreteUpdateEvent(float(period), 0.0, self._update)
         self.DeclareVectorOutputPort("bend_command", 1, self._calc_bend)
-        self.DeclareStateOutputPort("plan", self._state)
+        self.DeclareStateOutputPort("plan", self._plan)
 
     def _update(self, context, state):
-        bend, cost, worst, fallen = self._planner(
+        plan = context.get_discrete_state(self._plan).value()
+        held = context.get_discrete_state(self._prediction).value()
+        bend, cost, worst, fallen, predicted = self._planner(
             context.get_time(),
             self._x.Eval(context).copy(),
             self._command.Eval(context).copy(),
-            context.get_discrete_state_vector().value()[BEND],
+            plan[BEND],
+            held[:-1].copy() if held[-1] else None,
         )
-        state.get_mutable_vector().SetFromVector([bend, cost, worst, fallen])
+        state.get_mutable_vector(self._plan).SetFromVector([bend, cost, worst, fallen])
+        held = np.zeros(len(held)) if predicted is None else np.append(predicted, 1.0)
+        state.get_mutable_vector(self._prediction).SetFromVector(held)
 
     def _calc_bend(self, context, output):
-        output.SetFromVector([context.get_discrete_state_vector().value()[BEND]])
+        output.SetFromVector([context.get_discrete_state(self._plan).value()[BEND]])

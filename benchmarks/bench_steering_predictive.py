@@ -1,0 +1,88 @@
+"""The predictive bend against issue 14's balance target (docs/steering-predictive.md).
+
+The robot rebuilds its state from its own sensors (a noisy IMU on L01: 0.5 deg attitude,
+0.02 rad/s gyro, 200 Hz; 12-bit encoders), simulates 13 held lateral shifts for 1.2 s on
+its own model every 0.15 s, and commands the least costly (scenarios/balance_predictive.yaml).
+Full mode: the 35 s balance from a 5 deg lean at IMU seeds SEEDS on the sweep runner
+(studies/steering_runs.py, 2 workers) into out/bench_steering_predictive/cases.jsonl,
+which a full run empties first unless COBRA_BENCH_RESUME=1; per seed and across seeds.
+The target: below 1 deg within 5 s, below 2 deg from then to 35 s. About 40 s of CPU per
+simulated second: a seed is about 25 min on one core of this machine.
+
+Quick mode asserts invariants on a 0.45 s run with 3 candidates over 0.3 s: the state
+rebuilt from the noisy sensors leans within 0.5 deg of the plant (the attitude filter's
+theory gives 0.06 deg; the rest is the rebuilt velocity's), the effort limit and the
+latch hold, and a seed's run repeats exactly in a worker process.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+from cobra_drake.analysis import steering_metrics as SM
+from cobra_drake.studies import steering_runs as SR
+from cobra_drake.studies import sweeps
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CASES = REPO_ROOT / "out" / "bench_steering_predictive" / "cases.jsonl"
+SEEDS = (1, 2, 3)
+WORKERS = 2
+QUICK = [
+    "duration=0.45",
+    "steering.predictive.horizon=0.3",
+    "steering.predictive.bend_fractions=[0, 1, -1]",
+]
+
+
+def _records(cases, path) -> list[dict]:
+    return sweeps.run_sweep(cases, path, workers=WORKERS, fn=SR.run_steering_case)
+
+
+def invariants() -> dict:
+    """Asserted on short runs (module docstring)."""
+    cases = SR.task_cases(["predictive_balance"], (1,), QUICK)
+    with tempfile.TemporaryDirectory() as tmp:
+        in_worker = _records(cases, Path(tmp) / "cases.jsonl")[0]
+    assert in_worker["status"] == "ok", in_worker
+    here = SR.run_steering_case(cases[0])
+    assert here["result"] == in_worker["result"], "a seed's run did not repeat exactly"
+    config = SR.case_config(cases[0])
+    df = SR.run_until_fallen(config).timeseries
+    checks = SM.invariants(df, config.model.effort_limit) | SM.predictive_metrics(df)
+    assert checks["within_effort_limit"], checks
+    assert checks["max_closure_error_m"] < 1e-3, checks
+    assert checks["est_lean_max_error_deg"] < 0.5, checks
+    return checks
+
+
+def _by_seed(records) -> dict:
+    return {
+        f"seed_{r['params']['steering.imu.seed']}": r.get("result") or {"error": r.get("error")}
+        for r in records
+    }
+
+
+def run(quick: bool = False) -> dict:
+    if quick:
+        return {"quick": True, "invariants": invariants()}
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        CASES.unlink(missing_ok=True)
+    records = _records(SR.task_cases(["predictive_balance"], SEEDS), CASES)
+    return {
+        "settings": {
+            "scenario": "scenarios/balance_predictive.yaml",
+            "slope_deg": 10.0,
+            "contact": "point, SAP 1 ms",
+            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
+            "family": "lateral_shift, |bend| <= 60 deg",
+            "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
+            "seeds": list(SEEDS),
+            "workers": WORKERS,
+            "topple_deg": SM.TOPPLE_DEG,
+            "stop_deg": SR.STOP_DEG,
+        },
+        "per_seed": _by_seed(records),
+        "across_seeds": SR.seed_summary(records),
+    }
