@@ -79,6 +79,7 @@ nav:
   - Actuators and the stability law: actuators.md
   - Steering by posture: steering.md
   - Steering bound (oracle): steering-bound.md
+  - Predictive bend: steering-predictive.md
   - Rough crater slopes: terrain.md
   - Performance: performance.md
   - Benchmarks: benchmarks.md

@@ -1019,9 +1019,9 @@ class PredictiveConfig:
     effort_weight x bend^2 (deg^2 s), sampled every `sample_period` s; a rollout whose
     |lean| passes `fallen_deg` counts 90 deg from then on."""
 
-    horizon: float = 1.2  # s
+    horizon: float = 1.2  # s, how long each candidate bend is held on the model
     decision_period: float = 0.15  # s, a multiple of steering.period and sample_period
-    sample_period: float = 0.05  # s
+    sample_period: float = 0.05  # s between the cost's samples of a rollout
     # the candidates, as fractions of u_max_deg: finer near 0, where a small lean wants
     # a small bend (the oracle's "graded" set, docs/steering-bound.md)
     bend_fractions: list[float] = dc.field(
@@ -1032,7 +1032,7 @@ class PredictiveConfig:
     )
     effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
     heading_weight: float = 0.0  # per deg^2 of heading error
-    fallen_deg: float = 60.0
+    fallen_deg: float = 60.0  # deg; a rollout past this |lean| counts 90 deg from then
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5
