@@ -76,10 +76,13 @@ def planner_config(config: ScenarioConfig) -> ScenarioConfig:
 
 class BendPlanner:
     """The planner of `config` (steering.mode predictive): `__call__(t, x, command,
-    bend)` returns (bend rad, cost, worst cost, candidates fallen) for the rebuilt plant
-    state `x` ([q; v]) and the tumbling controller's command state at time t (s), `bend`
-    (rad) the bend commanded until now. As on the robot, the tumbling controller's update
-    at t still reads `bend`; the candidates take over from its next update. The model is
+    bend, predicted)` returns (bend rad, cost, worst cost, candidates fallen, the best
+    rollout's state one decision period on) for the rebuilt plant state `x` ([q; v]),
+    the tumbling controller's command state at time t (s), `bend` (rad) the bend
+    commanded until now and `predicted` the state the last decision predicted for now
+    (or None; see `blend`). As on the robot, the tumbling controller's update at t still
+    reads `bend`; the candidates take over from its next update. Every decision starts
+    its model's Context afresh, so forks of a run can share the planner. The model is
     built with `addons_for` (cobra_drake.station.addons_for, passed in: this module is
     one of the add-ons it picks). `cpu_s` is the process time its decisions took."""
 
@@ -96,7 +99,6 @@ class BendPlanner:
         self.context = self.simulator.get_mutable_context()
         self.fresh = self.station.diagram.CreateDefaultContext()
         self.base = self.station.diagram.CreateDefaultContext()
-        self.n_G = self.station.X_WG.rotation().col(2)
         self.R_WG = self.station.X_WG.rotation().matrix()
         u_max = math.radians(config.steering.u_max_deg)
         self.bends = np.asarray(p.bend_fractions, dtype=float) * u_max
@@ -105,6 +107,7 @@ class BendPlanner:
         self.decision_step = int(round(p.decision_period / p.sample_period))
         self.n_G, self.origin = self.station.X_WG.rotation().col(2), self.station.X_WG.translation()
         self.scratch = self.plant.CreateDefaultContext()
+        self._heading_command = 0.0  # rad, the decision's (the controller's command state)
         self.cpu_s = 0.0
         self.decisions = 0
 
