@@ -498,3 +498,153 @@ def test_a_violent_fall_far_above_the_threshold_does_not_overflow_the_search():
     n = _checked(interpolate_search, probe, topple, true)
     grow = math.log(topple.initial_force / true) / math.log(topple.bracket_factor**3) + 3
     assert n <= grow + 2 * math.ceil(math.log2(topple.bracket_factor**3 / topple.rel_tol)) + 1
+
+
+# ---------------------------------------------------------------- the Illinois rule
+# The refinement's specification: Illinois regula falsi (Dowell and Jarratt 1971) on
+# tilt_score against ln F, with the docstring's safeguards. The probes below have a score
+# that is a known function g of ln F, so the textbook iterates can be written out here and
+# compared, probe by probe, with the ones the search asks for.
+
+
+def _scored(g, topple: ToppleConfig, rate: float = 50.0):
+    """probe(F) whose tilt_score is g(ln F): upright (g < 0) with a largest tilt of
+    tilt_deg e^g, toppled (g > 0) right at the criterion with g / rate s of the horizon
+    left to fall at `rate` 1/s."""
+
+    def probe(f):
+        s = g(math.log(f))
+        if s < 0.0:
+            return Probe(f, False, topple.tilt_deg * math.exp(s), math.nan, 0.0)
+        return Probe(f, True, topple.tilt_deg, topple.horizon - s / rate, 0.0, rate)
+
+    return probe
+
+
+class _Illinois:
+    """Regula falsi on g against ln F from the bracket [lo, hi], written from the rule: the
+    next ln F is where the chord through (ln lo, g_lo), (ln hi, g_hi) crosses zero; the
+    new point replaces the end of its sign, with its g; when the same end was replaced
+    twice in a row, the end kept has its g halved (Illinois; plain regula falsi with
+    halve=False). The safeguards (safeguards=True): a bisection in F when the last step
+    left more than half the bracket, the chord's point clamped to [lo / (1 - hop),
+    hi (1 - hop)], hop = 0.999 rel_tol."""
+
+    def __init__(self, g, lo, hi, rel_tol, halve=True, safeguards=True):
+        self.g, self.lo, self.hi, self.rel_tol = g, lo, hi, rel_tol
+        self.halve, self.safeguards = halve, safeguards
+        self.g_lo, self.g_hi = g(math.log(lo)), g(math.log(hi))
+        self.replaced = None  # "lo" or "hi": the end the last step replaced
+        self.before = math.inf  # the bracket's width (N) before the last step
+
+    def done(self):
+        return self.hi - self.lo <= self.rel_tol * self.hi
+
+    def chord(self):
+        a, b = math.log(self.lo), math.log(self.hi)
+        f = math.exp((a * self.g_hi - b * self.g_lo) / (self.g_hi - self.g_lo))
+        if self.safeguards:
+            hop = 0.999 * self.rel_tol
+            f = min(max(f, self.lo / (1.0 - hop)), self.hi * (1.0 - hop))
+        return f
+
+    def candidates(self):
+        """The next probe (N) the rule allows: the chord's, or bisection's after a step
+        that left more than half the bracket. A bisection halves the bracket exactly, so
+        after one round-off decides: there both are allowed."""
+        if not self.safeguards:
+            return [self.chord()]
+        width, half = self.hi - self.lo, 0.5 * self.before
+        mid = 0.5 * (self.lo + self.hi)
+        if abs(width - half) <= 1e-9 * width:
+            return [self.chord(), mid]
+        return [mid] if width > half else [self.chord()]
+
+    def take(self, f):
+        """The bracket after probing f (N)."""
+        self.before = self.hi - self.lo
+        s = self.g(math.log(f))
+        if s > 0.0:
+            if self.halve and self.replaced == "hi":
+                self.g_lo *= 0.5
+            self.hi, self.g_hi, self.replaced = f, s, "hi"
+        else:
+            if self.halve and self.replaced == "lo":
+                self.g_hi *= 0.5
+            self.lo, self.g_lo, self.replaced = f, s, "lo"
+
+    def run(self, limit=1000):
+        """The probes (N) to the tolerance (at most `limit`), the chord's where round-off
+        decides."""
+        probes = []
+        while not self.done() and len(probes) < limit:
+            probes.append(self.candidates()[0])
+            self.take(probes[-1])
+        return probes
+
+
+def _bracket_end(calls, probe):
+    """How many of `calls` the bracket phase made: up to the first flip of the outcome."""
+    first = probe(calls[0]).toppled
+    return next(i for i, f in enumerate(calls) if probe(f).toppled != first) + 1
+
+
+def _convex(true):  # g = F / true - 1: the chord undershoots, the upper end stays
+    return lambda x: math.exp(x) / true - 1.0
+
+
+def _concave(true):  # g = 1 - true / F: the chord overshoots, the lower end stays
+    return lambda x: 1.0 - true / math.exp(x)
+
+
+@pytest.mark.parametrize("shape", [_convex, _concave])
+@pytest.mark.parametrize("true", [3.7, 15.4, 37.3, 150.0])
+@pytest.mark.parametrize("rel_tol", [0.02, 1e-3, 1e-6])
+def test_the_refinement_probes_where_the_illinois_rule_says(shape, true, rel_tol):
+    """On a score curved in ln F (convex: plain regula falsi would keep the upper end for
+    ever; concave: the lower end), every probe after the bracket is the textbook Illinois
+    iterate with the docstring's safeguards, from the bracket the search found, and the
+    search stops where the tolerance is first met. At 15.4 N the bracket (20 N shrunk by
+    the score's prediction) closes just below the root, so the first chord halves it and
+    the second uses the kept end's value as the rule leaves it."""
+    topple = ToppleConfig(rel_tol=rel_tol)
+    g = shape(true)
+    probe = Recorded(_scored(g, topple))
+    lower, upper, status, _ = interpolate_search(probe, topple)
+    assert status == "ok"
+    n = _bracket_end(probe.calls, probe.probe)
+    rule = _Illinois(g, *sorted(probe.calls[n - 2 : n]), rel_tol)
+    for f in probe.calls[n:]:  # each probe as the rule says, from the probes before it
+        assert not rule.done()
+        assert any(f == pytest.approx(c, rel=1e-9) for c in rule.candidates()), f
+        rule.take(f)
+    assert rule.done()
+    assert lower.magnitude < true <= upper.magnitude
+
+
+@pytest.mark.parametrize(("true", "k"), [(37.3, 1.0), (37.3, 2.0), (150.0, 0.5), (3.7, 1.0)])
+def test_on_a_score_linear_in_ln_f_the_first_interpolation_lands_on_the_root(true, k):
+    """The chord of a straight line is the line: the first interpolated probe is the
+    threshold itself, to round-off."""
+    topple = ToppleConfig()
+    probe = Recorded(_scored(lambda x: k * (x - math.log(true)), topple))
+    interpolate_search(probe, topple)
+    n = _bracket_end(probe.calls, probe.probe)
+    assert probe.calls[n] == pytest.approx(true, rel=1e-12)
+
+
+def test_on_the_convex_score_the_halving_is_what_moves_the_kept_end():
+    """The test input above is one where the halving matters: from the search's bracket
+    to rel_tol 1e-6, plain regula falsi (no halving, no safeguards) keeps the upper end
+    until its lower end has crept to the root's round-off, several times as many probes
+    as Illinois needs (its order is 1.44: a handful)."""
+    topple = ToppleConfig(rel_tol=1e-6)
+    g = _convex(37.3)
+    probe = Recorded(_scored(g, topple))
+    interpolate_search(probe, topple)
+    n = _bracket_end(probe.calls, probe.probe)
+    lo, hi = sorted(probe.calls[n - 2 : n])
+    illinois = _Illinois(g, lo, hi, 1e-6, safeguards=False).run()
+    plain = _Illinois(g, lo, hi, 1e-6, halve=False, safeguards=False).run()
+    assert len(illinois) <= 8 and len(plain) > 3 * len(illinois)
+    assert all(f < 37.3 for f in plain[:-1])  # every probe but the last below the root
