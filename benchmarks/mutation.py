@@ -17,7 +17,7 @@ out and not covered, the kill rate, and every survivor with its diff, marked acc
 
     python benchmarks/mutation.py [--children N] [--skip-code] [--skip-constants]
                                   [--constants NAME ...] [--rerun-open] [--reclassify]
-                                  [--merge-no-tests GLOB ...]
+                                  [--merge-no-tests GLOB ...] [--merge-open]
 
 `--rerun-open` reruns with mutmut only the code mutants the last report left open
 (survived, not text-only, not accepted by the current lists) against the current tests,
@@ -36,7 +36,10 @@ recorded in out/mutants, without running). The report keeps counts, not each mut
 verdict, so it refuses what it can tell was not "no tests" (a survivor, a mutant merged
 before, more mutants than a module's "no tests"); the caller checks the rest (the full
 run's out/mutants). Every other verdict and the runs' record stay; `merged` says when
-and what.
+and what. `--merge-open` does the same for the code mutants the last report left open
+(survived, not text-only, not accepted): their new verdicts in place of "survived", the
+ones killed leave the survivors. It needs no out/mutants of the last run (a fresh clone's
+will do), so it works where `--rerun-open` refuses (after a rerun or a merge).
 """
 
 from __future__ import annotations
@@ -253,23 +256,27 @@ def newly_covered(before: list[dict], after: list[dict]) -> list[str]:
     ]
 
 
-def merged_no_tests(results: dict, rows: list[dict]) -> dict:
+def merged_no_tests(results: dict, rows: list[dict], reopened: frozenset = frozenset()) -> dict:
     """The per-module counts of a report's `results` with the code mutants `rows`, which
-    it counted as having no tests, under their new verdicts (rows still without tests
-    stay so). Raises ValueError for a row not run, or one the report cannot have
-    counted as without tests: a survivor, merged before, beyond its module's count."""
-    known = {x["name"] for x in results.get("survivors", [])}
-    known.update(n for m in results.get("merged", []) for n in m["names"])
+    it counted as having no tests (or, those named in `reopened`, as surviving), under
+    their new verdicts (rows still without tests stay so). Raises ValueError for a row
+    not run, or one the report cannot have counted so: a survivor not reopened, merged
+    before, beyond its module's count."""
+    survivors = {x["name"] for x in results.get("survivors", [])}
+    known = survivors | {n for m in results.get("merged", []) for n in m["names"]}
     modules = {module: dict(counts) for module, counts in results["modules"].items()}
     for r in rows:
-        if r["status"] == "no tests":
+        was = "survived" if r["name"] in reopened else "no tests"
+        if r["status"] == was:
             continue
         counts = modules.get(r["module"], {})
         if r["status"] == "not checked":
             raise ValueError(f"{r['name']} was not run")
-        if r["name"] in known or counts.get("no tests", 0) < 1:
-            raise ValueError(f"{r['name']} did not have 'no tests' in the last report")
-        counts["no tests"] -= 1
+        if was == "survived" and r["name"] not in survivors:
+            raise ValueError(f"{r['name']} did not survive in the last report")
+        if (was == "no tests" and r["name"] in known) or counts.get(was, 0) < 1:
+            raise ValueError(f"{r['name']} did not have '{was}' in the last report")
+        counts[was] -= 1
         counts[r["status"]] = counts.get(r["status"], 0) + 1
     return modules
 
@@ -382,10 +389,12 @@ def rerun_open(children: int, accepted: dict, rules: list) -> tuple[list[dict], 
     return rows, rerun
 
 
-def merge_no_tests(args, start: float) -> tuple[list[dict], dict, dict]:
-    """--merge-no-tests: mutmut on the mutants matching args.merge_no_tests (unless
-    --code-report-only); (their rows, the last report's per-module counts with them
-    merged, the `merged` record)."""
+def merge_no_tests(
+    args, start: float, reopened: frozenset = frozenset()
+) -> tuple[list[dict], dict, dict]:
+    """--merge-no-tests (and --merge-open, the open survivors `reopened` by name): mutmut
+    on the mutants matching args.merge_no_tests (unless --code-report-only); (their rows,
+    the last report's per-module counts with them merged, the `merged` record)."""
     last = json.loads((RESULTS / "mutation.json").read_text())
     if not args.code_report_only:
         mutate_code(args.children, args.merge_no_tests)
@@ -395,13 +404,14 @@ def merge_no_tests(args, start: float) -> tuple[list[dict], dict, dict]:
         if any(fnmatch.fnmatchcase(r["name"], g) for g in args.merge_no_tests)
     ]
     try:
-        merged_modules = merged_no_tests(last["results"], rows)
+        merged_modules = merged_no_tests(last["results"], rows, reopened)
     except ValueError as e:
         raise SystemExit(f"--merge-no-tests: {e}") from None
     verdicts = {}
     for r in rows:
         verdicts[r["status"]] = verdicts.get(r["status"], 0) + 1
     merge = {
+        **({"open_survivors": True} if reopened else {}),
         "mutants": args.merge_no_tests,
         "names": [r["name"] for r in rows if r["status"] != "no tests"],
         "verdicts": verdicts,
@@ -441,6 +451,11 @@ def main(argv=None) -> int:
         help="run the code mutants named (globs) that the last report had without tests, "
         "and merge their verdicts into it",
     )
+    parser.add_argument(
+        "--merge-open",
+        action="store_true",
+        help="run the code mutants the last report left open and merge their verdicts into it",
+    )
     args = parser.parse_args(argv)
     if args.reclassify:
         args.skip_code = args.skip_constants = True
@@ -455,8 +470,15 @@ def main(argv=None) -> int:
     if args.rerun_open:
         rows, rerun = rerun_open(args.children, accepted, rules)
         args.skip_code = args.skip_constants = True  # the rows are complete; constants kept
+    reopened = frozenset()
+    if args.merge_open:  # the open survivors by name, as globs that match only themselves
+        last = json.loads((RESULTS / "mutation.json").read_text())
+        reopened = frozenset(open_survivors(last["results"], accepted, rules))
+        if not reopened:
+            raise SystemExit("--merge-open: the last report leaves no mutant open")
+        args.merge_no_tests = sorted(reopened)
     if args.merge_no_tests:
-        rows, merged_modules, merge = merge_no_tests(args, start)
+        rows, merged_modules, merge = merge_no_tests(args, start, reopened)
         args.skip_code = args.skip_constants = True
     if not args.skip_code:
         if not args.code_report_only:
@@ -483,7 +505,9 @@ def main(argv=None) -> int:
     if args.reclassify or merge:
         last = json.loads((RESULTS / "mutation.json").read_text())
         rerun = last["results"].get("rerun")
-        survivors_of = last["results"]["survivors"] + survivors
+        survivors_of = [
+            x for x in last["results"]["survivors"] if x["name"] not in reopened
+        ] + survivors
         survivors = []
         kept = [
             (module, counts, [x for x in survivors_of if x["module"] == module])

@@ -305,3 +305,66 @@ def test_rerun_open_runs_only_the_open_survivors_keeps_the_other_verdicts_and_ru
     assert report["rerun"]["mutants"] == [f] and report["rerun"]["newly_covered"] == []
     with pytest.raises(SystemExit, match="a rerun already"):
         mutation.main(["--rerun-open"])
+
+
+def test_merging_the_open_survivors_counts_their_new_verdicts_and_keeps_the_rest(
+    tmp_path, monkeypatch
+):
+    """--merge-open, after a rerun (where --rerun-open refuses): mutmut runs the open
+    survivors alone, by name; a killed one leaves the survivors and its module's
+    "survived" count, one still surviving stays, the accepted and the text-only
+    survivors are not run, every other count and the runs' record stay."""
+    import json
+
+    module = "cobra_drake/x.py"
+    a, b, c, t = "m.x_f__mutmut_1", "m.x_f__mutmut_2", "m.x_g__mutmut_1", "m.x_g__mutmut_2"
+    last = _last_report(
+        {
+            "tests": ["tests/a.py"],
+            "modules": {module: {"mutants": 7, "killed": 2, "survived": 4, "no tests": 1}},
+            "survivors": [
+                {"module": module, "name": a, "diff": "-    s *= 0.5\n+    s = 0.5"},
+                {"module": module, "name": b, "diff": "-    s *= 0.5\n+    s *= 1.5"},
+                {"module": module, "name": c, "diff": "-    k = 0\n+    k = 1"},
+                {"module": module, "name": t, "diff": '-    e = "x"\n+    e = "XXxXX"'},
+            ],
+            "rerun": {"mutants": [a, b]},
+        }
+    )
+    _use_report(tmp_path, monkeypatch, last, {c: "an unread default"})
+    rows = [
+        {"module": module, "name": a, "status": "killed"},
+        {"module": module, "name": b, "status": "survived"},
+        {"module": module, "name": c, "status": "not checked"},
+        {"module": module, "name": t, "status": "not checked"},
+    ]
+    ran = []
+    monkeypatch.setattr(mutation, "mutate_code", lambda children, names: ran.append(names))
+    monkeypatch.setattr(mutation, "code_results", lambda: rows)
+    monkeypatch.setattr(mutation, "mutant_diff", lambda name: "-    s *= 0.5\n+    s *= 1.5")
+    monkeypatch.setattr(mutation, "mutate_constants", lambda *a, **k: pytest.fail("ran"))
+    assert mutation.main(["--merge-open"]) == 0
+    assert ran == [[a, b]]
+    report = json.loads((tmp_path / "mutation.json").read_text())
+    counts = report["results"]["modules"][module]
+    assert counts == {
+        "mutants": 7,
+        "killed": 3,
+        "survived": 3,
+        "no tests": 1,
+        "accepted_equivalent": 1,
+        "kill_rate": round((6 - 2) / 6, 4),
+    }
+    assert sorted(x["name"] for x in report["results"]["survivors"]) == [b, c, t]
+    total = report["results"]["total"]
+    assert total["survived_code_not_accepted"] == 1 and total["survived_text_only"] == 1
+    assert report["date"] == last["date"] and report["results"]["rerun"] == last["results"]["rerun"]
+    merged = report["results"]["merged"][0]
+    assert merged["open_survivors"] and merged["verdicts"] == {"killed": 1, "survived": 1}
+    # a reopened name the report did not list as surviving is refused
+    with pytest.raises(ValueError, match="did not survive"):
+        mutation.merged_no_tests(
+            last["results"],
+            [{**rows[0], "name": "m.x_h__mutmut_1"}],
+            frozenset({"m.x_h__mutmut_1"}),
+        )
