@@ -91,13 +91,15 @@ def _tilt_rate_per_newton(probe: KickProbe) -> float:
     return abs(np.linalg.solve(I, np.cross(r, J)) @ R_WG.col(0))
 
 
-@pytest.fixture(scope="module")
+# Function-scoped: mutmut runs for a function's mutants only the tests that called it, and
+# a shared fixture's setup would be credited to the first test alone.
+@pytest.fixture
 def free():
     config, topple = _load(FREE)
     return config, topple, KickProbe(config, topple)
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def rolling():
     config, topple = _load(ROLLING)
     return config, topple, KickProbe(config, topple)
@@ -189,6 +191,13 @@ def test_the_free_loop_tilts_as_a_rigid_body_and_topples_when_the_theory_says(fr
     (ta, _), (tb, _) = after[-2:]
     assert result.tilt_rate == pytest.approx(1.0 / (0.5 * (ta + tb) - T / 2), rel=0.01)
     assert all(math.isnan(s) for _, _, s in probe.watch.samples)
+    # a kick of a fortieth of that: upright, its largest tilt (0.25 deg) at the last check
+    small = probe.probe(force / 40.0)
+    t_last = probe.watch.samples[-1][0] - t0
+    assert not small.toppled and t_last > topple.horizon - topple.check_period - 1e-3
+    assert small.max_tilt_deg == pytest.approx(
+        math.degrees(w * force / 40.0 * (t_last - T / 2)), rel=0.01
+    )
 
 
 def test_the_threshold_of_the_free_loop_is_the_rigid_body_theory_s(free):
@@ -201,8 +210,10 @@ def test_the_threshold_of_the_free_loop_is_the_rigid_body_theory_s(free):
     theory = math.radians(topple.tilt_deg) / (
         _tilt_rate_per_newton(probe) * (topple.horizon - topple.duration / 2)
     )
-    result = find_threshold(config, topple)
+    seen = []
+    result = find_threshold(config, topple, progress=seen.append)
     assert result.status == "ok" and result.threshold == pytest.approx(theory, rel=0.02)
+    assert seen == result.probes
     upper = [p for p in result.probes if p.magnitude == result.threshold]
     lower = [p for p in result.probes if p.magnitude == result.below]
     assert upper[0].toppled and not lower[0].toppled
@@ -217,9 +228,13 @@ def test_the_threshold_of_the_free_loop_is_the_rigid_body_theory_s(free):
     assert [c["magnitude"] for c in costs] == [p.magnitude for p in result.probes]
     dt = config.integrator.time_step
     for c, p in zip(costs, result.probes):
-        assert c["toppled"] == p.toppled and c["wall_s"] > 0 and c["cpu_s"] > 0
+        assert c["toppled"] == p.toppled
         simulated = p.topple_time + dt / 2 if p.toppled else topple.horizon + dt / 2
         assert c["simulated_s"] == pytest.approx(simulated, abs=1e-9)
+    # the costs are durations (a single-threaded step: CPU time at most the wall time)
+    spent = [result.costs["setup"]] + costs
+    assert all(0 < c["cpu_s"] <= 1.5 * c["wall_s"] + 0.05 for c in spent)
+    assert sum(c["wall_s"] for c in spent) <= result.wall_time < 120.0
     row = threshold_row(result, topple, {"case": "free"})
     assert row["case"] == "free" and row["status"] == "ok" and row["probes_monotonic"]
     assert (row["threshold_force"], row["force_below"]) == (result.threshold, result.below)
@@ -246,10 +261,16 @@ def test_a_search_that_diverges_while_growing_reports_no_threshold_below_it():
     assert result.below == 20.0 and "the probe at 40 N diverged" in result.note
     assert [p.magnitude for p in result.probes] == [20.0]
     assert not result.probes[0].toppled
-    with pytest.raises(SimulationDiverged, match="the probe at 40 N diverged"):
+    with pytest.raises(SimulationDiverged, match="the probe at 40 N diverged") as probed:
         KickProbe(config, topple).probe(40.0)
-    with pytest.raises(SimulationDiverged):
+    with pytest.raises(SimulationDiverged, match="max_speed") as whole:
         recheck(config, topple, 40.0)
+    assert whole.value.time == pytest.approx(probed.value.time, abs=1e-9)
+    assert topple.kick_time < probed.value.time < topple.kick_time + topple.duration
+    # the rolling loop (4 rad/s) is past that limit from the start: before the kick
+    rolling, topple = _load(ROLLING + ["limits.max_speed=1"])
+    with pytest.raises(SimulationDiverged, match="the run up to the kick diverged"):
+        KickProbe(rolling, topple)
 
 
 # ---------------------------------------------------------------- the rolling loop
@@ -261,17 +282,24 @@ def test_a_kick_scenario_is_the_topple_settings_one_kick():
     the original untouched."""
     loud = ["output.recording=true", "output.figures=true", "observer.enabled=true"]
     config, topple = _load(
-        ROLLING + loud + ["topple.shape=constant", "topple.module=L07", "topple.tilt_deg=45"]
+        ROLLING
+        + loud
+        + [
+            "topple.shape=constant",
+            "topple.module=L07",
+            "topple.tilt_deg=45",
+            "topple.duration=0.2",
+        ]
     )
     topple.direction = [0.0, 1.0, 0.0]
     before = copy.deepcopy(config)
     c = kick_scenario(config, topple, 42)
     (kick,) = c.kicks
-    assert (kick.start, kick.duration, kick.shape, kick.module) == (0.6, 0.05, "constant", "L07")
+    assert (kick.start, kick.duration, kick.shape, kick.module) == (0.6, 0.2, "constant", "L07")
     assert kick.magnitude == 42.0 and isinstance(kick.magnitude, float)
     assert kick.direction == [0.0, 1.0, 0.0] and kick.direction is not topple.direction
     assert c.duration == pytest.approx(0.6 + 0.4)
-    assert not c.output.recording and not c.output.figures and not c.observer.enabled
+    assert c.output.recording is c.output.figures is c.observer.enabled is False
     assert c.output.topple_tilt_deg == 45.0
     assert config == before and config.kicks == before.kicks
 
@@ -329,3 +357,33 @@ def test_a_probe_is_the_whole_run_with_that_kick(rolling, force):
     expected = _impulse(force, topple)
     assert result.applied_impulse == pytest.approx(expected, rel=1e-3, abs=1e-12)
     assert whole.applied_impulse == pytest.approx(expected, rel=2e-3, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", [None, 1.0])
+def test_a_loop_leaning_past_the_criterion_topples_without_a_kick(seed):
+    """The free loop set 12 deg from upright, past the 10 deg criterion, stays so: every
+    probe topples, down to the zero kick below min_force, and the search says so: a
+    threshold of 0 N (impulse 0), nothing upright. From a seed the first probe is the
+    seed's and the next a seed_factor below it; every probe is reported as it is made."""
+    config, topple = _load(FREE + ["initial.lateral_tilt_deg=12"])
+    seen = []
+    result = find_threshold(config, topple, progress=seen.append, seed=seed)
+    assert result.status == "topples_without_kick" and result.note
+    assert result.threshold == 0.0 and result.threshold_impulse == 0.0
+    assert math.isnan(result.below) and math.isnan(result.tilt_below_deg)
+    forces = [p.magnitude for p in result.probes]
+    assert forces[0] == (topple.initial_force if seed is None else seed) and forces[-1] == 0.0
+    if seed is not None:
+        assert forces[1] == pytest.approx(seed / topple.seed_factor)
+    assert all(p.toppled for p in result.probes) and seen == result.probes
+    assert result.tilt_at_kick_deg == pytest.approx(12.0, abs=1e-6)
+
+
+def test_a_kick_source_that_ignores_its_magnitude_is_caught(free):
+    """The probe checks the impulse it measured against the configured one: a KickSource
+    that keeps its config's magnitude (0 N) instead of the probe's 10 N (0.32 N s) is
+    reported, not taken for an upright loop."""
+    _, _, probe = free
+    probe.kicks.set_magnitudes = lambda context, magnitudes: None
+    with pytest.raises(RuntimeError, match="does not read the magnitude from its context"):
+        probe.probe(10.0)
