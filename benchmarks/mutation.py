@@ -413,6 +413,7 @@ def merge_no_tests(
     merge = {
         **({"open_survivors": True} if reopened else {}),
         "mutants": args.merge_no_tests,
+        "tests": test_files(),  # the selection these verdicts were run against
         "names": [r["name"] for r in rows if r["status"] != "no tests"],
         "verdicts": verdicts,
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
