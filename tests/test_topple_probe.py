@@ -346,6 +346,7 @@ def test_a_probe_is_the_whole_run_with_that_kick(rolling, force):
     config, topple, probe = rolling
     result = probe.probe(force)
     whole = recheck(config, topple, force)
+    assert result.magnitude == whole.magnitude == force
     assert result.toppled == whole.toppled == (force == 400.0)
     if result.toppled:
         assert result.topple_time == pytest.approx(whole.topple_time, abs=topple.check_period)
@@ -377,6 +378,11 @@ def test_a_loop_leaning_past_the_criterion_topples_without_a_kick(seed):
         assert forces[1] == pytest.approx(seed / topple.seed_factor)
     assert all(p.toppled for p in result.probes) and seen == result.probes
     assert result.tilt_at_kick_deg == pytest.approx(12.0, abs=1e-6)
+    # the whole run judges it the same way: past the criterion at the kick's start, not
+    # 0.2 s before it (the run's start), nor at the first sample after the kick
+    whole = recheck(config, topple, 0.0)
+    assert whole.toppled and whole.magnitude == 0.0 and whole.topple_time == 0.0
+    assert whole.max_tilt_deg == pytest.approx(12.0, abs=1e-6)
 
 
 def test_a_kick_source_that_ignores_its_magnitude_is_caught(free):
