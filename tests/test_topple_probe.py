@@ -38,8 +38,9 @@ FREE = [
     "topple.horizon=0.3",
     "topple.tilt_deg=10",
 ]
-# The paper's tumble, short: 0.6 s of rolling from 4 rad/s and a 3 deg lean, then 0.4 s.
-ROLLING = ["topple.kick_time=0.6", "topple.horizon=0.4", "initial.lateral_tilt_deg=3"]
+# The paper's tumble, short: 0.75 s of rolling from 4 rad/s and a 3 deg lean, then 0.4 s
+# (a check falls exactly 0.5 s before the kick, as with the default kick_time, 1 s).
+ROLLING = ["topple.kick_time=0.75", "topple.horizon=0.4", "initial.lateral_tilt_deg=3"]
 
 
 def _load(overrides):
@@ -250,6 +251,37 @@ def test_an_absurd_kick_topples_the_loop_inside_its_pulse(free):
     assert math.isnan(hard.applied_impulse) and hard.tilt_rate > 0
 
 
+def test_a_topple_at_the_pulse_s_last_step_has_all_its_impulse(free):
+    """A kick whose topple is detected at the check at the pulse's end (found by bisection
+    on the force, 260 N or so): the pulse has been applied whole, so its impulse is
+    reported (F T 2 / pi), not NaN as for a topple inside the pulse."""
+    _, topple, probe = free
+    lo, hi = 50.0, 1e4  # topples after the pulse, inside it
+    for _ in range(30):
+        result = probe.probe(math.sqrt(lo * hi))
+        if abs(result.topple_time - topple.duration) < 1e-9:
+            break
+        lo, hi = (
+            (result.magnitude, hi)
+            if result.topple_time > topple.duration
+            else (lo, result.magnitude)
+        )
+    assert result.toppled and result.topple_time == pytest.approx(topple.duration, abs=1e-9)
+    assert result.applied_impulse == pytest.approx(_impulse(result.magnitude, topple), rel=1e-3)
+
+
+def test_a_topple_at_the_second_check_has_a_fall_rate():
+    """The fall rate is d ln tilt / dt between the last two checks: for a kick (200 kN)
+    that passes a 0.5 deg criterion at the probe's second check (the first is the saved
+    state, half a step before the kick) it is the rate between those two."""
+    config, topple = _load(FREE[:-1] + ["topple.tilt_deg=0.5"])
+    probe = KickProbe(config, topple)
+    result = probe.probe(2e5)
+    (t0, a, _), (t1, b, _) = probe.watch.samples
+    assert result.toppled and abs(a) < 1e-9 < topple.tilt_deg < abs(b)
+    assert result.tilt_rate == pytest.approx(math.log(abs(b) / abs(a)) / (t1 - t0), rel=1e-12)
+
+
 def test_a_search_that_diverges_while_growing_reports_no_threshold_below_it():
     """A speed limit of 1 m/s (or rad/s): 20 N keeps the free loop below it (its
     threshold is 22 N; about 0.6 rad/s), 40 N does not: the probe raises
@@ -295,10 +327,10 @@ def test_a_kick_scenario_is_the_topple_settings_one_kick():
     before = copy.deepcopy(config)
     c = kick_scenario(config, topple, 42)
     (kick,) = c.kicks
-    assert (kick.start, kick.duration, kick.shape, kick.module) == (0.6, 0.2, "constant", "L07")
+    assert (kick.start, kick.duration, kick.shape, kick.module) == (0.75, 0.2, "constant", "L07")
     assert kick.magnitude == 42.0 and isinstance(kick.magnitude, float)
     assert kick.direction == [0.0, 1.0, 0.0] and kick.direction is not topple.direction
-    assert c.duration == pytest.approx(0.6 + 0.4)
+    assert c.duration == pytest.approx(0.75 + 0.4)
     assert c.output.recording is c.output.figures is c.observer.enabled is False
     assert c.output.topple_tilt_deg == 45.0
     assert config == before and config.kicks == before.kicks
@@ -331,23 +363,24 @@ def test_the_probes_start_from_the_state_the_whole_run_reaches(rolling):
     assert same > 100  # of the 0.6 s run's samples, every 2 or 3 ms: those on the log's grid
     start = topple.kick_time - 0.5
     assert start <= window[0][0] < start + topple.check_period + 1e-3
+    assert window[0][0] == start  # that check is in the window: "the 0.5 s before the kick"
     spins = [s for _, s in window]
     assert fresh.mean_spin_before_kick == pytest.approx(np.mean(spins), rel=1e-12)
 
 
-@pytest.mark.parametrize("force", [0.0, 150.0, 400.0])
+@pytest.mark.parametrize("force", [0.0, 150.0, 800.0])
 def test_a_probe_is_the_whole_run_with_that_kick(rolling, force):
     """A probe from the saved state and a whole run from t = 0 with the same kick
     (`recheck`, judged from its time series): the same outcome; upright, the same largest
     tilt in the horizon (0.05 deg: sampled at other instants) and never past the
-    criterion, with no kick the lean alone (14 deg); toppled, the same time (one check
+    criterion, with no kick the lean alone (15 deg); toppled, the same time (one check
     period); the applied impulse F T 2 / pi (1e-3; the whole run's, integrated from its
     2 ms log, 2e-3)."""
     config, topple, probe = rolling
     result = probe.probe(force)
     whole = recheck(config, topple, force)
     assert result.magnitude == whole.magnitude == force
-    assert result.toppled == whole.toppled == (force == 400.0)
+    assert result.toppled == whole.toppled == (force == 800.0)
     if result.toppled:
         assert result.topple_time == pytest.approx(whole.topple_time, abs=topple.check_period)
         assert result.max_tilt_deg > topple.tilt_deg
