@@ -5,7 +5,7 @@ tilt tells where the step is, and an outcome that is not monotonic in the force.
 contract any search must keep: a toppling upper and an upright lower probe, `upper -
 lower <= rel_tol * upper`, only magnitudes within [0, max_force], and no probe wasted on
 a magnitude already known. Under mutation testing (`make mutate`): the simulated probes
-are in test_topple.py."""
+are in test_topple_probe.py."""
 
 import dataclasses
 import math
