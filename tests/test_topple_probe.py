@@ -113,13 +113,13 @@ def rolling():
     ("shape", "module", "direction"),
     [("half_sine", "top", []), ("constant", "L04", []), ("half_sine", "L09", [0, -2, 0])],
 )
-def test_a_kick_gives_the_free_loop_its_impulse_as_momentum(free, shape, module, direction):
+def test_a_kick_gives_the_free_loop_its_impulse_as_momentum(shape, module, direction):
     """The plant's momentum after a 5 N probe is the kick's impulse (to the time step's
     quadrature of the half sine, 3e-4), along the loop normal at the kick (or the
     configured direction, normalized), applied at the module's centre (the highest one
     for "top"): the angular momentum about the origin gains r x J. The watch's integral
     of the applied force is the same impulse."""
-    config, topple, _ = free
+    config, topple = _load(FREE)
     topple = dataclasses.replace(topple, shape=shape, module=module, direction=direction)
     probe = KickProbe(config, topple)
     p0, L0 = _momentum(probe)
