@@ -18,9 +18,10 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 
 from cobra_drake.errors import SimulationDiverged
-from cobra_drake.run.runner import run_scenario
+from cobra_drake.run.runner import TERMINATED, Run, run_scenario
 from cobra_drake.studies.topple import (
     KickProbe,
+    ToppleWatch,
     find_threshold,
     kick_scenario,
     load_topple,
@@ -416,6 +417,31 @@ def test_a_loop_leaning_past_the_criterion_topples_without_a_kick(seed):
     whole = recheck(config, topple, 0.0)
     assert whole.toppled and whole.magnitude == 0.0 and whole.topple_time == 0.0
     assert whole.max_tilt_deg == pytest.approx(12.0, abs=1e-6)
+
+
+def test_a_loop_that_topples_before_its_kick_is_saved_at_the_kick():
+    """The free loop 12 deg from upright is past the criterion from t = 0; the run up to
+    the kick still runs to the kick (half a step before it), so the at-kick numbers are
+    the kick's, and the zero kick's probe topples at its first check."""
+    config, topple = _load(FREE + ["initial.lateral_tilt_deg=12"])
+    probe = KickProbe(config, topple)
+    assert probe.saved.get_time() == pytest.approx(probe.t_save, abs=1e-12)
+    assert probe.t_save > 0.1
+    assert probe.tilt_at_kick == pytest.approx(12.0, abs=1e-6)
+    zero = probe.probe(0.0)
+    assert zero.toppled and zero.topple_time <= topple.check_period + 1e-9
+
+
+def test_a_fresh_watch_ends_a_run_once_the_loop_is_past_the_criterion():
+    """Unreset, the watch judges from t = 0 (the terrain study's runs rely on it): the
+    free loop 12 deg from upright, past the 10 deg criterion, ends the run at its first
+    check."""
+    config, topple = _load(FREE + ["initial.lateral_tilt_deg=12"])
+    watch = ToppleWatch(topple)
+    run = Run(config, extra=[watch], record=False)
+    assert run.advance(0.1) == TERMINATED
+    assert run.time < 2 * topple.check_period
+    assert watch.max_tilt == pytest.approx(12.0, abs=1e-6)
 
 
 def test_a_kick_source_that_ignores_its_magnitude_is_caught(free):

@@ -250,6 +250,10 @@ class KickProbe:
         dt = self.config.integrator.time_step
         self.t_save = topple.kick_time - 0.5 * dt
         self.n_simulations = 1
+        # The run up to the kick judges nothing: a loop that topples before its kick is
+        # saved at the kick like any other (its probes then topple at once), so the
+        # at-kick tilt, spin and speed are the kick's, not the topple's.
+        self.watch.reset(watch_from=math.inf)
         self.run.advance_or_raise(self.t_save, "the run up to the kick")
         self.saved = self.run.snapshot()
         plant_context = self.station.plant.GetMyContextFromRoot(self.run.root)
