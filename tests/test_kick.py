@@ -220,3 +220,42 @@ def test_kick_follows_the_model_a_robot_twice_as_heavy_needs_twice_the_moment():
     )
     assert two["lever_arm"]["length_m"] == pytest.approx(one["lever_arm"]["length_m"], rel=1e-12)
     assert two["inertia"]["mass_kg"] == pytest.approx(12.0)
+
+
+@pytest.mark.parametrize("k", [1.0, 20.0])
+def test_topple_figures_paper_curve_is_the_first_order_moment_over_the_lever(k):
+    """The topple figure's dashed curve (`paper_virtual_force`) is the paper's virtual
+    force for a 1 deg tilt at each spin: the first-order moment max |tilt (spin I_n s' u
+    + I_e s'' e)| (closed form, no symbolic layer) over the lever from the CoM to the top,
+    one apothem of the hexagon of side 2 x 19.1 cm plus the tail's 7 cm (by hand). Within
+    3 % (the theory averages the two in-plane moments) and 0.5 % (the CoM off-centre)."""
+    from cobra_drake.studies.topple import paper_virtual_force
+
+    spins = [4.0, -15.0]
+    forces = paper_virtual_force(spins, k)
+    loop = K.make_loop()
+    arm = 2 * 0.191 * math.sqrt(3) / 2 + 0.07
+    for spin, force in zip(spins, forces, strict=True):
+        settings = K.KickSettings(spin=spin, tilt_deg=1.0, k=[k])
+        theory = K.first_order_peak(loop, settings, k) / arm
+        assert force == pytest.approx(theory, rel=0.035)
+
+
+def test_topple_figures_paper_curve_follows_the_model():
+    """A robot twice as heavy (every mass and inertia doubled, same geometry) needs
+    twice the virtual force: sigma = I w doubles, the lever is the geometry's."""
+    from cobra_drake.config import ModelConfig
+    from cobra_drake.studies.topple import paper_virtual_force
+
+    base = ModelConfig()
+    heavy = ModelConfig(
+        head_mass=2 * base.head_mass,
+        body_mass=2 * base.body_mass,
+        tail_mass=2 * base.tail_mass,
+        head_inertia=[2 * x for x in base.head_inertia],
+        body_inertia=[2 * x for x in base.body_inertia],
+        tail_inertia=[2 * x for x in base.tail_inertia],
+    )
+    one = paper_virtual_force([6.0], 5.0)
+    two = paper_virtual_force([6.0], 5.0, heavy)
+    assert two[0] == pytest.approx(2 * one[0], rel=1e-9)

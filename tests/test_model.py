@@ -17,6 +17,7 @@ from cobra_drake.robot.model import (
     YAW_JOINTS,
     generate_sdf,
     total_mass,
+    write_sdf,
 )
 from cobra_drake.robot.plant import cobra_parts, make_plant
 from cobra_drake.robot.posture import closure_error, hexagon_posture, solve_closed_posture
@@ -173,3 +174,19 @@ def test_solver_closes_other_geometry_and_refuses_impossible():
 def test_impossible_model_is_refused(field, value, message):
     with pytest.raises(ConfigError, match=message):
         generate_sdf(ModelConfig(**{field: value}))
+
+
+def test_write_sdf_writes_the_given_model_where_asked(tmp_path):
+    """`write_sdf` makes missing folders, overwrites, returns the path, and what it writes
+    is the model it was given: Drake's parser reads it back with 12 x 0.75 kg."""
+    from pydrake.multibody.parsing import Parser
+    from pydrake.multibody.plant import MultibodyPlant
+
+    target = tmp_path / "new" / "dir" / "cobra.sdf"
+    heavy = ModelConfig(head_mass=0.75, body_mass=0.75, tail_mass=0.75)
+    write_sdf(target)
+    assert write_sdf(str(target), heavy) == target  # again: the folder exists
+    plant = MultibodyPlant(0.0)
+    Parser(plant).AddModels(str(target))
+    plant.Finalize()
+    assert plant.CalcTotalMass(plant.CreateDefaultContext()) == pytest.approx(9.0, rel=1e-12)

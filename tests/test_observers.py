@@ -460,3 +460,38 @@ def test_the_continuous_form_also_leaves_a_told_kick_out():
         untold.data()[OB.FORCE][:, during].T, [[0, 8.0, 0]] * during.sum(), atol=0.2
     )
     assert np.abs(untold.data()[OB.MOMENT][:, during]).max() > 1.0  # the kick's moment
+
+
+def test_centre_of_pressure_and_module_ports_match_drakes_contacts(paper_config):
+    """The `center_of_pressure` and `contact_module` ports, during a vertex impact,
+    against Drake's own point-contact results at the same instant: the centre of
+    pressure is within 1 cm of the normal-force-weighted mean of Drake's contact points
+    (1.5 mm measured), the module is the body of Drake's contact point nearest it."""
+    from cobra_drake.robot.model import MODULE_NAMES
+
+    paper_config.duration = 0.29  # ends during a vertex impact, in contact
+    paper_config.observer.after_run = False  # the observer as a system, with its ports
+    run = Run(paper_config)
+    run.advance(paper_config.duration)
+    parts, root = run.station, run.root
+    observer = parts.diagram.GetSubsystemByName("centroidal_observer")
+    context = observer.GetMyContextFromRoot(root)
+    plant = parts.plant
+    contacts = plant.get_contact_results_output_port().Eval(plant.GetMyContextFromRoot(root))
+    n = parts.X_WG.rotation().col(2)
+    touching, points, weights = [], [], []
+    for i in range(contacts.num_point_pair_contacts()):
+        info = contacts.point_pair_contact_info(i)
+        for body in (plant.get_body(info.bodyA_index()), plant.get_body(info.bodyB_index())):
+            if body.name() in MODULE_NAMES:
+                touching.append(MODULE_NAMES.index(body.name()) + 1)
+        points.append(info.contact_point())
+        weights.append(abs(info.contact_force() @ n))
+    assert touching and len(touching) == len(points)  # in contact, each with the ground
+    cop = observer.GetOutputPort("center_of_pressure").Eval(context)
+    drake_cop = np.average(points, axis=0, weights=weights)
+    assert np.linalg.norm(cop - drake_cop) < 0.01, (cop, drake_cop)
+    # The module: the one whose Drake contact point is nearest that centre of pressure.
+    gaps = np.linalg.norm(np.array(points) - drake_cop, axis=1)
+    module = observer.GetOutputPort("contact_module").Eval(context)
+    assert module.shape == (1,) and int(module[0]) == touching[int(np.argmin(gaps))]

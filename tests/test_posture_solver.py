@@ -17,6 +17,8 @@ from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import PITCH_JOINTS, YAW_JOINTS
 from cobra_drake.robot.plant import cobra_parts, latch_frames, make_plant
 from cobra_drake.robot.posture import (
+    bend_target,
+    closed_bend_table,
     hexagon_posture,
     latch_residual,
     posture_angles,
@@ -216,3 +218,68 @@ def test_a_seed_of_whole_radians_is_a_seed():
     q_float, r_float = solve_latch_pose(model, seed.astype(float))
     np.testing.assert_array_equal(q_int, q_float)
     assert np.linalg.norm(r_int) < 1e-12 and q_int.dtype == float
+
+
+def latch_gap(model, q):
+    """(m, rad): the plug's offset and turn from the socket, by Drake's frames."""
+    plant, context, instance, _ = kinematics(model, q)
+    socket, plug = latch_frames(plant, instance)
+    X = plug.CalcPose(context, socket)
+    angle = X.rotation().ToAngleAxis().angle()
+    return float(np.linalg.norm(X.translation())), float(angle)
+
+
+def test_a_bend_adds_its_pitch_pattern_to_any_base():
+    """The families as the steering docs define them: lateral shift bends pitch joints
+    2, 6, 10 (0-based 1, 5, 9) by u; fold bends 2 and 8 by u. Added to the base, which is
+    left untouched, in floats even from a base of integers."""
+    base = np.linspace(-0.2, 0.3, 11)
+    q = bend_target(base, "lateral_shift", 0.4)
+    expected = base.copy()
+    expected[[1, 5, 9]] += 0.4
+    assert np.allclose(q, expected, atol=1e-15)
+    assert np.allclose(base, np.linspace(-0.2, 0.3, 11), atol=0)
+    folded = bend_target([0] * 11, "fold", 0.5)
+    assert folded.tolist() == [0, 0.5, 0, 0, 0, 0, 0, 0.5, 0, 0, 0]
+
+
+def test_a_lateral_shift_table_keeps_its_pitch_and_closes_with_the_yaw_joints():
+    """Each row is a closed loop (Drake's latch frames meet to round-off) whose pitch
+    joints are exactly the base's plus the bend: only the yaw joints are solved."""
+    model = ModelConfig()
+    base = np.array(hexagon_posture(model).q)
+    u = np.radians([-30.0, 0.0, 20.0])
+    table = closed_bend_table(model, base, "lateral_shift", u)
+    assert table.shape == (3, 11)
+    for q, a in zip(table, u, strict=True):
+        gap, turn = latch_gap(model, q)
+        assert gap < 1e-9 and turn < 1e-7
+        pitch = np.array(base)[PITCH_JOINTS]
+        bend = np.array([a if j in (1, 5, 9) else 0.0 for j in PITCH_JOINTS])
+        assert np.allclose(q[PITCH_JOINTS], pitch + bend, atol=1e-14)
+    assert np.allclose(table[1], base, atol=1e-9)  # no bend: the base itself
+    assert not np.allclose(table[2][YAW_JOINTS], base[YAW_JOINTS], atol=1e-3)
+
+
+def test_a_closed_bend_moves_every_joint_to_the_nearest_closed_loop():
+    """The "closed_bend" family frees all 11 joints: the loop closes, and with more joints free the
+    closed posture is nearer its target than the yaw-only one (brute force: both solved)."""
+    model = ModelConfig()
+    base = np.array(hexagon_posture(model).q)
+    a = math.radians(25.0)
+    (q,) = closed_bend_table(model, base, "closed_bend", np.array([a]))
+    gap, turn = latch_gap(model, q)
+    assert gap < 1e-9 and turn < 1e-7
+    target = bend_target(base, "closed_bend", a)
+    yaw_only = np.array(solve_closed_posture(model, target).q)
+    assert np.linalg.norm(q - target) < 0.9 * np.linalg.norm(yaw_only - target)
+
+
+def test_a_bend_table_names_an_unknown_family_and_a_bend_that_cannot_close():
+    model = ModelConfig()
+    base = np.array(hexagon_posture(model).q)
+    with pytest.raises(ConfigError, match=r"steering.family: unknown 'twist'.*lateral_shift"):
+        closed_bend_table(model, base, "twist", np.array([0.1]))
+    stiff = ModelConfig(joint_limit_deg=70.0)  # the fold's pitch joints past the limit
+    with pytest.raises(ConfigError, match=r"the fold bend of 75.0 deg does not close"):
+        closed_bend_table(stiff, base, "fold", np.radians([10.0, 75.0]))
