@@ -259,3 +259,18 @@ def test_topple_figures_paper_curve_follows_the_model():
     one = paper_virtual_force([6.0], 5.0)
     two = paper_virtual_force([6.0], 5.0, heavy)
     assert two[0] == pytest.approx(2 * one[0], rel=1e-9)
+
+
+def test_topple_figures_paper_curve_is_for_1_deg_whatever_the_kicks_default(monkeypatch):
+    """The curve is labelled "1 deg tilt": it must not follow KickSettings' default."""
+    import dataclasses
+
+    from cobra_drake.studies.topple import paper_virtual_force
+
+    @dataclasses.dataclass
+    class ThreeDegrees(K.KickSettings):
+        tilt_deg: float = 3.0
+
+    one_degree = paper_virtual_force([6.0], 5.0)
+    monkeypatch.setattr(K, "KickSettings", ThreeDegrees)
+    assert paper_virtual_force([6.0], 5.0) == pytest.approx(one_degree, rel=1e-12)

@@ -648,3 +648,57 @@ def test_on_the_convex_score_the_halving_is_what_moves_the_kept_end():
     plain = _Illinois(g, lo, hi, 1e-6, halve=False, safeguards=False).run()
     assert len(illinois) <= 8 and len(plain) > 3 * len(illinois)
     assert all(f < 37.3 for f in plain[:-1])  # every probe but the last below the root
+
+
+def test_threshold_figure_plots_the_tables_thresholds_bounds_and_the_paper_curve(
+    tmp_path, monkeypatch
+):
+    """The figure's data, not its pixels: one solid curve per pulse duration through the
+    found thresholds (sorted by spin), the lower bounds of the cases with no threshold as
+    open triangles, failed cases left out, and one dashed curve per growth rate: the
+    first-order moment of the paper's sigmoid tilt (1 deg) over the hand lever arm."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import numpy as np
+    import pandas as pd
+
+    from cobra_drake.analysis import kick as K
+    from cobra_drake.run import figures
+    from cobra_drake.studies.topple import threshold_figure
+
+    table = pd.DataFrame(
+        {
+            "case_id": range(6),
+            "status": ["ok", "ok", "ok", "ok", "error", "ok"],
+            "search_status": ["ok", "ok", "no_topple_up_to_max_force", "ok", "ok", "ok"],
+            "pulse_duration": [0.02, 0.02, 0.02, 0.05, 0.02, 0.05],
+            "spin_at_kick": [6.0, 2.0, 9.0, -4.0, 3.0, 1.0],
+            "threshold_force": [30.0, 10.0, np.nan, 50.0, 99.0, 20.0],
+            "force_below": [25.0, 8.0, 70.0, 45.0, 90.0, 15.0],
+            "horizon": [2.0] * 6,
+            "topple_tilt_deg": [30.0] * 6,
+        }
+    )
+    figs = []
+    monkeypatch.setattr(figures, "save_figure", lambda fig, path: figs.append(fig) or path)
+    path = tmp_path / "threshold.png"
+    assert threshold_figure(table, path, growth_rates=(1.0, 20.0)) == path
+    (ax,) = figs[0].axes
+    lines = [
+        (ln.get_xdata(), ln.get_ydata(), ln.get_linestyle(), ln.get_marker()) for ln in ax.lines
+    ]
+    solid = [(list(x), list(y)) for x, y, style, marker in lines if marker == "o"]
+    assert solid == [([2.0, 6.0], [10.0, 30.0]), ([-4.0, 1.0], [50.0, 20.0])]
+    (bound,) = [(list(x), list(y)) for x, y, style, marker in lines if marker == "^"]
+    assert bound == ([9.0], [70.0])
+    dashed = [(np.asarray(x), np.asarray(y)) for x, y, style, _ in lines if style == "--"]
+    assert len(dashed) == 2
+    loop = K.make_loop()
+    arm = 2 * 0.191 * math.sqrt(3) / 2 + 0.07  # apothem of side 2 x 19.1 cm + 7 cm
+    for (x, y), k in zip(dashed, (1.0, 20.0), strict=True):
+        np.testing.assert_allclose(x, np.linspace(0.25, 10.0, 16))  # up to |spin| or 10
+        for spin, force in zip(x[::5], y[::5], strict=True):
+            settings = K.KickSettings(spin=float(spin), tilt_deg=1.0, k=[k])
+            assert force == pytest.approx(K.first_order_peak(loop, settings, k) / arm, rel=0.035)
+    assert ax.get_yscale() == "log"
