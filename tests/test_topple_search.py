@@ -702,3 +702,88 @@ def test_threshold_figure_plots_the_tables_thresholds_bounds_and_the_paper_curve
             settings = K.KickSettings(spin=float(spin), tilt_deg=1.0, k=[k])
             assert force == pytest.approx(K.first_order_peak(loop, settings, k) / arm, rel=0.035)
     assert ax.get_yscale() == "log"
+    # What tells the curves apart: labels, the bound in its curve's colour, open
+    # triangles, grey paper curves thicker with k, the axes' units and the criterion.
+    solid_lines = [ln for ln in ax.lines if ln.get_marker() == "o"]
+    assert [ln.get_label() for ln in solid_lines] == ["pulse 20 ms", "pulse 50 ms"]
+    (triangle,) = [ln for ln in ax.lines if ln.get_marker() == "^"]
+    assert triangle.get_color() == solid_lines[0].get_color() != solid_lines[1].get_color()
+    assert triangle.get_markerfacecolor() == "none"
+    grey = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+    assert all(ln.get_color() == "0.4" for ln in grey)
+    assert grey[0].get_linewidth() < grey[1].get_linewidth()
+    assert "(rad/s)" in ax.get_xlabel() and "(N)" in ax.get_ylabel()
+    assert ax.get_title().endswith("(tilt > 30 deg within 2 s)")
+
+
+def _figure_axes(monkeypatch, tmp_path, table, **kw):
+    """The axes `threshold_figure` draws for `table`, captured instead of saved."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from cobra_drake.run import figures
+    from cobra_drake.studies.topple import threshold_figure
+
+    figs = []
+    monkeypatch.setattr(figures, "save_figure", lambda fig, path: figs.append(fig) or path)
+    threshold_figure(table, tmp_path / "t.png", **kw)
+    return figs[0].axes[0]
+
+
+def test_threshold_figure_splits_by_swept_fields_and_follows_the_model(tmp_path, monkeypatch):
+    """A swept field other than the spin gives its own curves (NaN a value of its own,
+    sorted by pulse), the paper curve reaches the largest |spin| and follows the model
+    (twice the masses: twice the force), two horizons leave the criterion out of the
+    title; a table without status columns is drawn whole, with no bounds."""
+    import numpy as np
+    import pandas as pd
+
+    from cobra_drake.config import ModelConfig
+    from cobra_drake.studies.topple import paper_virtual_force
+
+    table = pd.DataFrame(
+        {
+            "status": ["ok"] * 4,
+            "search_status": ["ok"] * 4,
+            "pulse_duration": [0.05, 0.02, 0.02, 0.02],
+            "terrain": ["b", "a", np.nan, "a"],
+            "spin": [1.0, 2.0, 3.0, 4.0],  # the sweep's own spin: not a curve of its own
+            "spin_at_kick": [3.0, -14.0, 2.0, 5.0],
+            "threshold_force": [40.0, 30.0, 20.0, 10.0],
+            "horizon": [1.0, 2.0, 2.0, 2.0],
+            "topple_tilt_deg": [30.0] * 4,
+        }
+    )
+    base = ModelConfig()
+    heavy = ModelConfig(
+        head_mass=2 * base.head_mass,
+        body_mass=2 * base.body_mass,
+        tail_mass=2 * base.tail_mass,
+        head_inertia=[2 * x for x in base.head_inertia],
+        body_inertia=[2 * x for x in base.body_inertia],
+        tail_inertia=[2 * x for x in base.tail_inertia],
+    )
+    ax = _figure_axes(monkeypatch, tmp_path, table, growth_rates=(5.0,), model=heavy)
+    solid = [ln for ln in ax.lines if ln.get_marker() == "o"]
+    assert [ln.get_label() for ln in solid] == [
+        "pulse 20 ms, terrain=a",
+        "pulse 20 ms, terrain=nan",
+        "pulse 50 ms, terrain=b",
+    ]
+    assert [list(ln.get_xdata()) for ln in solid] == [[-14.0, 5.0], [2.0], [3.0]]
+    (paper,) = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+    x = np.asarray(paper.get_xdata())
+    np.testing.assert_allclose(x, np.linspace(0.25, 14.0, 16))
+    np.testing.assert_allclose(paper.get_ydata(), 2 * paper_virtual_force(x, 5.0), rtol=1e-9)
+    assert "within" not in ax.get_title()
+
+    bare = table[["pulse_duration", "spin_at_kick", "threshold_force"]].assign(
+        force_below=1.0, status="error"
+    )
+    ax = _figure_axes(monkeypatch, tmp_path, bare.drop(columns="status"), growth_rates=(5.0,))
+    assert [len(ln.get_xdata()) for ln in ax.lines if ln.get_marker() == "o"] == [3, 1]
+    assert not [ln for ln in ax.lines if ln.get_marker() == "^"]
+    ax = _figure_axes(monkeypatch, tmp_path, bare, growth_rates=(5.0,))  # every case failed
+    assert not [ln for ln in ax.lines if ln.get_marker() == "o"]
+    (paper,) = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
+    np.testing.assert_allclose(paper.get_xdata(), np.linspace(0.25, 10.0, 16))
