@@ -709,9 +709,13 @@ def test_threshold_figure_plots_the_tables_thresholds_bounds_and_the_paper_curve
     (triangle,) = [ln for ln in ax.lines if ln.get_marker() == "^"]
     assert triangle.get_color() == solid_lines[0].get_color() != solid_lines[1].get_color()
     assert triangle.get_markerfacecolor() == "none"
+    assert triangle.get_label() == "pulse 20 ms: upright up to (no threshold found)"
     grey = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
     assert all(ln.get_color() == "0.4" for ln in grey)
     assert grey[0].get_linewidth() < grey[1].get_linewidth()
+    assert [ln.get_label() for ln in grey] == [
+        f"paper: virtual force for a 1 deg tilt, k = {k}/s" for k in ("1", "20")
+    ]
     assert "(rad/s)" in ax.get_xlabel() and "(N)" in ax.get_ylabel()
     assert ax.get_title().endswith("(tilt > 30 deg within 2 s)")
 
@@ -752,6 +756,8 @@ def test_threshold_figure_splits_by_swept_fields_and_follows_the_model(tmp_path,
             "threshold_force": [40.0, 30.0, 20.0, 10.0],
             "horizon": [1.0, 2.0, 2.0, 2.0],
             "topple_tilt_deg": [30.0] * 4,
+            "friction": [0.6] * 4,  # the same in every case: not swept
+            "seed": [7.0, np.nan, np.nan, np.nan],  # one value, NaN elsewhere: not swept
         }
     )
     base = ModelConfig()
