@@ -6,8 +6,8 @@ its own model every 0.15 s, and commands the least costly (scenarios/balance_pre
 Full mode: the 35 s balance from a 5 deg lean at IMU seeds SEEDS on the sweep runner
 (studies/steering_runs.py, 2 workers) into out/bench_steering_predictive/cases.jsonl,
 which a full run empties first unless COBRA_BENCH_RESUME=1; per seed and across seeds.
-The target: below 1 deg within 5 s, below 2 deg from then to 35 s. About 40 s of CPU per
-simulated second: a seed is about 25 min on one core of this machine.
+The target: below 1 deg within 5 s, below 2 deg from then to 35 s. About 50 s of CPU per
+simulated second: a seed is about 30 min on one core of this machine.
 
 Quick mode asserts invariants on a 0.45 s run with 3 candidates over 0.3 s: the state
 rebuilt from the noisy sensors leans within 0.5 deg of the plant (the attitude filter's

@@ -3,7 +3,7 @@
 # (passive: it topples within 1.5 s). Every 0.15 s the robot rebuilds its state from a
 # noisy IMU on L01 (0.5 deg, 0.02 rad/s; its attitude through a complementary filter)
 # and the encoders, simulates 13 held lateral shifts for 1.2 s on its own model, and
-# commands the one that keeps the lean smallest. About 40 s of CPU per simulated second
+# commands the one that keeps the lean smallest. About 50 s of CPU per simulated second
 # on one core of this workplace's machine. Fields left out keep the defaults.
 name: balance_predictive
 duration: 35.0
