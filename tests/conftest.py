@@ -51,3 +51,18 @@ def chain(cobra):
     from cobra_drake.analysis import energy
 
     return energy.generate_chain(cobra)
+
+
+def twice_as_heavy():
+    """The default robot with every module's mass and inertia doubled (same geometry)."""
+    from cobra_drake.config import ModelConfig
+
+    base = ModelConfig()
+    return ModelConfig(
+        head_mass=2 * base.head_mass,
+        body_mass=2 * base.body_mass,
+        tail_mass=2 * base.tail_mass,
+        head_inertia=[2 * x for x in base.head_inertia],
+        body_inertia=[2 * x for x in base.body_inertia],
+        tail_inertia=[2 * x for x in base.tail_inertia],
+    )

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pandas as pd
 import pytest
+from conftest import twice_as_heavy
 
 from cobra_drake.analysis import kick as K
 from cobra_drake.analysis import kick_checks as KC
@@ -201,17 +202,7 @@ def test_kick_follows_the_model_a_robot_twice_as_heavy_needs_twice_the_moment():
     """The moment is d sigma/dt with sigma = I w: doubling every module's mass and
     inertia (same geometry) doubles it exactly, and the lever arm, set by the geometry
     alone, is unchanged."""
-    from cobra_drake.config import ModelConfig
-
-    base = ModelConfig()
-    heavy = ModelConfig(
-        head_mass=2 * base.head_mass,
-        body_mass=2 * base.body_mass,
-        tail_mass=2 * base.tail_mass,
-        head_inertia=[2 * x for x in base.head_inertia],
-        body_inertia=[2 * x for x in base.body_inertia],
-        tail_inertia=[2 * x for x in base.tail_inertia],
-    )
+    heavy = twice_as_heavy()
     settings = K.KickSettings(k=[5.0])
     one = K.kick_analysis(settings).summary
     two = K.kick_analysis(settings, heavy).summary
@@ -244,18 +235,9 @@ def test_topple_figures_paper_curve_is_the_first_order_moment_over_the_lever(k):
 def test_topple_figures_paper_curve_follows_the_model():
     """A robot twice as heavy (every mass and inertia doubled, same geometry) needs
     twice the virtual force: sigma = I w doubles, the lever is the geometry's."""
-    from cobra_drake.config import ModelConfig
     from cobra_drake.studies.topple import paper_virtual_force
 
-    base = ModelConfig()
-    heavy = ModelConfig(
-        head_mass=2 * base.head_mass,
-        body_mass=2 * base.body_mass,
-        tail_mass=2 * base.tail_mass,
-        head_inertia=[2 * x for x in base.head_inertia],
-        body_inertia=[2 * x for x in base.body_inertia],
-        tail_inertia=[2 * x for x in base.tail_inertia],
-    )
+    heavy = twice_as_heavy()
     one = paper_virtual_force([6.0], 5.0)
     two = paper_virtual_force([6.0], 5.0, heavy)
     assert two[0] == pytest.approx(2 * one[0], rel=1e-9)

@@ -11,7 +11,7 @@ import dataclasses
 import math
 
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, twice_as_heavy
 
 from cobra_drake.config import ToppleConfig
 from cobra_drake.errors import ConfigError, SimulationDiverged
@@ -742,7 +742,6 @@ def test_threshold_figure_splits_by_swept_fields_and_follows_the_model(tmp_path,
     import numpy as np
     import pandas as pd
 
-    from cobra_drake.config import ModelConfig
     from cobra_drake.studies.topple import paper_virtual_force
 
     table = pd.DataFrame(
@@ -760,15 +759,7 @@ def test_threshold_figure_splits_by_swept_fields_and_follows_the_model(tmp_path,
             "seed": [7.0, np.nan, np.nan, np.nan],  # one value, NaN elsewhere: not swept
         }
     )
-    base = ModelConfig()
-    heavy = ModelConfig(
-        head_mass=2 * base.head_mass,
-        body_mass=2 * base.body_mass,
-        tail_mass=2 * base.tail_mass,
-        head_inertia=[2 * x for x in base.head_inertia],
-        body_inertia=[2 * x for x in base.body_inertia],
-        tail_inertia=[2 * x for x in base.tail_inertia],
-    )
+    heavy = twice_as_heavy()
     ax = _figure_axes(monkeypatch, tmp_path, table, growth_rates=(5.0,), model=heavy)
     solid = [ln for ln in ax.lines if ln.get_marker() == "o"]
     assert [ln.get_label() for ln in solid] == [
