@@ -32,12 +32,10 @@ from cobra_drake.config import ScenarioConfig
 from cobra_drake.errors import ConfigError
 from cobra_drake.kinematics import loop_normal, tilt_deg
 from cobra_drake.run.runner import DIVERGED, INTERRUPTED, Run, RunResult
+from cobra_drake.station.predictive import FALLEN_LEAN_DEG, rollout_cost
 from cobra_drake.studies.topple import LoopGauge
 from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
 
-# A rollout that falls past `fallen_deg` (or diverges) counts this lean for the rest of
-# its horizon: a fall is worse than any lean on the way to it.
-FALLEN_LEAN_DEG = 90.0
 _EPS = 1e-9
 
 
@@ -189,7 +187,7 @@ class BendOracle:
         (score, lean samples, state at `commit_at` s or None)."""
         o = self.settings
         t0, steps = run.time, int(round(length / o.sample_period))
-        score, leans, state, fallen = 0.0, [], None, False
+        leans, errors, state, fallen = [], [], None, False
         for k in range(1, steps + 1):
             # On the 1 ns grid: 0.05 * 3 would land just past the events at 0.15 s and
             # read the state after their update (the logger's sample is before it).
@@ -204,13 +202,13 @@ class BendOracle:
                 lean, error = FALLEN_LEAN_DEG, 180.0
             else:
                 error = math.degrees(wrap_angle(heading - self.heading_command(t)))
-            bend_deg = math.degrees(bend)
-            score += o.sample_period * (
-                lean * lean + o.heading_weight * error * error + o.effort_weight * bend_deg**2
-            )
             leans.append(lean)
+            errors.append(error)
             if commit_at is not None and abs(t - t0 - commit_at) < 1e-7:
                 state = None if fallen else self.state(run)
+        score = rollout_cost(
+            leans, errors, math.degrees(bend), o.sample_period, o.heading_weight, o.effort_weight
+        )
         return score, leans, state
 
     def _expand(self, run: Run, prefix: tuple, score: float, leans: list, state, out: list):
