@@ -176,10 +176,9 @@ class BendPlanner:
         w = self.settings.prediction_weight
         if predicted is None or w == 0:
             return x
-        h, v = self.com_height_and_velocity(x)
         h_pred, v_pred = self.com_height_and_velocity(predicted)
+        h, v = self.com_height_and_velocity(x)  # leaves x in the scratch context
         plant, ctx = self.plant, self.scratch
-        plant.SetPositionsAndVelocities(ctx, x)
         base = self.station.bodies[0]
         X = plant.GetFreeBodyPose(ctx, base)
         V = plant.EvalBodySpatialVelocityInWorld(ctx, base)

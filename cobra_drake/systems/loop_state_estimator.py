@@ -63,23 +63,20 @@ class LoopStateEstimator(LeafSystem):
             joint.set_angular_rate(ctx, rate)
         plant.SetFreeBodyPose(ctx, self._base, RigidTransform())
         R_BI = plant.EvalBodyPoseInWorld(ctx, self._imu).rotation().matrix()
-        plant.SetFreeBodyPose(
-            ctx, self._base, RigidTransform(RotationMatrix(R_WI @ R_BI.T), [0, 0, 0])
-        )
+        R_WB = RotationMatrix(R_WI @ R_BI.T)
+        plant.SetFreeBodyPose(ctx, self._base, RigidTransform(R_WB, [0, 0, 0]))
         poses = [plant.EvalBodyPoseInWorld(ctx, b) for b in self._bodies]
         axes = np.array([X.rotation().col(2) for X in poses])
         centres = np.array([X.translation() for X in poses])
         low = lowest_points(axes, centres, self._lengths, self._radii, self._n)
         k = int(np.argmin(low @ self._n))
+        # The base sat at the origin: the shift that puts low[k] in place is its position.
         shift = self._origin - self._depth * self._n - low[k]
-        X_WB = plant.EvalBodyPoseInWorld(ctx, self._base)
-        plant.SetFreeBodyPose(
-            ctx, self._base, RigidTransform(X_WB.rotation(), X_WB.translation() + shift)
-        )
-        # Velocities: joints known; the base's six from the gyro and no slip at low[k].
+        plant.SetFreeBodyPose(ctx, self._base, RigidTransform(R_WB, shift))
+        # Velocities: joints known; the base's six from the gyro and no slip at low[k]
+        # (the Jacobians depend on the positions only).
         v = plant.GetVelocities(ctx).copy()
         v[self._base_v] = 0.0
-        plant.SetVelocities(ctx, v)
         world = plant.world_frame()
         J_I = plant.CalcJacobianSpatialVelocity(
             ctx, JacobianWrtVariable.kV, self._imu.body_frame(), np.zeros(3), world, world
