@@ -362,6 +362,41 @@ def test_rollout_cost_is_the_sampled_integral():
     assert cost == pytest.approx(4 * 0.05 * (4.0 + 0.1 * 100.0 + 0.001 * 900.0))
 
 
+def test_terminal_cost_is_the_lean_the_rollout_heads_for():
+    # Two rollouts with the same running cost: one ends leaning more and more (1 deg per
+    # 0.05 s sample: 20 deg/s), the other coming back to upright at the same rate.
+    rising, settling = [0.0, 1.0, 2.0, 3.0], [3.0, 2.0, 1.0, 0.0]
+    args = (0.0, 0.05, 0.0, 0.0)
+    assert rollout_cost(rising, [0.0] * 4, *args) == rollout_cost(settling, [0.0] * 4, *args)
+    # weight 0.5 s, lead 0.25 s: 0.5 x (3 + 0.25 x 20)^2 and 0.5 x (0 - 0.25 x 20)^2
+    rising_cost = rollout_cost(rising, [0.0] * 4, *args, 0.5, 0.25)
+    settling_cost = rollout_cost(settling, [0.0] * 4, *args, 0.5, 0.25)
+    assert rising_cost - rollout_cost(rising, [0.0] * 4, *args) == pytest.approx(0.5 * 8.0**2)
+    assert settling_cost - rollout_cost(settling, [0.0] * 4, *args) == pytest.approx(0.5 * 25.0)
+    assert rollout_cost([2.0], [0.0], *args, 0.5, 0.25) == pytest.approx(0.05 * 4 + 0.5 * 4)
+
+
+def test_the_planners_rollouts_add_the_terminal_cost():
+    """A rollout scored with terminal_weight w (lead 0) costs w x its last lean^2 more
+    than the same rollout without (the last lean read from the model after it)."""
+    run = Run(config(0.2, *FAST))
+    run.advance(0.2)
+    bend = run.station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    command = bend.GetInputPort("command").Eval(context)
+    planner = run.station.addon("predictive").planner
+    planner(0.2, x, command, 0.0)  # sets the model's state at the decision
+    for u in planner.bends:
+        plain = planner.rollout(u, 0.2)[0]
+        lean_end = planner.lean_and_heading()[0]
+        planner.settings = dataclasses.replace(planner.settings, terminal_weight=2.0)
+        weighted = planner.rollout(u, 0.2)[0]
+        planner.settings = dataclasses.replace(planner.settings, terminal_weight=0.0)
+        assert weighted - plain == pytest.approx(2.0 * lean_end**2, rel=1e-9)
+        assert abs(lean_end) > 0.1  # the test sees the term
+
+
 @pytest.mark.parametrize(
     "override, field",
     [
@@ -375,6 +410,8 @@ def test_rollout_cost_is_the_sampled_integral():
             "steering.predictive.attitude_time_constant",
         ),
         ("steering.predictive.contact_depth=0.5", "steering.predictive.contact_depth"),
+        ("steering.predictive.terminal_weight=-1", "steering.predictive.terminal_weight"),
+        ("steering.predictive.terminal_lead=-0.2", "steering.predictive.terminal_lead"),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

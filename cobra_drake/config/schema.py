@@ -1016,8 +1016,9 @@ class PredictiveConfig:
     without slip at the lowest point), simulates each candidate bend held for `horizon`
     s on its own model of the loop (the nominal slope, no kicks), and commands the one
     of least cost: integral of lean^2 + heading_weight x heading error^2 +
-    effort_weight x bend^2 (deg^2 s), sampled every `sample_period` s; a rollout whose
-    |lean| passes `fallen_deg` counts 90 deg from then on."""
+    effort_weight x bend^2 (deg^2 s), sampled every `sample_period` s, plus
+    terminal_weight x (lean + terminal_lead x lean rate)^2 at the horizon's end; a
+    rollout whose |lean| passes `fallen_deg` counts 90 deg from then on."""
 
     horizon: float = 1.2  # s, how long each candidate bend is held on the model
     decision_period: float = 0.15  # s, a multiple of steering.period and sample_period
@@ -1033,6 +1034,11 @@ class PredictiveConfig:
     effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
     heading_weight: float = 0.0  # per deg^2 of heading error
     fallen_deg: float = 60.0  # deg; a rollout past this |lean| counts 90 deg from then
+    # s: the weight of the lean the rollout is heading for at the horizon's end, lean +
+    # terminal_lead x lean rate (deg; the rate over its last sample period): a held bend
+    # that leaves the loop falling at the end scores worse than its integral says
+    terminal_weight: float = 0.0
+    terminal_lead: float = 0.0  # s
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5
@@ -1069,7 +1075,13 @@ class PredictiveConfig:
             f"{prefix}bend_fractions: expected fractions of u_max_deg in [-1, 1], "
             f"got {self.bend_fractions}",
         )
-        for name in ("effort_weight", "heading_weight", "attitude_time_constant"):
+        for name in (
+            "effort_weight",
+            "heading_weight",
+            "attitude_time_constant",
+            "terminal_weight",
+            "terminal_lead",
+        ):
             value = getattr(self, name)
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
         require(

@@ -48,12 +48,25 @@ from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
 FALLEN_LEAN_DEG = 90.0
 
 
-def rollout_cost(lean_deg, heading_error_deg, bend_deg, dt: float, heading_weight, effort_weight):
+def rollout_cost(
+    lean_deg,
+    heading_error_deg,
+    bend_deg,
+    dt: float,
+    heading_weight,
+    effort_weight,
+    terminal_weight: float = 0.0,
+    terminal_lead: float = 0.0,
+):
     """The cost (deg^2 s) of one rollout's samples every `dt` s: the sum of dt x (lean^2
-    + heading_weight x heading error^2 + effort_weight x bend^2), all in deg."""
-    lean, error = np.asarray(lean_deg), np.asarray(heading_error_deg)
+    + heading_weight x heading error^2 + effort_weight x bend^2), all in deg, plus
+    terminal_weight (s) x (lean + terminal_lead (s) x lean rate)^2 at the last sample,
+    the rate the difference of the last two samples over dt (0 with one sample)."""
+    lean, error = np.asarray(lean_deg, dtype=float), np.asarray(heading_error_deg)
     bend = np.broadcast_to(np.asarray(bend_deg, dtype=float), lean.shape)
-    return float(dt * np.sum(lean**2 + heading_weight * error**2 + effort_weight * bend**2))
+    running = dt * np.sum(lean**2 + heading_weight * error**2 + effort_weight * bend**2)
+    rate = (lean[-1] - lean[-2]) / dt if len(lean) > 1 else 0.0
+    return float(running + terminal_weight * (lean[-1] + terminal_lead * rate) ** 2)
 
 
 def planner_config(config: ScenarioConfig) -> ScenarioConfig:
@@ -154,7 +167,14 @@ class BendPlanner:
                     self.plant.GetMyContextFromRoot(self.context)
                 ).copy()
         cost = rollout_cost(
-            leans, errors, math.degrees(bend), p.sample_period, p.heading_weight, p.effort_weight
+            leans,
+            errors,
+            math.degrees(bend),
+            p.sample_period,
+            p.heading_weight,
+            p.effort_weight,
+            p.terminal_weight,
+            p.terminal_lead,
         )
         return cost, fell, at_decision
 
