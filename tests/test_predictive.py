@@ -397,6 +397,30 @@ def test_the_planners_rollouts_add_the_terminal_cost():
         assert abs(lean_end) > 0.1  # the test sees the term
 
 
+def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
+    """Geometry: on a slope theta, a loop leaning phi from the slope's normal and heading
+    h off the fall line has its normal's vertical component cos(phi) sin(theta) sin(h)
+    + sin(phi) cos(theta) (the ground frame: x downhill, z the normal; the upright
+    normal (-sin h, cos h, 0)), so it leans asin of that from the vertical."""
+    run = Run(config(0.05, *FAST, "steering.predictive.lean_from=vertical"))
+    planner = run.station.addon("predictive").planner
+    theta = math.radians(run.station.config.environment.slope_deg)
+    plant_context = planner.plant.GetMyMutableContextFromRoot(planner.context)
+    seen = []
+    for state in random_states(run.station, 6, 5):
+        planner.plant.SetPositionsAndVelocities(
+            plant_context, run.station.plant.GetPositionsAndVelocities(state)
+        )
+        vertical, heading = planner.lean_and_heading()
+        planner.n_lean = planner.n_G
+        phi = math.radians(planner.lean_and_heading()[0])
+        planner.n_lean = np.array([0.0, 0.0, 1.0])
+        up = math.cos(phi) * math.sin(theta) * math.sin(heading) + math.sin(phi) * math.cos(theta)
+        assert vertical == pytest.approx(math.degrees(math.asin(up)), abs=1e-9)
+        seen.append(abs(vertical - math.degrees(phi)))
+    assert max(seen) > 1.0  # the states are off the fall line enough to tell them apart
+
+
 @pytest.mark.parametrize(
     "override, field",
     [
@@ -411,6 +435,7 @@ def test_the_planners_rollouts_add_the_terminal_cost():
         ),
         ("steering.predictive.contact_depth=0.5", "steering.predictive.contact_depth"),
         ("steering.predictive.terminal_weight=-1", "steering.predictive.terminal_weight"),
+        ("steering.predictive.lean_from=gravity", "steering.predictive.lean_from"),
         ("steering.predictive.terminal_lead=-0.2", "steering.predictive.terminal_lead"),
         ("steering.mode=predictve", "steering.mode"),
     ],

@@ -1033,6 +1033,11 @@ class PredictiveConfig:
     )
     effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
     heading_weight: float = 0.0  # per deg^2 of heading error
+    # The lean the cost weighs: "slope", the loop plane's tilt from the slope's normal
+    # (the time series' lean_deg), or "vertical", its tilt from the vertical, about
+    # lean + slope x sin(heading): the lean that turns the loop (docs/steering-predictive.md,
+    # "Which lean")
+    lean_from: str = "slope"
     fallen_deg: float = 60.0  # deg; a rollout past this |lean| counts 90 deg from then
     # s: the weight of the lean the rollout is heading for at the horizon's end, lean +
     # terminal_lead x lean rate (deg; the rate over its last sample period): a held bend
@@ -1084,6 +1089,10 @@ class PredictiveConfig:
         ):
             value = getattr(self, name)
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        require(
+            self.lean_from in ("slope", "vertical"),
+            f"{prefix}lean_from: expected slope or vertical, got {self.lean_from!r}",
+        )
         require(
             0 < self.fallen_deg <= 90,
             f"{prefix}fallen_deg: must be in (0, 90] deg, got {self.fallen_deg}",

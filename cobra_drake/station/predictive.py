@@ -119,18 +119,22 @@ class BendPlanner:
         self.period = config.steering.period
         self.decision_step = int(round(p.decision_period / p.sample_period))
         self.n_G, self.origin = self.station.X_WG.rotation().col(2), self.station.X_WG.translation()
+        # the direction the cost's lean is measured from (steering.predictive.lean_from)
+        g = self.plant.gravity_field().gravity_vector()
+        self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
         self.cpu_s = 0.0
         self.decisions = 0
 
     def lean_and_heading(self) -> tuple[float, float]:
-        """The model's lean (deg, as the time series' tilt_deg) and heading (rad)."""
+        """The model's lean (deg; from the slope's normal, as the time series' tilt_deg,
+        or from the vertical: `lean_from`) and heading (rad)."""
         ctx = self.plant.GetMyContextFromRoot(self.context)
         p = np.array(
             [self.plant.EvalBodyPoseInWorld(ctx, b).translation() for b in self.station.bodies]
         )
-        return loop_tilt(p, self.n_G), heading_of(loop_normal(p), self.R_WG)[0]
+        return loop_tilt(p, self.n_lean), heading_of(loop_normal(p), self.R_WG)[0]
 
     def set_bend(self, bend: float) -> None:
         """Commands the model's open-loop bend (rad)."""
