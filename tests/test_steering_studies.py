@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cobra_drake.analysis.steering_metrics import module_agreement
+from cobra_drake.analysis.steering_metrics import module_agreement, turn_fit
 from cobra_drake.config import load_scenario
 from cobra_drake.robot.state_kinematics import state_kinematics
 from cobra_drake.run.runner import Run
@@ -172,3 +172,40 @@ def test_direct_turn_numbers_from_a_steady_turn():
     assert out["corrected_rate_deg_s"] == pytest.approx(10.0 - math.degrees(0.5), rel=1e-6)
     assert out["moment_deg_per_m"] == pytest.approx(math.degrees(1 / (6 * 4 * 0.4)), rel=2e-3)
     assert out["roll_balance_Nm"] == pytest.approx(-1.0 + 0.3 + 2.0 * r, rel=1e-6)
+
+
+def test_turn_fit_recovers_a_loop_that_turns_by_its_lean_from_the_vertical():
+    """A heading integrated (RK4, 1 ms) from r = a (lean + 10 sin heading) + b lean rate,
+    a = -5 1/s, b = -0.5, with a made-up lean: the fit finds a, b, and c / a = the
+    10 deg slope; with the sin term left out of the generator, c / a is about 0."""
+
+    def lean(t):
+        return 3 * np.sin(2.5 * t) + 1.5 * np.sin(0.7 * t + 1.0) + 0.5
+
+    def lean_rate(t):
+        return 7.5 * np.cos(2.5 * t) + 1.05 * np.cos(0.7 * t + 1.0)
+
+    for shift in (10.0, 0.0):
+        dt, h, rows = 0.001, 20.0, []
+
+        def r(t, h, shift=shift):
+            return -5.0 * (lean(t) + shift * np.sin(np.radians(h))) - 0.5 * lean_rate(t)
+
+        for k in range(12000):
+            t = k * dt
+            if k % 10 == 0:
+                rows.append((t, lean(t), h))
+            k1 = r(t, h)
+            k2 = r(t + dt / 2, h + dt / 2 * k1)
+            k3 = r(t + dt / 2, h + dt / 2 * k2)
+            k4 = r(t + dt, h + dt * k3)
+            h += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        df = pd.DataFrame(rows, columns=["t", "lean_deg", "heading_deg"])
+        df["heading_deg"] = (df.heading_deg + 180) % 360 - 180  # wrapped, as logged
+        df["tilt_deg"] = df.lean_deg
+        fit = turn_fit(df, 10.0)
+        # the 0.31 s smoothing window flattens the 2.5 rad/s lean's derivatives by ~1 %
+        assert fit["fit_turn_per_lean"] == pytest.approx(-5.0, rel=0.02)
+        assert fit["fit_turn_per_lean_rate"] == pytest.approx(-0.5, abs=0.02)
+        assert fit["fit_lean_shift_deg"] == pytest.approx(shift, abs=0.1)
+        assert fit["fit_r2"] > 0.999

@@ -198,3 +198,37 @@ def predictive_metrics(df) -> dict:
             np.mean(df.plan_fallen.to_numpy()[up][decided] > 0)
         ),
     }
+
+
+def turn_fit(df, slope_deg: float, after: float = 1.5, window: int = 31) -> dict:
+    """How the loop's turn follows its lean: the least-squares fit, over t >= `after` s
+    (up to a topple), of the turn rate r (deg/s, the Savitzky-Golay slope of the
+    unwrapped heading over `window` samples) = a lean + b lean rate + c sin(heading)
+    + d (lean in deg from the slope's normal, lean rate deg/s). If the loop turns by its
+    lean from the VERTICAL, about lean + slope x sin(heading) (deg), c / a is the slope
+    (`slope_deg`, reported beside it). Returns a (1/s), b, c (deg/s), d (deg/s), R^2 and
+    c / a (deg); NaN with fewer than 2 windows of samples."""
+    from scipy.signal import savgol_filter
+
+    fell, when = toppled(df)
+    keep = (df.t >= after) & ((df.t < when) if fell else True)
+    t = df.t.to_numpy()[keep]
+    keys = ("turn_per_lean", "turn_per_lean_rate", "turn_per_sin_heading", "turn_offset")
+    if len(t) < 2 * window:
+        return {f"fit_{k}": math.nan for k in (*keys, "r2", "lean_shift_deg")} | {
+            "fit_slope_deg": slope_deg
+        }
+    dt = float(np.median(np.diff(t)))
+    lean = df.lean_deg.to_numpy()[keep]
+    heading = np.degrees(np.unwrap(np.radians(df.heading_deg.to_numpy()[keep])))
+    rate = savgol_filter(heading, window, 2, deriv=1, delta=dt)
+    lean_rate = savgol_filter(lean, window, 2, deriv=1, delta=dt)
+    A = np.column_stack([lean, lean_rate, np.sin(np.radians(heading)), np.ones_like(lean)])
+    coef = np.linalg.lstsq(A, rate, rcond=None)[0]
+    r2 = 1.0 - np.var(rate - A @ coef) / np.var(rate)
+    out = {f"fit_{k}": float(c) for k, c in zip(keys, coef)}
+    return out | {
+        "fit_r2": float(r2),
+        "fit_lean_shift_deg": float(coef[2] / coef[0]),
+        "fit_slope_deg": slope_deg,
+    }

@@ -46,6 +46,15 @@ PHASED_BEND = [
     "output.log_period=0.002",
 ]
 
+# The heading step of scenarios/steer_tumble.yaml (30 deg at 2 s), and the predictive
+# bend's settings for the heading tasks: from upright, the heading error weighted in its
+# cost (docs/steering-predictive.md, "Heading").
+HEADING_STEP = "[{at: 0.0, heading_deg: 0.0}, {at: 2.0, heading_deg: 30.0}]"
+PREDICTIVE_HEADING = (
+    "initial.lateral_tilt_deg=0.0",
+    "steering.predictive.heading_weight=0.05",
+)
+
 
 @dataclass(frozen=True)
 class Task:
@@ -73,6 +82,11 @@ def _phase_metrics(df, config) -> dict:
     return out
 
 
+def _predictive(df, config) -> dict:
+    """The predictive bend's own numbers and how its loop's turn followed its lean."""
+    return SM.predictive_metrics(df) | SM.turn_fit(df, config.environment.slope_deg)
+
+
 TASKS = {
     "balance": Task(
         "balance_tumble.yaml",
@@ -83,7 +97,19 @@ TASKS = {
     "predictive_balance": Task(
         "balance_predictive.yaml",
         ("duration=35.0",),
-        lambda df, c: SM.balance_metrics(df, c.duration) | SM.predictive_metrics(df),
+        lambda df, c: SM.balance_metrics(df, c.duration) | _predictive(df, c),
+    ),
+    # The predictive bend on the heading step and the hold: from upright, the heading
+    # error in its cost (`steering.predictive.heading_weight`).
+    "predictive_heading_step": Task(
+        "balance_predictive.yaml",
+        (*PREDICTIVE_HEADING, "duration=12.0", f"steering.heading_steps={HEADING_STEP}"),
+        lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0) | _predictive(df, c),
+    ),
+    "predictive_hold_20deg": Task(
+        "balance_predictive.yaml",
+        (*PREDICTIVE_HEADING, "duration=22.0", "steering.heading_deg=20.0"),
+        lambda df, c: SM.hold_metrics(df, 20.0) | _predictive(df, c),
     ),
     "heading_step": Task(
         "steer_tumble.yaml",
