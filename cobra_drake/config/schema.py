@@ -1043,7 +1043,7 @@ class PredictiveConfig:
     # terminal_lead x lean rate (deg; the rate over its last sample period): a held bend
     # that leaves the loop falling at the end scores worse than its integral says
     terminal_weight: float = 0.0
-    terminal_lead: float = 0.0  # s
+    terminal_lead: float = 0.0  # s ahead the terminal lean is projected by its rate
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5

@@ -48,11 +48,13 @@ PHASED_BEND = [
 
 # The heading step of scenarios/steer_tumble.yaml (30 deg at 2 s), and the predictive
 # bend's settings for the heading tasks: from upright, the heading error weighted in its
-# cost (docs/steering-predictive.md, "Heading").
+# cost, and the lean from the vertical, which is what rolls straight off the fall line
+# (docs/steering-predictive.md, "Which lean", "Heading").
 HEADING_STEP = "[{at: 0.0, heading_deg: 0.0}, {at: 2.0, heading_deg: 30.0}]"
 PREDICTIVE_HEADING = (
     "initial.lateral_tilt_deg=0.0",
     "steering.predictive.heading_weight=0.05",
+    "steering.predictive.lean_from=vertical",
 )
 
 

@@ -1,0 +1,91 @@
+"""The predictive bend on issue 14's heading targets (docs/steering-predictive.md,
+"Heading"): the 30 deg step at 2 s (12 s) at IMU seeds STEP_SEEDS and the 20 deg hold
+(22 s) at HOLD_SEEDS, from the upright hexagon at 3.2 rad/s on 10 deg, the heading error
+in the planner's cost (studies/steering_runs.py, PREDICTIVE_HEADING: heading_weight per
+deg^2 of error beside the lean's deg^2). Scenario scenarios/balance_predictive.yaml
+otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s; IMU
+on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
+out/bench_steering_predictive_heading/cases.jsonl, which a full run empties first
+unless COBRA_BENCH_RESUME=1. About 45 s of CPU per simulated second.
+
+Quick mode asserts on a 0.45 s run of each task with 3 candidates over 0.3 s that the
+effort limit and the latch hold and that the planner's heading command is the task's.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from cobra_drake.analysis import steering_metrics as SM
+from cobra_drake.studies import steering_runs as SR
+from cobra_drake.studies import sweeps
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
+STEP_SEEDS = (1, 2, 3)
+HOLD_SEEDS = (1,)
+WORKERS = 2
+QUICK = [
+    "duration=0.45",
+    "steering.predictive.horizon=0.3",
+    "steering.predictive.bend_fractions=[0, 1, -1]",
+]
+
+
+def _records(cases, path) -> list[dict]:
+    return sweeps.run_sweep(cases, path, workers=WORKERS, fn=SR.run_steering_case)
+
+
+def _by_seed(records) -> dict:
+    return {
+        f"seed_{r['params']['steering.imu.seed']}": r.get("result") or {"error": r.get("error")}
+        for r in records
+    }
+
+
+def invariants() -> dict:
+    """Asserted on short runs (module docstring)."""
+    out = {}
+    for task, command in (("predictive_heading_step", 0.0), ("predictive_hold_20deg", 20.0)):
+        case = SR.task_cases([task], (1,), QUICK)[0]
+        config = SR.case_config(case)
+        df = SR.run_until_fallen(config).timeseries
+        assert df.heading_command_deg.iloc[-1] == command, task
+        checks = SM.invariants(df, config.model.effort_limit)
+        assert checks["within_effort_limit"], (task, checks)
+        assert checks["max_closure_error_m"] < 1e-3, (task, checks)
+        out[task] = checks
+    return out
+
+
+def run(quick: bool = False) -> dict:
+    if quick:
+        return {"quick": True, "invariants": invariants()}
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        CASES.unlink(missing_ok=True)
+    step = SR.task_cases(["predictive_heading_step"], STEP_SEEDS)
+    hold = SR.task_cases(["predictive_hold_20deg"], HOLD_SEEDS)
+    records = _records(step + hold, CASES)
+    by_task = {
+        name: [r for r in records if r["params"]["task"] == name]
+        for name in ("predictive_heading_step", "predictive_hold_20deg")
+    }
+    return {
+        "settings": {
+            "scenario": "scenarios/balance_predictive.yaml",
+            "overrides": list(SR.PREDICTIVE_HEADING),
+            "heading_step": SR.HEADING_STEP,
+            "slope_deg": 10.0,
+            "contact": "point, SAP 1 ms",
+            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
+            "family": "lateral_shift, |bend| <= 60 deg",
+            "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
+            "workers": WORKERS,
+        },
+        "heading_step": {
+            "per_seed": _by_seed(by_task["predictive_heading_step"]),
+            "across_seeds": SR.seed_summary(by_task["predictive_heading_step"]),
+        },
+        "hold_20deg": {"per_seed": _by_seed(by_task["predictive_hold_20deg"])},
+    }
