@@ -23,28 +23,19 @@ from pathlib import Path
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
-from cobra_drake.studies import sweeps
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive" / "cases.jsonl"
 SEEDS = (1, 2, 3)
 WORKERS = 2
-QUICK = [
-    "duration=0.45",
-    "steering.predictive.horizon=0.3",
-    "steering.predictive.bend_fractions=[0, 1, -1]",
-]
-
-
-def _records(cases, path) -> list[dict]:
-    return sweeps.run_sweep(cases, path, workers=WORKERS, fn=SR.run_steering_case)
+QUICK = SR.PREDICTIVE_QUICK
 
 
 def invariants() -> dict:
     """Asserted on short runs (module docstring)."""
     cases = SR.task_cases(["predictive_balance"], (1,), QUICK)
     with tempfile.TemporaryDirectory() as tmp:
-        in_worker = _records(cases, Path(tmp) / "cases.jsonl")[0]
+        in_worker = SR.run_task_cases(cases, Path(tmp) / "cases.jsonl", WORKERS)[0]
     assert in_worker["status"] == "ok", in_worker
     here = SR.run_steering_case(cases[0])
     assert here["result"] == in_worker["result"], "a seed's run did not repeat exactly"
@@ -57,19 +48,12 @@ def invariants() -> dict:
     return checks
 
 
-def _by_seed(records) -> dict:
-    return {
-        f"seed_{r['params']['steering.imu.seed']}": r.get("result") or {"error": r.get("error")}
-        for r in records
-    }
-
-
 def run(quick: bool = False) -> dict:
     if quick:
         return {"quick": True, "invariants": invariants()}
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
-    records = _records(SR.task_cases(["predictive_balance"], SEEDS), CASES)
+    records = SR.run_task_cases(SR.task_cases(["predictive_balance"], SEEDS), CASES, WORKERS)
     return {
         "settings": {
             "scenario": "scenarios/balance_predictive.yaml",
@@ -85,6 +69,6 @@ def run(quick: bool = False) -> dict:
             "topple_deg": SM.TOPPLE_DEG,
             "stop_deg": SR.STOP_DEG,
         },
-        "per_seed": _by_seed(records),
+        "per_seed": SR.results_by_seed(records),
         "across_seeds": SR.seed_summary(records),
     }

@@ -19,29 +19,13 @@ from pathlib import Path
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
-from cobra_drake.studies import sweeps
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
 STEP_SEEDS = (1, 2, 3)
 HOLD_SEEDS = (1,)
 WORKERS = 2
-QUICK = [
-    "duration=0.45",
-    "steering.predictive.horizon=0.3",
-    "steering.predictive.bend_fractions=[0, 1, -1]",
-]
-
-
-def _records(cases, path) -> list[dict]:
-    return sweeps.run_sweep(cases, path, workers=WORKERS, fn=SR.run_steering_case)
-
-
-def _by_seed(records) -> dict:
-    return {
-        f"seed_{r['params']['steering.imu.seed']}": r.get("result") or {"error": r.get("error")}
-        for r in records
-    }
+QUICK = SR.PREDICTIVE_QUICK
 
 
 def invariants() -> dict:
@@ -66,7 +50,7 @@ def run(quick: bool = False) -> dict:
         CASES.unlink(missing_ok=True)
     step = SR.task_cases(["predictive_heading_step"], STEP_SEEDS)
     hold = SR.task_cases(["predictive_hold_20deg"], HOLD_SEEDS)
-    records = _records(step + hold, CASES)
+    records = SR.run_task_cases(step + hold, CASES, WORKERS)
     by_task = {
         name: [r for r in records if r["params"]["task"] == name]
         for name in ("predictive_heading_step", "predictive_hold_20deg")
@@ -84,8 +68,8 @@ def run(quick: bool = False) -> dict:
             "workers": WORKERS,
         },
         "heading_step": {
-            "per_seed": _by_seed(by_task["predictive_heading_step"]),
+            "per_seed": SR.results_by_seed(by_task["predictive_heading_step"]),
             "across_seeds": SR.seed_summary(by_task["predictive_heading_step"]),
         },
-        "hold_20deg": {"per_seed": _by_seed(by_task["predictive_hold_20deg"])},
+        "hold_20deg": {"per_seed": SR.results_by_seed(by_task["predictive_hold_20deg"])},
     }

@@ -57,6 +57,13 @@ PREDICTIVE_HEADING = (
     "steering.predictive.lean_from=vertical",
 )
 
+# A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
+PREDICTIVE_QUICK = (
+    "duration=0.45",
+    "steering.predictive.horizon=0.3",
+    "steering.predictive.bend_fractions=[0, 1, -1]",
+)
+
 
 @dataclass(frozen=True)
 class Task:
@@ -189,6 +196,20 @@ def _task_result(case: dict) -> dict:
     if result.error:
         out["error"] = result.error
     return sweeps.jsonable(out)
+
+
+def run_task_cases(cases, path, workers: int = 2) -> list[dict]:
+    """The records of task cases (`task_cases`) run on the sweep runner into `path` (a
+    JSON-lines file: a rerun resumes from it)."""
+    return sweeps.run_sweep(cases, path, workers=workers, fn=run_steering_case)
+
+
+def results_by_seed(records) -> dict:
+    """{"seed_N": the case's result, or {"error": ...} if it failed} of one task's records."""
+    return {
+        f"seed_{r['params']['steering.imu.seed']}": r.get("result") or {"error": r.get("error")}
+        for r in records
+    }
 
 
 def seed_summary(records: list[dict]) -> dict:
