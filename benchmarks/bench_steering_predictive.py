@@ -62,8 +62,6 @@ def run(quick: bool = False) -> dict:
             "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
             "family": "lateral_shift, |bend| <= 60 deg",
             "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
-            "cost": "lean^2 (from the slope's normal) + 0.05 heading error^2 "
-            "(the fall line) + 0.001 bend^2, deg^2 s",
             "seeds": list(SEEDS),
             "workers": WORKERS,
             "topple_deg": SM.TOPPLE_DEG,

@@ -1,6 +1,7 @@
 """The predictive bend on issue 14's heading targets (docs/steering-predictive.md,
 "Heading"): the 30 deg step at 2 s (12 s) at IMU seeds STEP_SEEDS and the 20 deg hold
-(22 s) at HOLD_SEEDS, from the upright hexagon at 3.2 rad/s on 10 deg, the heading error
+(22 s) at HOLD_SEEDS (none in the recorded run), from the upright hexagon at 3.2 rad/s
+on 10 deg, the heading error
 in the planner's cost (studies/steering_runs.py, PREDICTIVE_HEADING: heading_weight per
 deg^2 of error beside the lean's deg^2). Scenario scenarios/balance_predictive.yaml
 otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s; IMU
@@ -23,7 +24,9 @@ from cobra_drake.studies import steering_runs as SR
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
 STEP_SEEDS = (1, 2, 3)
-HOLD_SEEDS = (1,)
+# The 20 deg hold (22 s, about 20 min of CPU a seed) is not in the recorded run: it
+# did not fit the session's time; set seeds here to run it.
+HOLD_SEEDS = ()
 WORKERS = 2
 QUICK = SR.PREDICTIVE_QUICK
 
@@ -66,6 +69,8 @@ def run(quick: bool = False) -> dict:
             "family": "lateral_shift, |bend| <= 60 deg",
             "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
             "workers": WORKERS,
+            "step_seeds": list(STEP_SEEDS),
+            "hold_seeds": list(HOLD_SEEDS),
         },
         "heading_step": {
             "per_seed": SR.results_by_seed(by_task["predictive_heading_step"]),

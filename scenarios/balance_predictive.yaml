@@ -3,9 +3,8 @@
 # (passive: it topples within 1.5 s). Every 0.15 s the robot rebuilds its state from a
 # noisy IMU on L01 (0.5 deg, 0.02 rad/s; its attitude through a complementary filter)
 # and the encoders, simulates 13 held lateral shifts for 1.2 s on its own model, and
-# commands the one that keeps the lean smallest and the travel near the fall line.
-# About 50 s of CPU per simulated second on one core of this workplace's machine.
-# Fields left out keep the defaults.
+# commands the one that keeps the lean smallest. About 50 s of CPU per simulated second
+# on one core of this workplace's machine. Fields left out keep the defaults.
 name: balance_predictive
 duration: 35.0
 environment:
@@ -29,10 +28,6 @@ steering:
   predictive:
     horizon: 1.2
     decision_period: 0.15
-    # Keep the travel near the fall line, where the lean from the slope's normal (the
-    # target's) is the lean that turns the loop: off it by h, the loop rolls straight
-    # at a lean of about -10 deg x sin(h) (docs/steering-predictive.md, "Which lean").
-    heading_weight: 0.05
 output:
   log_period: 0.01
   recording: false
