@@ -1,9 +1,8 @@
 """The predictive bend on issue 14's heading targets (docs/steering-predictive.md,
 "Heading"): the 30 deg step at 2 s (12 s) at IMU seeds STEP_SEEDS and the 20 deg hold
 (22 s) at HOLD_SEEDS (none in the recorded run), from the upright hexagon at 3.2 rad/s
-on 10 deg, the heading error
-in the planner's cost (studies/steering_runs.py, PREDICTIVE_HEADING: heading_weight per
-deg^2 of error beside the lean's deg^2). Scenario scenarios/balance_predictive.yaml
+on 10 deg, the heading error in the planner's cost and its lean from the vertical
+(studies/steering_runs.py, PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml
 otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s; IMU
 on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
 out/bench_steering_predictive_heading/cases.jsonl, which a full run empties first
