@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.signal import savgol_filter
 
 from cobra_drake.station.steering import settle_time
 
@@ -208,8 +209,6 @@ def turn_fit(df, slope_deg: float, after: float = 1.5, window: int = 31) -> dict
     lean from the VERTICAL, about lean + slope x sin(heading) (deg), c / a is the slope
     (`slope_deg`, reported beside it). Returns a (1/s), b, c (deg/s), d (deg/s), R^2 and
     c / a (deg); NaN with fewer than 2 windows of samples."""
-    from scipy.signal import savgol_filter
-
     fell, when = toppled(df)
     keep = (df.t >= after) & ((df.t < when) if fell else True)
     t = df.t.to_numpy()[keep]
