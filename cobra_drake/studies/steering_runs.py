@@ -108,8 +108,7 @@ TASKS = {
         ("duration=35.0",),
         lambda df, c: SM.balance_metrics(df, c.duration) | _predictive(df, c),
     ),
-    # The predictive bend on the heading step and the hold: from upright, the heading
-    # error in its cost (`steering.predictive.heading_weight`).
+    # The predictive bend on the heading step and the hold (PREDICTIVE_HEADING).
     "predictive_heading_step": Task(
         "balance_predictive.yaml",
         (*PREDICTIVE_HEADING, "duration=12.0", f"steering.heading_steps={HEADING_STEP}"),
