@@ -11,8 +11,8 @@ import re
 
 import numpy as np
 import pytest
+from browser import needs_chromium, recording_at, robot_pixels, with_chromium
 from conftest import REPO_ROOT
-from test_browser import needs_chromium, robot_pixels, screenshot
 
 from cobra_drake.config.fields import scenario_fields
 
@@ -31,11 +31,22 @@ def text(page: str) -> str:
     return (SITE / page).read_text()
 
 
+def opened(page, path):
+    """A look for `with_chromium`: the page loaded, its fonts ready, then a screenshot."""
+
+    def look(browser):
+        browser.open(page)
+        browser.evaluate("document.fonts.ready.then(() => true)")
+        return browser.screenshot(path)
+
+    return look
+
+
 @needs_chromium
 def test_front_page_renders(tmp_path):
     html = text("index.html")
     assert "make demo" in html and "make test" in html
-    image = screenshot(SITE / "index.html", tmp_path / "front.png", 2000, "1200,900")
+    image = with_chromium((1200, 900), opened(SITE / "index.html", tmp_path / "front.png"))
     header = np.abs(image[5:40] - INDIGO).max(axis=2) < 0.08
     assert header.mean() > 0.8  # the theme's header bar is drawn across the page
     body = image[80:]
@@ -48,21 +59,29 @@ def test_tumbling_page_plays_its_recording(tmp_path):
     html = text("tumbling.html")
     src = re.search(r'<iframe src="([^"]+)"', html).group(1)
     assert (SITE / src).exists(), src
-    page = SITE / "tumbling.html"
-    early = screenshot(page, tmp_path / "early.png", 1000, "1400,1600")
-    late = screenshot(page, tmp_path / "late.png", 6000, "1400,1600")
+
+    def look(browser):
+        browser.open(SITE / "tumbling.html")
+        return recording_at(browser, (1.0, 6.0), tmp_path, browser.frame_context(0))
+
+    seen = with_chromium((1400, 1600), look)
+    assert seen["playing"], "the embedded recording does not start playing by itself"
     # The text column around the recording is static (the side navigation may scroll):
-    # what changes there is the animation playing.
+    # what changes there is the robot, at two playback times.
+    early, late = seen[1.0], seen[6.0]
     width = early.shape[1]
     column = slice(width // 4, 3 * width // 4)
     changed = np.abs(early[:, column] - late[:, column]).max(axis=2) > 0.05
-    assert changed.sum() > 100, "the embedded recording does not play"
+    assert changed.sum() > 100, "the embedded recording does not move the robot"
 
 
 @needs_chromium
 def test_embedded_recording_draws_the_robot(tmp_path):
-    page = SITE / "recordings" / "paper_tumble.html"
-    image = screenshot(page, tmp_path / "recording.png", 800, "1600,1200")  # 10 s in view
+    def look(browser):
+        browser.open(SITE / "recordings" / "paper_tumble.html")
+        return recording_at(browser, (0.8,), tmp_path)  # 10 s in view
+
+    image = with_chromium((1600, 1200), look)[0.8]
     masks = robot_pixels(image)
     assert masks["orange"].sum() > 20 and masks["blue"].sum() > 20  # the head, the tail
 
