@@ -17,7 +17,8 @@ from cobra_drake.config import load_scenario
 from cobra_drake.errors import ConfigError
 from cobra_drake.robot.model import MODULE_NAMES, modules
 from cobra_drake.run.runner import Run, run_scenario
-from cobra_drake.station.predictive import rollout_cost
+from cobra_drake.station.predictive import rollout_cost, turn_lean
+from cobra_drake.systems import tumble_controller as TC
 from cobra_drake.systems.attitude_filter import AttitudeFilter, rotation_vector, wxyz
 from cobra_drake.systems.robot_sensors import quaternion_to_matrix, rotation_from_vector
 
@@ -397,6 +398,65 @@ def test_the_planners_rollouts_add_the_terminal_cost():
         assert abs(lean_end) > 0.1  # the test sees the term
 
 
+def test_the_turn_lean_brings_the_heading_home_at_its_gain():
+    """Under the turn law it assumes, d(heading error)/dt = turn_per_lean x lean, the
+    lean `turn_lean` asks for closes the error as e0 exp(-gain t) when unsaturated, and
+    at turn_per_lean x the lean's limit until the error is max |turn_per_lean| / gain."""
+    a, gain, limit = -6.0, 0.5, 2.0
+
+    def error_after(e, duration, dt=1e-3):  # RK4
+        f = lambda e: a * float(turn_lean(e, gain, a, limit))  # noqa: E731
+        for _ in range(int(round(duration / dt))):
+            k1 = f(e)
+            k2 = f(e + dt / 2 * k1)
+            k3 = f(e + dt / 2 * k2)
+            k4 = f(e + dt * k3)
+            e += dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        return e
+
+    assert error_after(20.0, 4.0) == pytest.approx(20.0 * math.exp(-2.0), rel=1e-9)
+    assert error_after(-20.0, 4.0) == pytest.approx(-20.0 * math.exp(-2.0), rel=1e-9)
+    # From 60 deg, saturated: 12 deg/s down to 24 deg (3 s), then exponential.
+    assert error_after(60.0, 2.0) == pytest.approx(36.0, rel=1e-9)
+    assert error_after(60.0, 5.0) == pytest.approx(24.0 * math.exp(-1.0), rel=1e-5)
+
+
+def test_rollout_cost_measures_the_lean_from_the_lean_asked_for():
+    leans, ref = [1.0, 2.0, 3.0], [1.0, 1.0, -1.0]
+    args = ([0.0] * 3, 0.0, 0.05, 0.0, 0.0)
+    assert rollout_cost(leans, *args, lean_ref_deg=ref) == pytest.approx(0.05 * (0 + 1 + 16))
+    assert rollout_cost(leans, *args, lean_ref_deg=2.0) == pytest.approx(0.05 * 2)
+    # the terminal term too: 0.5 x ((3 - (-1)) + 0.1 x 20)^2
+    terminal = rollout_cost(leans, *args, 0.5, 0.1, lean_ref_deg=ref)
+    assert terminal == pytest.approx(0.05 * 17 + 0.5 * 6.0**2)
+
+
+def test_the_planners_rollouts_ask_for_the_turn_lean():
+    """With a gain so large that the lean asked for is at its limit M, the command 30 deg
+    to one side or the other of the loop's heading (the fall line, about) asks for -M or
+    +M at every sample: the two rollouts' extra costs over upright add to 2 M^2 x the
+    horizon, whatever the leans were."""
+    run = Run(config(0.2, *FAST, "steering.predictive.lean_from=vertical"))
+    run.advance(0.2)
+    bend = run.station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    planner = run.station.addon("predictive").planner
+    settings, M = planner.settings, 1.5
+    extra = []
+    for side in (1, -1):
+        command = bend.GetInputPort("command").Eval(context).copy()
+        command[TC.HEADING_COMMAND] = side * math.radians(30.0)  # the loop heads ~0
+        planner(0.2, x, command, 0.0)
+        planner.settings = dataclasses.replace(settings, turn_gain=0.0)
+        upright = planner.rollout(0.0, 0.2)[0]
+        planner.settings = dataclasses.replace(settings, turn_gain=1e3, turn_lean_max_deg=M)
+        extra.append(planner.rollout(0.0, 0.2)[0] - upright)
+        planner.settings = settings
+    assert extra[0] != pytest.approx(extra[1])  # the side matters, through the leans
+    assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
+
+
 def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
     """Geometry: on a slope theta, a loop leaning phi from the slope's normal and heading
     h off the fall line has its normal's vertical component cos(phi) sin(theta) sin(h)
@@ -437,6 +497,10 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
         ("steering.predictive.terminal_weight=-1", "steering.predictive.terminal_weight"),
         ("steering.predictive.lean_from=gravity", "steering.predictive.lean_from"),
         ("steering.predictive.terminal_lead=-0.2", "steering.predictive.terminal_lead"),
+        ("steering.predictive.turn_gain=-0.5", "steering.predictive.turn_gain"),
+        ("steering.predictive.turn_per_lean=6", "steering.predictive.turn_per_lean"),
+        ("steering.predictive.turn_lean_max_deg=0", "steering.predictive.turn_lean_max_deg"),
+        ("steering.predictive.turn_gain=0.5", "steering.predictive.turn_gain"),  # slope lean
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

@@ -1015,10 +1015,12 @@ class PredictiveConfig:
     IMU's attitude through a complementary filter with the gyro, the encoders, rolling
     without slip at the lowest point), simulates each candidate bend held for `horizon`
     s on its own model of the loop (the nominal slope, no kicks), and commands the one
-    of least cost: integral of lean^2 + heading_weight x heading error^2 +
-    effort_weight x bend^2 (deg^2 s), sampled every `sample_period` s, plus
-    terminal_weight x (lean + terminal_lead x lean rate)^2 at the horizon's end; a
-    rollout whose |lean| passes `fallen_deg` counts 90 deg from then on."""
+    of least cost: integral of (lean - lean asked for)^2 + heading_weight x heading
+    error^2 + effort_weight x bend^2 (deg^2 s), sampled every `sample_period` s, plus
+    terminal_weight x (lean - lean asked for + terminal_lead x lean rate)^2 at the
+    horizon's end; the lean asked for is upright, or with turn_gain > 0 the lean that
+    turns the loop to its heading; a rollout whose |lean| passes `fallen_deg` counts 90
+    deg from then on."""
 
     horizon: float = 1.2  # s, how long each candidate bend is held on the model
     decision_period: float = 0.15  # s, a multiple of steering.period and sample_period
@@ -1044,6 +1046,14 @@ class PredictiveConfig:
     # that leaves the loop falling at the end scores worse than its integral says
     terminal_weight: float = 0.0
     terminal_lead: float = 0.0  # s ahead the terminal lean is projected by its rate
+    # Heading by a lean reference (lean_from vertical): the cost's lean is measured from
+    # the lean that turns the loop toward the command at turn_gain (1/s) x the heading
+    # error, by the turn law turn rate = turn_per_lean (deg/s per deg) x lean
+    # (steering_metrics.turn_fit measured -4.5 to -6.8 on 10 deg; docs/steering-predictive.md,
+    # "Heading by a lean reference"), held within turn_lean_max_deg; 0: upright
+    turn_gain: float = 0.0
+    turn_per_lean: float = -6.0  # deg/s of turn per deg of lean from the vertical
+    turn_lean_max_deg: float = 2.0  # deg, the largest lean asked for to turn
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5
@@ -1086,9 +1096,25 @@ class PredictiveConfig:
             "attitude_time_constant",
             "terminal_weight",
             "terminal_lead",
+            "turn_gain",
         ):
             value = getattr(self, name)
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        require(
+            self.turn_per_lean < 0,
+            f"{prefix}turn_per_lean: must be < 0 deg/s per deg (the loop turns against its "
+            f"lean from the vertical), got {self.turn_per_lean}",
+        )
+        require(
+            0 < self.turn_lean_max_deg < self.fallen_deg,
+            f"{prefix}turn_lean_max_deg: must be in (0, fallen_deg = {self.fallen_deg}) deg, "
+            f"got {self.turn_lean_max_deg}",
+        )
+        require(
+            self.turn_gain == 0 or self.lean_from == "vertical",
+            f"{prefix}turn_gain: a lean reference needs lean_from: vertical (the lean that "
+            f"turns the loop), got lean_from: {self.lean_from}",
+        )
         require(
             self.lean_from in ("slope", "vertical"),
             f"{prefix}lean_from: expected slope or vertical, got {self.lean_from!r}",

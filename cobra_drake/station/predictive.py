@@ -57,16 +57,29 @@ def rollout_cost(
     effort_weight,
     terminal_weight: float = 0.0,
     terminal_lead: float = 0.0,
+    lean_ref_deg=0.0,
 ):
-    """The cost (deg^2 s) of one rollout's samples every `dt` s: the sum of dt x (lean^2
-    + heading_weight x heading error^2 + effort_weight x bend^2), all in deg, plus
-    terminal_weight (s) x (lean + terminal_lead (s) x lean rate)^2 at the last sample,
-    the rate the difference of the last two samples over dt (0 with one sample)."""
+    """The cost (deg^2 s) of one rollout's samples every `dt` s: the sum of dt x ((lean -
+    lean_ref)^2 + heading_weight x heading error^2 + effort_weight x bend^2), all in deg,
+    plus terminal_weight (s) x (lean - lean_ref + terminal_lead (s) x lean rate)^2 at the
+    last sample, the rate the difference of the last two samples over dt (0 with one
+    sample). `lean_ref_deg` (a number or one per sample) is the lean asked for:
+    upright (0) or `turn_lean`'s."""
     lean, error = np.asarray(lean_deg, dtype=float), np.asarray(heading_error_deg)
+    off = lean - np.broadcast_to(np.asarray(lean_ref_deg, dtype=float), lean.shape)
     bend = np.broadcast_to(np.asarray(bend_deg, dtype=float), lean.shape)
-    running = dt * np.sum(lean**2 + heading_weight * error**2 + effort_weight * bend**2)
+    running = dt * np.sum(off**2 + heading_weight * error**2 + effort_weight * bend**2)
     rate = (lean[-1] - lean[-2]) / dt if len(lean) > 1 else 0.0
-    return float(running + terminal_weight * (lean[-1] + terminal_lead * rate) ** 2)
+    return float(running + terminal_weight * (off[-1] + terminal_lead * rate) ** 2)
+
+
+def turn_lean(heading_error_deg, turn_gain: float, turn_per_lean: float, max_deg: float):
+    """The lean from the vertical (deg) that turns the loop back to its commanded heading
+    at turn_gain (1/s) x the heading error (deg; heading - command), by the loop's own
+    turn law, turn rate = turn_per_lean (deg/s per deg) x that lean
+    (analysis/steering_metrics.turn_fit measures it), held within +-max_deg."""
+    want = -turn_gain * np.asarray(heading_error_deg, dtype=float)  # deg/s
+    return np.clip(want / turn_per_lean, -max_deg, max_deg)
 
 
 def planner_config(config: ScenarioConfig) -> ScenarioConfig:
@@ -179,6 +192,7 @@ class BendPlanner:
             p.effort_weight,
             p.terminal_weight,
             p.terminal_lead,
+            turn_lean(errors, p.turn_gain, p.turn_per_lean, p.turn_lean_max_deg),
         )
         return cost, fell, at_decision
 
