@@ -1,7 +1,7 @@
 """The predictive bend on issue 14's heading targets (docs/steering-predictive.md,
 "Heading"): the 30 deg step at 2 s (12 s) at IMU seeds STEP_SEEDS and the 20 deg hold
-(22 s) at HOLD_SEEDS (none in the recorded run), from the upright hexagon at 3.2 rad/s
-on 10 deg, the heading error in the planner's cost and its lean from the vertical
+(22 s) at HOLD_SEEDS, from the upright hexagon at 3.2 rad/s on 10 deg, the planner's
+lean from the vertical measured from the lean that turns the loop to the command
 (studies/steering_runs.py, PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml
 otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s; IMU
 on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
@@ -23,9 +23,8 @@ from cobra_drake.studies import steering_runs as SR
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
 STEP_SEEDS = (1, 2, 3)
-# The 20 deg hold (22 s, about 20 min of CPU a seed) is not in the recorded run: it
-# did not fit the session's time; set seeds here to run it.
-HOLD_SEEDS = ()
+# The 20 deg hold is 22 s, about 20 min of CPU a seed: one seed.
+HOLD_SEEDS = (1,)
 WORKERS = 2
 QUICK = SR.PREDICTIVE_QUICK
 
@@ -52,7 +51,7 @@ def run(quick: bool = False) -> dict:
         CASES.unlink(missing_ok=True)
     step = SR.task_cases(["predictive_heading_step"], STEP_SEEDS)
     hold = SR.task_cases(["predictive_hold_20deg"], HOLD_SEEDS)
-    records = SR.run_task_cases(step + hold, CASES, WORKERS)
+    records = SR.run_task_cases(hold + step, CASES, WORKERS)  # the longest first
     by_task = {
         name: [r for r in records if r["params"]["task"] == name]
         for name in ("predictive_heading_step", "predictive_hold_20deg")
@@ -67,6 +66,8 @@ def run(quick: bool = False) -> dict:
             "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
             "family": "lateral_shift, |bend| <= 60 deg",
             "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
+            "heading": "lean reference: turn_gain 1 /s, turn_per_lean -6 deg/s per deg, "
+            "within 3 deg",
             "workers": WORKERS,
             "step_seeds": list(STEP_SEEDS),
             "hold_seeds": list(HOLD_SEEDS),
