@@ -14,8 +14,8 @@ from cobra_drake.config import load_scenario
 from cobra_drake.robot.state_kinematics import state_kinematics
 from cobra_drake.run.runner import Run
 from cobra_drake.station.lean_servo import LeanHold, LeanServoConfig
+from cobra_drake.studies import steering_runs as SR
 from cobra_drake.studies.direct_turn import direct_turn_numbers
-from cobra_drake.studies.steering_runs import seed_summary
 from cobra_drake.systems import contact_forces as CF
 from cobra_drake.systems import tumble_estimator as TE
 
@@ -53,7 +53,7 @@ def test_seed_summary_counts_and_spreads():
         {"toppled": False, "time": 3.0, "miss": [0.9]},
     ]
     records = [{"status": "ok", "result": r} for r in results]
-    s = seed_summary(records + [{"status": "failed", "error": "x"}])
+    s = SR.seed_summary(records + [{"status": "failed", "error": "x"}])
     assert s["seeds"] == 3 and s["failed"] == 1
     assert s["toppled"]["count"] == 1 and s["toppled"]["of"] == 3
     assert s["toppled"]["wilson_95"] == pytest.approx([0.0615, 0.7923], abs=1e-4)
@@ -64,6 +64,14 @@ def test_seed_summary_counts_and_spreads():
         "max": 4.0,
         "n": 2,
     }
+
+
+def test_the_predictive_waypoint_task_runs_the_waypoint_scenarios_course():
+    course = load_scenario("scenarios/waypoints.yaml").steering
+    config = SR.case_config(SR.task_cases(["predictive_waypoints"], (1,))[0])
+    assert config.steering.mode == "predictive"
+    assert config.steering.waypoints == course.waypoints
+    assert config.steering.waypoint_radius == course.waypoint_radius
 
 
 def test_the_estimators_and_the_observers_contact_columns_do_not_collide():

@@ -52,6 +52,11 @@ PHASED_BEND = [
 # command at 1 /s of the heading error, within 3 deg (docs/steering-predictive.md,
 # "Which lean", "Heading by a lean reference").
 HEADING_STEP = "[{at: 0.0, heading_deg: 0.0}, {at: 2.0, heading_deg: 30.0}]"
+# scenarios/waypoints.yaml's course (m on the slope plane: x downhill, y across)
+COURSE = (
+    "steering.waypoints=[[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]",
+    "steering.waypoint_radius=1.0",
+)
 PREDICTIVE_HEADING = (
     "initial.lateral_tilt_deg=0.0",
     "steering.predictive.lean_from=vertical",
@@ -120,6 +125,14 @@ TASKS = {
         "balance_predictive.yaml",
         (*PREDICTIVE_HEADING, "duration=22.0", "steering.heading_deg=20.0"),
         lambda df, c: SM.hold_metrics(df, 20.0) | _predictive(df, c),
+    ),
+    "predictive_waypoints": Task(
+        "balance_predictive.yaml",
+        (*PREDICTIVE_HEADING, *COURSE, "duration=45.0"),
+        lambda df, c: (
+            SM.path_metrics(df, c.steering.waypoints, c.steering.waypoint_radius)
+            | _predictive(df, c)
+        ),
     ),
     "heading_step": Task(
         "steer_tumble.yaml",
