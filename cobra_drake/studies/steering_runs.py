@@ -52,16 +52,17 @@ PHASED_BEND = [
 # command at 1 /s of the heading error, within 3 deg (docs/steering-predictive.md,
 # "Which lean", "Heading by a lean reference").
 HEADING_STEP = "[{at: 0.0, heading_deg: 0.0}, {at: 2.0, heading_deg: 30.0}]"
-# scenarios/waypoints.yaml's course (m on the slope plane: x downhill, y across)
-COURSE = (
-    "steering.waypoints=[[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]",
-    "steering.waypoint_radius=1.0",
-)
 PREDICTIVE_HEADING = (
     "initial.lateral_tilt_deg=0.0",
     "steering.predictive.lean_from=vertical",
     "steering.predictive.turn_gain=1.0",
     "steering.predictive.turn_lean_max_deg=3.0",
+)
+
+# scenarios/waypoints.yaml's course (m on the slope plane: x downhill, y across)
+COURSE = (
+    "steering.waypoints=[[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]",
+    "steering.waypoint_radius=1.0",
 )
 
 # A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
