@@ -120,7 +120,10 @@ class Chromium:
         message = {"id": self._next_id, "method": method, "params": params}
         if session:
             message["sessionId"] = self._session
-        os.write(self._send_fd, json.dumps(message).encode() + b"\0")
+        try:
+            os.write(self._send_fd, json.dumps(message).encode() + b"\0")
+        except BrokenPipeError:
+            raise BrowserTimeout("Chromium closed its pipe") from None
         deadline = time.monotonic() + self.step_timeout
         while True:
             answer = self._read_message(deadline)
