@@ -44,6 +44,15 @@ def invariants() -> dict:
     return out
 
 
+def heading_settings(case: dict) -> str:
+    """The lean reference of a task case, as its config has it (not a copy to go stale)."""
+    p = SR.case_config(case).steering.predictive
+    return (
+        f"lean reference: turn_gain {p.turn_gain:g} /s, turn_per_lean {p.turn_per_lean:g} "
+        f"deg/s per deg, within {p.turn_lean_max_deg:g} deg"
+    )
+
+
 def run(quick: bool = False) -> dict:
     if quick:
         return {"quick": True, "invariants": invariants()}
@@ -66,8 +75,7 @@ def run(quick: bool = False) -> dict:
             "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
             "family": "lateral_shift, |bend| <= 60 deg",
             "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
-            "heading": "lean reference: turn_gain 1 /s, turn_per_lean -6 deg/s per deg, "
-            "within 3 deg",
+            "heading": heading_settings(step[0]),
             "workers": WORKERS,
             "step_seeds": list(STEP_SEEDS),
             "hold_seeds": list(HOLD_SEEDS),

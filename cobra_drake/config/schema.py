@@ -1049,7 +1049,7 @@ class PredictiveConfig:
     # Heading by a lean reference (lean_from vertical): the cost's lean is measured from
     # the lean that turns the loop toward the command at turn_gain (1/s) x the heading
     # error, by the turn law turn rate = turn_per_lean (deg/s per deg) x lean
-    # (steering_metrics.turn_fit measured -4.5 to -6.8 on 10 deg; docs/steering-predictive.md,
+    # (steering_metrics.turn_fit measured -4.3 to -6.8 on 10 deg; docs/steering-predictive.md,
     # "Heading by a lean reference"), held within turn_lean_max_deg; 0: upright
     turn_gain: float = 0.0
     turn_per_lean: float = -6.0  # deg/s of turn per deg of lean from the vertical
