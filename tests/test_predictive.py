@@ -15,12 +15,15 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from cobra_drake.config import load_scenario
 from cobra_drake.errors import ConfigError
+from cobra_drake.kinematics import loop_normal
 from cobra_drake.robot.model import MODULE_NAMES, modules
 from cobra_drake.run.runner import Run, run_scenario
-from cobra_drake.station.predictive import rollout_cost, turn_lean
+from cobra_drake.station.predictive import rollout_cost, turn_integral_step, turn_lean
+from cobra_drake.systems import predictive_bend as PB
 from cobra_drake.systems import tumble_controller as TC
 from cobra_drake.systems.attitude_filter import AttitudeFilter, rotation_vector, wxyz
 from cobra_drake.systems.robot_sensors import quaternion_to_matrix, rotation_from_vector
+from cobra_drake.systems.tumble_estimator import heading_of
 
 SCENARIO = "scenarios/balance_predictive.yaml"
 # A planner cheap enough for tests: 3 candidates over 0.3 s.
@@ -421,6 +424,53 @@ def test_the_turn_lean_brings_the_heading_home_at_its_gain():
     assert error_after(60.0, 5.0) == pytest.approx(24.0 * math.exp(-1.0), rel=1e-5)
 
 
+def outer_loop(e0, duration, offset, integral_gain, dt, gain=1.0, a=-6.0, limit=2.0):
+    """The heading error (deg) and integral (deg s) after `duration` s of the outer loop
+    deciding every `dt` s on the turn law with an offset, d(error)/dt = a x lean +
+    `offset` (deg/s), the lean held between decisions (so the error moves linearly)."""
+    e, integral, path = e0, 0.0, []
+    for _ in range(int(round(duration / dt))):
+        integral = turn_integral_step(integral, e, dt, gain, a, limit, integral_gain)
+        lean = float(turn_lean(e, gain, a, limit, integral, integral_gain))
+        e += dt * (a * lean + offset)
+        path.append((e, integral))
+    return e, integral, np.array(path)
+
+
+def test_the_turn_integral_takes_out_the_turn_laws_offset():
+    """Against a turn law with an offset d (the loop turns at zero lean), the
+    proportional outer loop settles at the error d / gain, the one with the integral at
+    no error, its integral then holding d / integral_gain (the fixed points of both)."""
+    d, gain, ki = -3.0, 1.0, 0.25
+    e_p = outer_loop(5.0, 60.0, d, 0.0, 0.15, gain)[0]
+    assert e_p == pytest.approx(d / gain, rel=1e-9)
+    e_pi, integral, _ = outer_loop(5.0, 60.0, d, ki, 0.15, gain)
+    assert abs(e_pi) < 1e-6
+    assert integral == pytest.approx(d / ki, rel=1e-6)
+
+
+def test_the_turn_integral_does_not_wind_up_on_a_step():
+    """From a 30 deg error the lean is at its limit (12 deg/s of turn) until the error is
+    12 deg, and the integral stays 0 meanwhile; from there (critically damped at gain 1
+    /s, integral gain 0.25 /s^2) the error is (12 - 6 t) exp(-t / 2): it overshoots by
+    12 exp(-2) = 1.62 deg at t = 4 s. Integrating through the saturation (31.5 deg s by
+    then) would overshoot by more."""
+    dt = 1e-3
+    _, _, path = outer_loop(30.0, 12.0, 0.0, 0.25, dt)
+    saturated = path[:, 0] > 12.0 + 12.0 * dt
+    assert saturated[: int(1.49 / dt)].all() and not saturated[int(1.51 / dt) :].any()
+    assert np.all(path[saturated, 1] == 0.0)
+    assert path[:, 0].min() == pytest.approx(-12.0 * math.exp(-2.0), rel=0.01)
+    assert path[:, 0].argmin() * dt == pytest.approx(1.5 + 4.0, abs=0.05)
+
+
+def test_the_turn_integral_is_held_where_its_part_alone_asks_for_the_limit():
+    # limit 2 deg x 6 deg/s per deg / 0.25 /s^2 = 48 deg s
+    assert turn_integral_step(47.0, 5.0, 1.0, 1.0, -6.0, 2.0, 0.25) == 48.0
+    assert turn_integral_step(-47.0, -5.0, 1.0, 1.0, -6.0, 2.0, 0.25) == -48.0
+    assert turn_integral_step(10.0, 5.0, 0.15, 1.0, -6.0, 2.0, 0.0) == 0.0  # off
+
+
 def test_rollout_cost_measures_the_lean_from_the_lean_asked_for():
     leans, ref = [1.0, 2.0, 3.0], [1.0, 1.0, -1.0]
     args = ([0.0] * 3, 0.0, 0.05, 0.0, 0.0)
@@ -455,6 +505,71 @@ def test_the_planners_rollouts_ask_for_the_turn_lean():
         planner.settings = settings
     assert extra[0] != pytest.approx(extra[1])  # the side matters, through the leans
     assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
+
+
+def test_the_planner_integrates_the_rebuilt_states_heading_error():
+    """At a decision the planner's integral grows by the decision period x the heading
+    error of the state it is given (the rebuilt one), only while the proportional part
+    is inside the lean limit; its rollouts then ask for the integral's lean: at its clamp
+    (either sign), +-M at every sample, whose extra costs over upright add to 2 M^2 x
+    the horizon."""
+    gains = ("steering.predictive.turn_gain=1.0", "steering.predictive.turn_integral_gain=0.25")
+    run = Run(config(0.2, *FAST, "steering.predictive.lean_from=vertical", *gains))
+    run.advance(0.2)
+    station = run.station
+    bend = station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    plant_context = station.plant.CreateDefaultContext()
+    station.plant.SetPositionsAndVelocities(plant_context, x)
+    p = [station.plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in station.bodies]
+    heading = heading_of(loop_normal(np.array(p)), station.X_WG.rotation().matrix())[0]
+    planner = station.addon("predictive").planner
+    settings = planner.settings
+    command = bend.GetInputPort("command").Eval(context).copy()
+    for off_deg, grows in ((3.0, True), (-5.0, True), (30.0, False)):
+        command[TC.HEADING_COMMAND] = heading + math.radians(off_deg)
+        integral = planner(0.2, x, command, 0.0, None, 10.0)[5]
+        assert integral == pytest.approx(10.0 - grows * 0.15 * off_deg, abs=1e-9)
+    M, extra = settings.turn_lean_max_deg, []
+    for side in (1, -1):
+        planner.settings = dataclasses.replace(settings, turn_gain=0.0)
+        assert planner(0.2, x, command, 0.0, None, side * 1e6)[5] == side * 48.0
+        referenced = planner.rollout(0.0, 0.2)[0]
+        planner.settings = dataclasses.replace(settings, turn_gain=0.0, turn_integral_gain=0.0)
+        extra.append(referenced - planner.rollout(0.0, 0.2)[0])
+    planner.settings = settings
+    assert extra[0] != pytest.approx(extra[1])
+    assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
+
+
+def test_the_bend_system_hands_each_decision_the_integral_the_last_one_returned():
+    """PredictiveBend keeps the planner's integral in its "plan" state: each decision is
+    given what the one before returned (0 at the first), and a Context cloned between
+    decisions goes on from the same integral."""
+    seen = []
+
+    def planner(t, x, command, bend, predicted, integral):
+        seen.append(integral)
+        return 0.0, 0.0, 0.0, 0, None, integral + t + 1.0
+
+    builder = DiagramBuilder()
+    bend = builder.AddSystem(PB.PredictiveBend(planner, 2, 1, 0.15))
+    builder.ExportInput(bend.GetInputPort("plant_state"), "x")
+    builder.ExportInput(bend.GetInputPort("command"), "command")
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    diagram.GetInputPort("x").FixValue(context, [0.0, 0.0])
+    diagram.GetInputPort("command").FixValue(context, [0.0])
+    simulator.AdvanceTo(0.2)  # decisions at 0 and 0.15
+    assert seen == pytest.approx([0.0, 1.0])
+    plan = bend.GetOutputPort("plan").Eval(bend.GetMyContextFromRoot(context))
+    assert plan[PB.TURN_INTEGRAL] == pytest.approx(2.15)
+    clone = context.Clone()
+    simulator.AdvanceTo(0.35)
+    Simulator(diagram, clone).AdvanceTo(0.35)
+    assert seen == pytest.approx([0.0, 1.0, 2.15, 2.15])
 
 
 def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
@@ -501,6 +616,11 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
         ("steering.predictive.turn_per_lean=6", "steering.predictive.turn_per_lean"),
         ("steering.predictive.turn_lean_max_deg=0", "steering.predictive.turn_lean_max_deg"),
         ("steering.predictive.turn_gain=0.5", "steering.predictive.turn_gain"),  # slope lean
+        ("steering.predictive.turn_integral_gain=-1", "steering.predictive.turn_integral_gain"),
+        (
+            "steering.predictive.turn_integral_gain=0.2",  # without turn_gain
+            "steering.predictive.turn_integral_gain",
+        ),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

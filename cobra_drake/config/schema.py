@@ -1054,6 +1054,12 @@ class PredictiveConfig:
     turn_gain: float = 0.0
     turn_per_lean: float = -6.0  # deg/s of turn per deg of lean from the vertical
     turn_lean_max_deg: float = 2.0  # deg, the largest lean asked for to turn
+    # 1/s^2: the outer loop's integral, turn_integral_gain x the integral of the heading
+    # error (deg s) more turn asked for, so that the turn law's offset (the loop turns
+    # at zero lean; turn_fit measured -3.2 to +0.6 deg/s) leaves no steady error; the
+    # integral grows only while the proportional part is inside the lean limit, and its
+    # part alone never asks for more than that limit (anti-windup); 0: off
+    turn_integral_gain: float = 0.0
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5
@@ -1097,9 +1103,15 @@ class PredictiveConfig:
             "terminal_weight",
             "terminal_lead",
             "turn_gain",
+            "turn_integral_gain",
         ):
             value = getattr(self, name)
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
+        require(
+            self.turn_integral_gain == 0 or self.turn_gain > 0,
+            f"{prefix}turn_integral_gain: an integral needs the proportional part, "
+            f"turn_gain > 0 (got turn_gain: {self.turn_gain})",
+        )
         require(
             self.turn_per_lean < 0,
             f"{prefix}turn_per_lean: must be < 0 deg/s per deg (the loop turns against its "

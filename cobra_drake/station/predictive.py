@@ -73,13 +73,43 @@ def rollout_cost(
     return float(running + terminal_weight * (off[-1] + terminal_lead * rate) ** 2)
 
 
-def turn_lean(heading_error_deg, turn_gain: float, turn_per_lean: float, max_deg: float):
+def turn_lean(
+    heading_error_deg,
+    turn_gain: float,
+    turn_per_lean: float,
+    max_deg: float,
+    integral_deg_s: float = 0.0,
+    integral_gain: float = 0.0,
+):
     """The lean from the vertical (deg) that turns the loop back to its commanded heading
-    at turn_gain (1/s) x the heading error (deg; heading - command), by the loop's own
-    turn law, turn rate = turn_per_lean (deg/s per deg) x that lean
-    (analysis/steering_metrics.turn_fit measures it), held within +-max_deg."""
-    want = -turn_gain * np.asarray(heading_error_deg, dtype=float)  # deg/s
+    at turn_gain (1/s) x the heading error (deg; heading - command) + integral_gain
+    (1/s^2) x the error's integral (deg s), by the loop's own turn law, turn rate =
+    turn_per_lean (deg/s per deg) x that lean (analysis/steering_metrics.turn_fit
+    measures it), held within +-max_deg."""
+    error = np.asarray(heading_error_deg, dtype=float)
+    want = -(turn_gain * error + integral_gain * integral_deg_s)  # deg/s
     return np.clip(want / turn_per_lean, -max_deg, max_deg)
+
+
+def turn_integral_step(
+    integral_deg_s: float,
+    heading_error_deg: float,
+    period: float,
+    turn_gain: float,
+    turn_per_lean: float,
+    max_deg: float,
+    integral_gain: float,
+) -> float:
+    """The heading error's integral (deg s) one `period` (s) on from `integral_deg_s`,
+    for `turn_lean`'s outer loop: it grows by error x period only while the proportional
+    part alone asks for a lean inside +-max_deg (a 30 deg step does not wind it up), and
+    is held where its own part asks for max_deg. 0 with integral_gain 0."""
+    if integral_gain == 0:
+        return 0.0
+    if abs(turn_gain * heading_error_deg / turn_per_lean) < max_deg:
+        integral_deg_s += heading_error_deg * period
+    limit = max_deg * abs(turn_per_lean) / integral_gain
+    return float(np.clip(integral_deg_s, -limit, limit))
 
 
 def planner_config(config: ScenarioConfig) -> ScenarioConfig:
@@ -102,15 +132,18 @@ def planner_config(config: ScenarioConfig) -> ScenarioConfig:
 
 class BendPlanner:
     """The planner of `config` (steering.mode predictive): `__call__(t, x, command,
-    bend, predicted)` returns (bend rad, cost, worst cost, candidates fallen, the best
-    rollout's state one decision period on) for the rebuilt plant state `x` ([q; v]),
-    the tumbling controller's command state at time t (s), `bend` (rad) the bend
-    commanded until now and `predicted` the state the last decision predicted for now
-    (or None; see `blend`). As on the robot, the tumbling controller's update at t still
-    reads `bend`; the candidates take over from its next update. Every decision starts
-    its model's Context afresh, so forks of a run can share the planner. The model is
-    built with `addons_for` (cobra_drake.station.addons_for, passed in: this module is
-    one of the add-ons it picks). `cpu_s` is the process time its decisions took."""
+    bend, predicted, integral)` returns (bend rad, cost, worst cost, candidates fallen,
+    the best rollout's state one decision period on, the heading error's integral deg s
+    updated by `turn_integral_step` with the rebuilt state's error) for the rebuilt plant
+    state `x` ([q; v]), the tumbling controller's command state at time t (s), `bend`
+    (rad) the bend commanded until now, `predicted` the state the last decision
+    predicted for now (or None; see `blend`) and `integral` the integral until now (deg
+    s). The rollouts' lean reference holds the updated integral. As on the robot, the
+    tumbling controller's update at t still reads `bend`; the candidates take over from
+    its next update. Every decision starts its model's Context afresh, so forks of a run
+    can share the planner. The model is built with `addons_for`
+    (cobra_drake.station.addons_for, passed in: this module is one of the add-ons it
+    picks). `cpu_s` is the process time its decisions took."""
 
     def __init__(self, config: ScenarioConfig, addons_for):
         self.settings = p = config.steering.predictive
@@ -137,6 +170,7 @@ class BendPlanner:
         self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
+        self._turn_integral = 0.0  # deg s, the decision's (`turn_integral_step`)
         self.cpu_s = 0.0
         self.decisions = 0
 
@@ -192,7 +226,14 @@ class BendPlanner:
             p.effort_weight,
             p.terminal_weight,
             p.terminal_lead,
-            turn_lean(errors, p.turn_gain, p.turn_per_lean, p.turn_lean_max_deg),
+            turn_lean(
+                errors,
+                p.turn_gain,
+                p.turn_per_lean,
+                p.turn_lean_max_deg,
+                self._turn_integral,
+                p.turn_integral_gain,
+            ),
         )
         return cost, fell, at_decision
 
@@ -228,8 +269,9 @@ class BendPlanner:
         )
         return plant.GetPositionsAndVelocities(ctx).copy()
 
-    def __call__(self, t: float, x: np.ndarray, command: np.ndarray, bend: float, predicted=None):
+    def __call__(self, t, x, command, bend, predicted=None, integral=0.0):
         cpu = time.process_time()
+        p = self.settings
         x = self.blend(x, predicted)
         # The state at t, then the shared first controller period with the old bend.
         self.context.SetTimeStateAndParametersFrom(self.fresh)
@@ -240,18 +282,29 @@ class BendPlanner:
         self.controller.GetMyMutableContextFromRoot(self.context).SetDiscreteState(command)
         self.set_bend(bend)
         self._heading_command = float(command[TC.HEADING_COMMAND])
+        error = math.degrees(wrap_angle(self.lean_and_heading()[1] - self._heading_command))
+        self._turn_integral = turn_integral_step(
+            integral,
+            error,
+            p.decision_period,
+            p.turn_gain,
+            p.turn_per_lean,
+            p.turn_lean_max_deg,
+            p.turn_integral_gain,
+        )
         self.simulator.Initialize()
         try:
             self.simulator.AdvanceTo(round(t + self.period, 9))
         except RuntimeError:  # the model fails from this state: keep the bend
             self.cpu_s += time.process_time() - cpu
-            return bend, math.inf, math.inf, len(self.bends), None
+            return bend, math.inf, math.inf, len(self.bends), None, self._turn_integral
         self.base.SetTimeStateAndParametersFrom(self.context)
         costs, falls, states = zip(*(self.rollout(b, t) for b in self.bends))
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
-        return float(self.bends[best]), costs[best], max(costs), int(sum(falls)), states[best]
+        best_bend, integral = float(self.bends[best]), self._turn_integral
+        return best_bend, costs[best], max(costs), int(sum(falls)), states[best], integral
 
 
 class PredictiveSteering(AddOn):
@@ -259,7 +312,7 @@ class PredictiveSteering(AddOn):
     with the steering add-on (before it in the list), whose tumbling controller then
     takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
-    est_state_lean_deg, est_state_vcom_error."""
+    plan_turn_integral (deg s), est_state_lean_deg, est_state_vcom_error."""
 
     name = "predictive"
 
@@ -323,6 +376,7 @@ class PredictiveSteering(AddOn):
             "plan_bend_deg": np.degrees(plan[PB.BEND]),
             "plan_cost": plan[PB.COST],
             "plan_fallen": np.rint(plan[PB.FALLEN]).astype(int),
+            "plan_turn_integral": plan[PB.TURN_INTEGRAL],
             "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
             "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
         }
