@@ -22,7 +22,7 @@ from cobra_drake.studies import steering_runs as SR
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
-STEP_SEEDS = (1, 2, 3)
+STEP_SEEDS = (1, 2, 3, 4, 5)
 # The 20 deg hold is 22 s, about 20 min of CPU a seed: one seed.
 HOLD_SEEDS = (1,)
 WORKERS = 2

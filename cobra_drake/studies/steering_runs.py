@@ -49,14 +49,15 @@ PHASED_BEND = [
 # The heading step of scenarios/steer_tumble.yaml (30 deg at 2 s), and the predictive
 # bend's settings for the heading tasks: from upright, the lean from the vertical (what
 # rolls straight off the fall line) measured from the lean that turns the loop to the
-# command at 1 /s of the heading error, within 3 deg (docs/steering-predictive.md,
-# "Which lean", "Heading by a lean reference").
+# command at 1 /s of the heading error, within 2 deg: within 3 deg one seed of three
+# overturned as the error closed, within 2 none (docs/steering-predictive.md, "Which
+# lean", "Heading by a lean reference").
 HEADING_STEP = "[{at: 0.0, heading_deg: 0.0}, {at: 2.0, heading_deg: 30.0}]"
 PREDICTIVE_HEADING = (
     "initial.lateral_tilt_deg=0.0",
     "steering.predictive.lean_from=vertical",
     "steering.predictive.turn_gain=1.0",
-    "steering.predictive.turn_lean_max_deg=3.0",
+    "steering.predictive.turn_lean_max_deg=2.0",
 )
 
 # scenarios/waypoints.yaml's course (m on the slope plane: x downhill, y across)
