@@ -1056,7 +1056,7 @@ class PredictiveConfig:
     turn_lean_max_deg: float = 2.0  # deg, the largest lean asked for to turn
     # 1/s^2: the outer loop's integral, turn_integral_gain x the integral of the heading
     # error (deg s) more turn asked for, so that the turn law's offset (the loop turns
-    # at zero lean; turn_fit measured -3.2 to +0.6 deg/s) leaves no steady error; the
+    # at zero lean; turn_fit measured -5.6 to +0.6 deg/s) leaves no steady error; the
     # integral grows only while the proportional part is inside the lean limit, and its
     # part alone never asks for more than that limit (anti-windup); 0: off
     turn_integral_gain: float = 0.0

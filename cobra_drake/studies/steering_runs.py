@@ -50,7 +50,7 @@ PHASED_BEND = [
 # bend's settings for the heading tasks: from upright, the lean from the vertical (what
 # rolls straight off the fall line) measured from the lean that turns the loop to the
 # command at 1 /s of the heading error, within 2 deg: within 3 deg one seed of three
-# overturned as the error closed, within 2 none (docs/steering-predictive.md, "Which
+# turned back as the error closed, within 2 none of five (docs/steering-predictive.md, "Which
 # lean", "Heading by a lean reference").
 HEADING_STEP = "[{at: 0.0, heading_deg: 0.0}, {at: 2.0, heading_deg: 30.0}]"
 PREDICTIVE_HEADING = (
