@@ -183,6 +183,11 @@ class BendPlanner:
         )
         return loop_tilt(p, self.n_lean), heading_of(loop_normal(p), self.R_WG)[0]
 
+    def heading_error_deg(self, heading: float) -> float:
+        """The error (deg) of `heading` (rad) from the decision's command: heading -
+        command, wrapped to +-180."""
+        return math.degrees(wrap_angle(heading - self._heading_command))
+
     def set_bend(self, bend: float) -> None:
         """Commands the model's open-loop bend (rad)."""
         self.controller.set_open_loop_bend(
@@ -197,7 +202,6 @@ class BendPlanner:
         self.context.SetTimeStateAndParametersFrom(self.base)
         self.set_bend(bend)
         self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
-        heading_c = self._heading_command
         leans, errors, fell, at_decision = [], [], False, None
         for k in range(1, self.steps + 1):
             if not fell:
@@ -210,7 +214,7 @@ class BendPlanner:
             if fell:
                 lean, error = FALLEN_LEAN_DEG, 180.0
             else:
-                error = math.degrees(wrap_angle(heading - heading_c))
+                error = self.heading_error_deg(heading)
             leans.append(lean)
             errors.append(error)
             if k == self.decision_step and not fell:
@@ -282,10 +286,9 @@ class BendPlanner:
         self.controller.GetMyMutableContextFromRoot(self.context).SetDiscreteState(command)
         self.set_bend(bend)
         self._heading_command = float(command[TC.HEADING_COMMAND])
-        error = math.degrees(wrap_angle(self.lean_and_heading()[1] - self._heading_command))
         self._turn_integral = turn_integral_step(
             integral,
-            error,
+            self.heading_error_deg(self.lean_and_heading()[1]),
             p.decision_period,
             p.turn_gain,
             p.turn_per_lean,
