@@ -15,10 +15,15 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from cobra_drake.config import load_scenario
 from cobra_drake.errors import ConfigError
-from cobra_drake.kinematics import loop_normal
+from cobra_drake.kinematics import loop_normal, loop_tilt
 from cobra_drake.robot.model import MODULE_NAMES, modules
 from cobra_drake.run.runner import Run, run_scenario
-from cobra_drake.station.predictive import rollout_cost, turn_integral_step, turn_lean
+from cobra_drake.station.predictive import (
+    rollout_cost,
+    turn_integral_step,
+    turn_lean,
+    turn_offset_step,
+)
 from cobra_drake.systems import predictive_bend as PB
 from cobra_drake.systems import tumble_controller as TC
 from cobra_drake.systems.attitude_filter import AttitudeFilter, rotation_vector, wxyz
@@ -471,6 +476,76 @@ def test_the_turn_integral_is_held_where_its_part_alone_asks_for_the_limit():
     assert turn_integral_step(10.0, 5.0, 0.15, 1.0, -6.0, 2.0, 0.0) == 0.0  # off
 
 
+def turn_state(integral=0.0, offset=0.0, heading=0.0, lean=0.0, seen=0.0):
+    """The planner's heading-loop state (PB.TURN's order)."""
+    return np.array([integral, offset, heading, lean, seen])
+
+
+def lagged_loop(e0, duration, d, time_constant, offset0=0.0, lag=0.3, dt=0.15):
+    """The heading error (deg), lean (deg) and offset estimate (deg/s) at each decision
+    of the outer loop (gain 1 /s, turn_per_lean -6 deg/s per deg, within 2 deg) on the
+    turn law d(error)/dt = -6 lean + `d` (deg/s), the lean following the lean asked for
+    as a first-order lag of `lag` s. Between decisions both are integrated exactly:
+    lean = ref + (l0 - ref) exp(-t / lag), so the error moves by -6 (ref dt + (l0 - ref)
+    lag (1 - exp(-dt / lag))) + d dt."""
+    gain, a, limit = 1.0, -6.0, 2.0
+    e, lean, offset, path = e0, 0.0, offset0, []
+    decay = math.exp(-dt / lag)
+    for _ in range(int(round(duration / dt))):
+        ref = float(turn_lean(e, gain, a, limit, offset_deg_s=offset))
+        change = a * (ref * dt + (lean - ref) * lag * (1 - decay)) + d * dt
+        lean_now = ref + (lean - ref) * decay
+        offset = turn_offset_step(offset, change, lean, lean_now, dt, a, time_constant, limit)
+        e, lean = e + change, lean_now
+        path.append((e, lean, offset))
+    return np.array(path)
+
+
+def test_a_fixed_turn_offset_moves_the_fixed_point_by_what_it_misses():
+    """Against d = -4 deg/s, the offset taken off exactly leaves no steady error; one
+    that misses d by 1 deg/s leaves (d - offset) / gain = -1 deg (the loop's fixed
+    point: -gain e + d - offset = 0)."""
+    assert lagged_loop(5.0, 40.0, -4.0, 0.0, offset0=-4.0)[-1, 0] == pytest.approx(0, abs=1e-9)
+    assert lagged_loop(5.0, 40.0, -4.0, 0.0, offset0=-3.0)[-1, 0] == pytest.approx(-1, rel=1e-9)
+
+
+def test_the_turn_offset_estimate_finds_the_laws_offset_and_takes_it_out():
+    """From 0, the estimate of a turn law's offset (d = -4 deg/s, time constant 3 s)
+    settles at d, and the heading error at 0 (the proportional loop alone: d / gain)."""
+    path = lagged_loop(5.0, 60.0, -4.0, 3.0)
+    assert path[-1, 2] == pytest.approx(-4.0, abs=1e-6)
+    assert path[-1, 0] == pytest.approx(0.0, abs=1e-6)
+    assert lagged_loop(5.0, 60.0, -4.0, 0.0)[-1, 0] == pytest.approx(-4.0, rel=1e-9)
+
+
+def test_a_heading_step_hardly_moves_the_turn_offset_estimate():
+    """On a 30 deg step the estimate sees the turn against the lean, not the error: with
+    the offset settled (d = -4 deg/s; 30 s at no error first), the error closes as the
+    loop's with d known exactly does, within 0.05 deg at every decision, and the
+    estimate stays within 0.05 deg/s of d (the trapezoid's error on the lagged lean; an
+    integral winds up by the error's area instead)."""
+    settled = lagged_loop(0.0, 30.0, -4.0, 3.0)[-1, 2]
+    assert settled == pytest.approx(-4.0, abs=1e-3)
+    estimated = lagged_loop(30.0, 12.0, -4.0, 3.0, offset0=settled)
+    known = lagged_loop(30.0, 12.0, -4.0, 0.0, offset0=-4.0)
+    assert np.abs(estimated[:, 0] - known[:, 0]).max() < 0.05
+    assert np.abs(estimated[:, 2] + 4.0).max() < 0.05
+    # the step saturates the lean and closes: the test sees the whole manoeuvre
+    assert np.abs(known[:, 1]).max() > 1.9  # the limit 2 deg, lagged
+    assert abs(known[-1, 0]) < 0.01
+
+
+def test_the_turn_offset_step_by_hand():
+    # the turn 1.5 deg over 0.15 s = 10 deg/s, the law -6 x (1 + 2) / 2 = -9: 19 deg/s seen
+    alpha = 1 - math.exp(-0.15 / 3.0)
+    assert turn_offset_step(1.0, 1.5, 1.0, 2.0, 0.15, -6.0, 3.0, 5.0) == pytest.approx(
+        1.0 + alpha * 18.0, rel=1e-12
+    )
+    assert turn_offset_step(1.0, 1.5, 1.0, 2.0, 0.15, -6.0, 0.0, 5.0) == 1.0  # fixed
+    assert turn_offset_step(11.9, 30.0, 0.0, 0.0, 0.15, -6.0, 0.1, 2.0) == 12.0  # 6 x 2
+    assert turn_offset_step(-11.9, -30.0, 0.0, 0.0, 0.15, -6.0, 0.1, 2.0) == -12.0
+
+
 def test_rollout_cost_measures_the_lean_from_the_lean_asked_for():
     leans, ref = [1.0, 2.0, 3.0], [1.0, 1.0, -1.0]
     args = ([0.0] * 3, 0.0, 0.05, 0.0, 0.0)
@@ -529,12 +604,14 @@ def test_the_planner_integrates_the_rebuilt_states_heading_error():
     command = bend.GetInputPort("command").Eval(context).copy()
     for off_deg, grows in ((3.0, True), (-5.0, True), (30.0, False)):
         command[TC.HEADING_COMMAND] = heading + math.radians(off_deg)
-        integral = planner(0.2, x, command, 0.0, None, 10.0)[5]
+        integral = planner(0.2, x, command, 0.0, None, turn_state(integral=10.0))[5][0]
         assert integral == pytest.approx(10.0 - grows * 0.15 * off_deg, abs=1e-9)
     M, extra = settings.turn_lean_max_deg, []
     for side in (1, -1):
         planner.settings = dataclasses.replace(settings, turn_gain=0.0)
-        assert planner(0.2, x, command, 0.0, None, side * 1e6)[5] == side * 48.0
+        assert planner(0.2, x, command, 0.0, None, turn_state(integral=side * 1e6))[5][0] == (
+            side * 48.0
+        )
         referenced = planner.rollout(0.0, 0.2)[0]
         planner.settings = dataclasses.replace(settings, turn_gain=0.0, turn_integral_gain=0.0)
         extra.append(referenced - planner.rollout(0.0, 0.2)[0])
@@ -543,15 +620,62 @@ def test_the_planner_integrates_the_rebuilt_states_heading_error():
     assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
 
 
-def test_the_bend_system_hands_each_decision_the_integral_the_last_one_returned():
-    """PredictiveBend keeps the planner's integral in its "plan" state: each decision is
-    given what the one before returned (0 at the first), and a Context cloned between
-    decisions goes on from the same integral."""
+def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
+    """At its first decision the planner's offset is turn_offset_deg_s and it keeps the
+    rebuilt state's heading and lean from the vertical; at the next, the offset moves
+    (1 - exp(-period / tau)) of the way to the turn since (heading change / period)
+    less turn_per_lean x the mean of the two leans. Its rollouts then ask for the
+    offset's lean: at -+turn_per_lean x M, +-M at every sample, whose extra costs over
+    upright add to 2 M^2 x the horizon."""
+    options = (
+        "steering.predictive.lean_from=vertical",
+        "steering.predictive.turn_gain=1.0",
+        "steering.predictive.turn_offset_deg_s=-2.0",
+        "steering.predictive.turn_offset_time_constant=3.0",
+    )
+    run = Run(config(0.2, *FAST, *options))
+    run.advance(0.2)
+    station = run.station
+    bend = station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    command = bend.GetInputPort("command").Eval(context).copy()
+    plant_context = station.plant.CreateDefaultContext()
+    station.plant.SetPositionsAndVelocities(plant_context, x)
+    p = np.array(
+        [station.plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in station.bodies]
+    )
+    heading = heading_of(loop_normal(p), station.X_WG.rotation().matrix())[0]
+    g = station.plant.gravity_field().gravity_vector()
+    lean = loop_tilt(p, -g / np.linalg.norm(g))
+    planner = station.addon("predictive").planner
+    first = planner(0.2, x, command, 0.0, None, None)[5]
+    assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0], abs=1e-12)
+    before = turn_state(offset=1.0, heading=heading - math.radians(1.5), lean=lean + 4.0, seen=1)
+    offset = planner(0.2, x, command, 0.0, None, before)[5][1]
+    seen = 1.5 / 0.15 + 6.0 * (lean + 4.0 + lean) / 2
+    assert offset == pytest.approx(1.0 + (1 - math.exp(-0.15 / 3.0)) * (seen - 1.0), rel=1e-9)
+    settings, M, extra = planner.settings, planner.settings.turn_lean_max_deg, []
+    planner.settings = dataclasses.replace(settings, turn_gain=0.0, turn_offset_time_constant=0)
+    for side in (1, -1):
+        planner(0.2, x, command, 0.0, None, turn_state(offset=side * 6.0 * M, seen=1))
+        referenced = planner.rollout(0.0, 0.2)[0]
+        planner(0.2, x, command, 0.0, None, turn_state(seen=1))
+        extra.append(referenced - planner.rollout(0.0, 0.2)[0])
+    planner.settings = settings
+    assert extra[0] != pytest.approx(extra[1])
+    assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
+
+
+def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returned():
+    """PredictiveBend keeps the planner's heading-loop state in its "plan" state: each
+    decision is given what the one before returned (0 at the first), and a Context
+    cloned between decisions goes on from the same state."""
     seen = []
 
-    def planner(t, x, command, bend, predicted, integral):
-        seen.append(integral)
-        return 0.0, 0.0, 0.0, 0, None, integral + t + 1.0
+    def planner(t, x, command, bend, predicted, turn):
+        seen.append(turn[0])
+        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 6.0)
 
     builder = DiagramBuilder()
     bend = builder.AddSystem(PB.PredictiveBend(planner, 2, 1, 0.15))
@@ -565,7 +689,7 @@ def test_the_bend_system_hands_each_decision_the_integral_the_last_one_returned(
     simulator.AdvanceTo(0.2)  # decisions at 0 and 0.15
     assert seen == pytest.approx([0.0, 1.0])
     plan = bend.GetOutputPort("plan").Eval(bend.GetMyContextFromRoot(context))
-    assert plan[PB.TURN_INTEGRAL] == pytest.approx(2.15)
+    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 6.0) * 2 + 0.15)
     clone = context.Clone()
     simulator.AdvanceTo(0.35)
     Simulator(diagram, clone).AdvanceTo(0.35)
@@ -621,6 +745,14 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
             "steering.predictive.turn_integral_gain=0.2",  # without turn_gain
             "steering.predictive.turn_integral_gain",
         ),
+        (
+            "steering.predictive.turn_offset_time_constant=-1",
+            "steering.predictive.turn_offset_time_constant",
+        ),
+        (
+            "steering.predictive.turn_offset_deg_s=-3",  # without turn_gain
+            "steering.predictive.turn_offset_deg_s",
+        ),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )
@@ -628,3 +760,11 @@ def test_bad_settings_are_one_line_errors_that_name_the_field(override, field):
     with pytest.raises(ConfigError) as e:
         config(1.0, override)
     assert field in str(e.value) and "\n" not in str(e.value)
+
+
+def test_a_turn_offset_past_what_the_lean_limit_undoes_is_an_error():
+    heading = ("steering.predictive.lean_from=vertical", "steering.predictive.turn_gain=1")
+    config(1.0, *heading, "steering.predictive.turn_offset_deg_s=-12")  # 6 x 2: the limit
+    with pytest.raises(ConfigError) as e:
+        config(1.0, *heading, "steering.predictive.turn_offset_deg_s=-12.5")
+    assert "turn_offset_deg_s" in str(e.value) and "12 deg/s" in str(e.value)

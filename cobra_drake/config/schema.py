@@ -1060,6 +1060,13 @@ class PredictiveConfig:
     # integral grows only while the proportional part is inside the lean limit, and its
     # part alone never asks for more than that limit (anti-windup); 0: off
     turn_integral_gain: float = 0.0
+    # deg/s: the turn law's offset, the loop's turn at zero lean from the vertical
+    # (turn_fit's d: -5.6 to +0.6 on 10 deg), taken off the turn asked for; with
+    # turn_offset_time_constant > 0 only the first estimate, then filtered online from
+    # each decision period's turn less what the law gives for its lean (no heading error
+    # in it, so a step does not wind it up as it does the integral); 0 and 0: no offset
+    turn_offset_deg_s: float = 0.0
+    turn_offset_time_constant: float = 0.0  # s; 0: the offset fixed at turn_offset_deg_s
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5
@@ -1104,6 +1111,7 @@ class PredictiveConfig:
             "terminal_lead",
             "turn_gain",
             "turn_integral_gain",
+            "turn_offset_time_constant",
         ):
             value = getattr(self, name)
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
@@ -1111,6 +1119,18 @@ class PredictiveConfig:
             self.turn_integral_gain == 0 or self.turn_gain > 0,
             f"{prefix}turn_integral_gain: an integral needs the proportional part, "
             f"turn_gain > 0 (got turn_gain: {self.turn_gain})",
+        )
+        for name in ("turn_offset_deg_s", "turn_offset_time_constant"):
+            require(
+                getattr(self, name) == 0 or self.turn_gain > 0,
+                f"{prefix}{name}: a turn offset needs the lean reference, turn_gain > 0 "
+                f"(got turn_gain: {self.turn_gain})",
+            )
+        require(
+            abs(self.turn_offset_deg_s) <= abs(self.turn_per_lean) * self.turn_lean_max_deg,
+            f"{prefix}turn_offset_deg_s: {self.turn_offset_deg_s} deg/s is more than the lean "
+            f"limit can undo (turn_per_lean x turn_lean_max_deg = "
+            f"{abs(self.turn_per_lean) * self.turn_lean_max_deg:g} deg/s)",
         )
         require(
             self.turn_per_lean < 0,

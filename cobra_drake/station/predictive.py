@@ -80,15 +80,16 @@ def turn_lean(
     max_deg: float,
     integral_deg_s: float = 0.0,
     integral_gain: float = 0.0,
+    offset_deg_s: float = 0.0,
 ):
     """The lean from the vertical (deg) that turns the loop back to its commanded heading
     at turn_gain (1/s) x the heading error (deg; heading - command) + integral_gain
     (1/s^2) x the error's integral (deg s), by the loop's own turn law, turn rate =
-    turn_per_lean (deg/s per deg) x that lean (analysis/steering_metrics.turn_fit
-    measures it), held within +-max_deg."""
+    turn_per_lean (deg/s per deg) x that lean + offset_deg_s (the turn at zero lean;
+    analysis/steering_metrics.turn_fit measures both), held within +-max_deg."""
     error = np.asarray(heading_error_deg, dtype=float)
     want = -(turn_gain * error + integral_gain * integral_deg_s)  # deg/s
-    return np.clip(want / turn_per_lean, -max_deg, max_deg)
+    return np.clip((want - offset_deg_s) / turn_per_lean, -max_deg, max_deg)
 
 
 def turn_integral_step(
@@ -112,6 +113,31 @@ def turn_integral_step(
     return float(np.clip(integral_deg_s, -limit, limit))
 
 
+def turn_offset_step(
+    offset_deg_s: float,
+    heading_change_deg: float,
+    lean_before_deg: float,
+    lean_now_deg: float,
+    period: float,
+    turn_per_lean: float,
+    time_constant: float,
+    max_deg: float,
+) -> float:
+    """The estimate of the turn law's offset (deg/s; the loop's turn at zero lean) one
+    `period` (s) on: a first-order filter, time constant `time_constant` (s), of the turn
+    over the period (heading_change_deg / period) less what the law gives for the mean of
+    the two leans from the vertical (deg), turn_per_lean (deg/s per deg) x (before + now)
+    / 2. It needs no heading error, so a step does not move it as it winds an integral.
+    Held within turn_per_lean x max_deg (deg), the most the lean limit can undo; with
+    time_constant 0, `offset_deg_s` unchanged (a fixed feedforward)."""
+    if time_constant == 0:
+        return float(offset_deg_s)
+    seen = heading_change_deg / period - turn_per_lean * (lean_before_deg + lean_now_deg) / 2
+    offset_deg_s += (1.0 - math.exp(-period / time_constant)) * (seen - offset_deg_s)
+    limit = abs(turn_per_lean) * max_deg
+    return float(np.clip(offset_deg_s, -limit, limit))
+
+
 def planner_config(config: ScenarioConfig) -> ScenarioConfig:
     """The scenario the planner's model is built from: the same robot, contact, slope and
     gravity, the tumbling controller in open-loop mode (the planner sets its bend),
@@ -132,13 +158,14 @@ def planner_config(config: ScenarioConfig) -> ScenarioConfig:
 
 class BendPlanner:
     """The planner of `config` (steering.mode predictive): `__call__(t, x, command,
-    bend, predicted, integral)` returns (bend rad, cost, worst cost, candidates fallen,
-    the best rollout's state one decision period on, the heading error's integral deg s
-    updated by `turn_integral_step` with the rebuilt state's error) for the rebuilt plant
-    state `x` ([q; v]), the tumbling controller's command state at time t (s), `bend`
-    (rad) the bend commanded until now, `predicted` the state the last decision
-    predicted for now (or None; see `blend`) and `integral` the integral until now (deg
-    s). The rollouts' lean reference holds the updated integral. As on the robot, the
+    bend, predicted, turn)` returns (bend rad, cost, worst cost, candidates fallen,
+    the best rollout's state one decision period on, the heading loop's state updated
+    by `turn_update`) for the rebuilt plant state `x` ([q; v]), the tumbling
+    controller's command state at time t (s), `bend` (rad) the bend commanded until now,
+    `predicted` the state the last decision predicted for now (or None; see `blend`) and
+    `turn` the heading loop's state until now (PB.TURN of the plan: the heading error's
+    integral, the turn offset's estimate, the last decision's heading and lean; None:
+    no decision yet). The rollouts' lean reference holds the updated state. As on the robot, the
     tumbling controller's update at t still reads `bend`; the candidates take over from
     its next update. Every decision starts its model's Context afresh, so forks of a run
     can share the planner. The model is built with `addons_for`
@@ -170,7 +197,7 @@ class BendPlanner:
         self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
-        self._turn_integral = 0.0  # deg s, the decision's (`turn_integral_step`)
+        self._turn = np.zeros(PB.TURN_SEEN - PB.TURN_INTEGRAL + 1)  # the decision's
         self.cpu_s = 0.0
         self.decisions = 0
 
@@ -235,8 +262,9 @@ class BendPlanner:
                 p.turn_gain,
                 p.turn_per_lean,
                 p.turn_lean_max_deg,
-                self._turn_integral,
+                self._turn[0],  # the integral (PB.TURN's order)
                 p.turn_integral_gain,
+                self._turn[1],  # the offset
             ),
         )
         return cost, fell, at_decision
@@ -273,9 +301,40 @@ class BendPlanner:
         )
         return plant.GetPositionsAndVelocities(ctx).copy()
 
-    def __call__(self, t, x, command, bend, predicted=None, integral=0.0):
-        cpu = time.process_time()
+    def turn_update(self, turn: np.ndarray | None, lean: float, heading: float) -> np.ndarray:
+        """The heading loop's state (PB.TURN) at this decision, from the last one's
+        (`turn`, None or unset at the first) and the rebuilt state's lean (deg, from
+        `lean_from`) and heading (rad): the integral by `turn_integral_step`, the offset
+        by `turn_offset_step` (at the first decision `turn_offset_deg_s`)."""
         p = self.settings
+        turn = np.zeros(len(self._turn)) if turn is None else np.array(turn, dtype=float)
+        integral, offset, last_heading, last_lean, seen = turn
+        integral = turn_integral_step(
+            integral,
+            self.heading_error_deg(heading),
+            p.decision_period,
+            p.turn_gain,
+            p.turn_per_lean,
+            p.turn_lean_max_deg,
+            p.turn_integral_gain,
+        )
+        if not seen:
+            offset = p.turn_offset_deg_s
+        else:
+            offset = turn_offset_step(
+                offset,
+                math.degrees(wrap_angle(heading - last_heading)),
+                last_lean,
+                lean,
+                p.decision_period,
+                p.turn_per_lean,
+                p.turn_offset_time_constant,
+                p.turn_lean_max_deg,
+            )
+        return np.array([integral, offset, heading, lean, 1.0])  # PB.TURN's order
+
+    def __call__(self, t, x, command, bend, predicted=None, turn=None):
+        cpu = time.process_time()
         x = self.blend(x, predicted)
         # The state at t, then the shared first controller period with the old bend.
         self.context.SetTimeStateAndParametersFrom(self.fresh)
@@ -286,28 +345,20 @@ class BendPlanner:
         self.controller.GetMyMutableContextFromRoot(self.context).SetDiscreteState(command)
         self.set_bend(bend)
         self._heading_command = float(command[TC.HEADING_COMMAND])
-        self._turn_integral = turn_integral_step(
-            integral,
-            self.heading_error_deg(self.lean_and_heading()[1]),
-            p.decision_period,
-            p.turn_gain,
-            p.turn_per_lean,
-            p.turn_lean_max_deg,
-            p.turn_integral_gain,
-        )
+        self._turn = self.turn_update(turn, *self.lean_and_heading())
         self.simulator.Initialize()
         try:
             self.simulator.AdvanceTo(round(t + self.period, 9))
         except RuntimeError:  # the model fails from this state: keep the bend
             self.cpu_s += time.process_time() - cpu
-            return bend, math.inf, math.inf, len(self.bends), None, self._turn_integral
+            return bend, math.inf, math.inf, len(self.bends), None, self._turn.copy()
         self.base.SetTimeStateAndParametersFrom(self.context)
         costs, falls, states = zip(*(self.rollout(b, t) for b in self.bends))
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
-        best_bend, integral = float(self.bends[best]), self._turn_integral
-        return best_bend, costs[best], max(costs), int(sum(falls)), states[best], integral
+        best_bend, turn = float(self.bends[best]), self._turn.copy()
+        return best_bend, costs[best], max(costs), int(sum(falls)), states[best], turn
 
 
 class PredictiveSteering(AddOn):
@@ -315,7 +366,8 @@ class PredictiveSteering(AddOn):
     with the steering add-on (before it in the list), whose tumbling controller then
     takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
-    plan_turn_integral (deg s), est_state_lean_deg, est_state_vcom_error."""
+    plan_turn_integral (deg s), plan_turn_offset (deg/s), est_state_lean_deg,
+    est_state_vcom_error."""
 
     name = "predictive"
 
@@ -380,6 +432,7 @@ class PredictiveSteering(AddOn):
             "plan_cost": plan[PB.COST],
             "plan_fallen": np.rint(plan[PB.FALLEN]).astype(int),
             "plan_turn_integral": plan[PB.TURN_INTEGRAL],
+            "plan_turn_offset": plan[PB.TURN_OFFSET],
             "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
             "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
         }

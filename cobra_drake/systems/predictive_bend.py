@@ -12,25 +12,36 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 # Discrete state and the "plan" output: the bend chosen (rad), its cost and the worst
-# candidate's (deg^2 s), the number of candidates that fell, the planner's integral of
-# the heading error (deg s; its outer loop's, 0 when it has none).
-BEND, COST, WORST, FALLEN, TURN_INTEGRAL = range(5)
-PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen", "turn_integral")
+# candidate's (deg^2 s), the number of candidates that fell, then the state of the
+# planner's heading loop (TURN; 0 when it has none): the heading error's integral (deg
+# s), the estimated turn at zero lean (deg/s), the heading (rad) and lean (deg) at the
+# last decision, and 1 once there was one.
+BEND, COST, WORST, FALLEN = range(4)
+TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN = range(4, 9)
+TURN = slice(TURN_INTEGRAL, TURN_SEEN + 1)
+PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
+    "turn_integral",
+    "turn_offset",
+    "turn_heading",
+    "turn_lean",
+    "turn_seen",
+)
 
-Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None, float]]
+Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None, np.ndarray]]
 
 
 class PredictiveBend(LeafSystem):
     """Inputs "plant_state" (`nx`, the rebuilt [q; v]) and "command" (`n_command`, the
     tumbling controller's command state). Outputs "bend_command" (1, rad; 0 before the
     first decision) and "plan" (PLAN_NAMES). Every `period` s from t = 0,
-    `planner(t, x, command, bend, predicted, integral)` returns (bend rad, cost, worst
+    `planner(t, x, command, bend, predicted, turn)` returns (bend rad, cost, worst
     cost, candidates fallen, the state it predicts for the next decision or None, the
-    integral updated), given the bend commanded until now (rad; the tumbling controller,
-    updating at the same instant, still reads it), the state the last decision predicted
-    for now (None at the first) and the heading error's integral until now (deg s). The
-    prediction is the second group of this system's discrete state ([q; v], then 1 when
-    set), so a cloned Context carries it, as it carries the integral (in "plan")."""
+    heading loop's state updated), given the bend commanded until now (rad; the tumbling
+    controller, updating at the same instant, still reads it), the state the last
+    decision predicted for now (None at the first) and the heading loop's state until
+    now (plan[TURN]). The prediction is the second group of this system's discrete state
+    ([q; v], then 1 when set), so a cloned Context carries it, as it carries the heading
+    loop's state (in "plan")."""
 
     def __init__(self, planner: Planner, nx: int, n_command: int, period: float):
         super().__init__()
@@ -46,15 +57,15 @@ class PredictiveBend(LeafSystem):
     def _update(self, context, state):
         plan = context.get_discrete_state(self._plan).value()
         held = context.get_discrete_state(self._prediction).value()
-        bend, cost, worst, fallen, predicted, integral = self._planner(
+        bend, cost, worst, fallen, predicted, turn = self._planner(
             context.get_time(),
             self._x.Eval(context).copy(),
             self._command.Eval(context).copy(),
             plan[BEND],
             held[:-1].copy() if held[-1] else None,
-            plan[TURN_INTEGRAL],
+            plan[TURN].copy(),
         )
-        state.get_mutable_vector(self._plan).SetFromVector([bend, cost, worst, fallen, integral])
+        state.get_mutable_vector(self._plan).SetFromVector([bend, cost, worst, fallen, *turn])
         held = np.zeros(len(held)) if predicted is None else np.append(predicted, 1.0)
         state.get_mutable_vector(self._prediction).SetFromVector(held)
 
