@@ -365,6 +365,51 @@ def test_a_forked_run_repeats_the_decisions():
     assert np.array_equal(a.states[-1], b.states[-1])
 
 
+def test_pruned_rollouts_leave_the_decision_as_it_was():
+    """A pruned search (a rollout stops once its running cost passes the best so far)
+    picks the same bend at the same cost and predicts the same state as the full search,
+    whose costs are those of each rollout run alone (in any order); each pruned cost is
+    a lower bound of the full one and above the best. Over a 0.6 s run (the heading
+    step's lean reference, 5 candidates) the decisions and the state are the same bit
+    for bit with and without pruning."""
+    heading = (
+        *FAST[:1],
+        "steering.predictive.bend_fractions=[0, 0.25, -0.25, 1, -1]",
+        "steering.predictive.lean_from=vertical",
+        "steering.predictive.turn_gain=1.0",
+        "steering.heading_steps=[{at: 0.0, heading_deg: 20.0}]",
+        "initial.lateral_tilt_deg=0",
+    )
+    run = Run(config(0.6, *heading, "steering.predictive.prune=false"))
+    run.advance(0.3)
+    planner = run.station.addon("predictive").planner
+    bend = run.station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    command = bend.GetInputPort("command").Eval(context).copy()
+    full = planner(0.3, x, command, 0.0)
+    costs, _, states = planner.search(0.0, 0.3)
+    alone = [planner.rollout(b, 0.3)[0] for b in planner.bends[::-1]][::-1]
+    assert costs == alone and full[1] == min(costs)
+    planner.settings = dataclasses.replace(planner.settings, prune=True)
+    pruned = planner(0.3, x, command, 0.0)
+    assert pruned[0] == full[0] and pruned[1] == full[1]
+    assert np.array_equal(pruned[4], full[4])
+    cut, _, _ = planner.search(0.0, 0.3)
+    best = int(np.argmin(costs))
+    others = [i for i in range(len(costs)) if cut[i] != costs[i]]
+    assert best not in others
+    assert all(min(costs) < cut[i] < costs[i] * (1 + 1e-12) for i in others)
+    assert any(cut[i] < 0.9 * costs[i] for i in others)  # one stopped well before the end
+    runs = [
+        run_scenario(config(0.6, *heading, f"steering.predictive.prune={v}")).timeseries
+        for v in ("false", "true")
+    ]
+    for column in ("plan_bend_deg", "plan_cost", "lean_deg", "heading_deg"):
+        assert np.array_equal(runs[0][column].to_numpy(), runs[1][column].to_numpy()), column
+    assert len(np.unique(runs[0].plan_cost)) >= 4
+
+
 def test_rollout_cost_is_the_sampled_integral():
     # lean 2 deg and heading error 10 deg for 4 samples of 0.05 s, bend 30 deg
     cost = rollout_cost([2.0] * 4, [10.0] * 4, 30.0, 0.05, 0.1, 0.001)

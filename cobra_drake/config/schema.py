@@ -1067,6 +1067,10 @@ class PredictiveConfig:
     # in it, so a step does not wind it up as it does the integral); 0 and 0: no offset
     turn_offset_deg_s: float = 0.0
     turn_offset_time_constant: float = 0.0  # s; 0: the offset fixed at turn_offset_deg_s
+    # Stop a rollout once its running cost passes the best so far (every term of the
+    # cost is >= 0, so it cannot be the least): the same decisions, fewer simulated
+    # seconds; the plan's worst_cost and fallen are then of what was simulated.
+    prune: bool = True
     # s, the attitude filter's time constant (the IMU attitude's weight per second is
     # 1 / tau, the gyro carries the rest); 0: the IMU's attitude as it comes
     attitude_time_constant: float = 0.5

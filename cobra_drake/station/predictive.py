@@ -221,15 +221,34 @@ class BendPlanner:
             self.controller.GetMyMutableContextFromRoot(self.context), bend
         )
 
-    def rollout(self, bend: float, t0: float) -> tuple[float, bool, np.ndarray | None]:
+    def lean_ref(self, heading_error_deg):
+        """The lean asked for (deg) at heading errors (deg): `turn_lean` with this
+        decision's integral and offset."""
+        p = self.settings
+        return turn_lean(
+            heading_error_deg,
+            p.turn_gain,
+            p.turn_per_lean,
+            p.turn_lean_max_deg,
+            self._turn[0],  # the integral (PB.TURN's order)
+            p.turn_integral_gain,
+            self._turn[1],  # the offset
+        )
+
+    def rollout(
+        self, bend: float, t0: float, bound: float = math.inf
+    ) -> tuple[float, bool, np.ndarray | None]:
         """(cost deg^2 s, fell, the plant's state one decision period after t0 or None
         if it fell by then) of holding `bend` (rad) from the base context, sampled every
-        sample_period from t0 (s)."""
+        sample_period from t0 (s). A rollout whose running cost passes `bound` (the best
+        cost so far) stops there: it returns that partial cost, a lower bound of its own
+        (every term of the cost is >= 0), so it cannot be the least."""
         p = self.settings
         self.context.SetTimeStateAndParametersFrom(self.base)
         self.set_bend(bend)
         self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
         leans, errors, fell, at_decision = [], [], False, None
+        effort, partial = p.effort_weight * math.degrees(bend) ** 2, 0.0
         for k in range(1, self.steps + 1):
             if not fell:
                 try:
@@ -244,6 +263,10 @@ class BendPlanner:
                 error = self.heading_error_deg(heading)
             leans.append(lean)
             errors.append(error)
+            off = lean - float(self.lean_ref(error))
+            partial += p.sample_period * (off**2 + p.heading_weight * error**2 + effort)
+            if partial > bound * (1 + 1e-9):  # the margin: round-off of the two sums
+                return partial, fell, None
             if k == self.decision_step and not fell:
                 at_decision = self.plant.GetPositionsAndVelocities(
                     self.plant.GetMyContextFromRoot(self.context)
@@ -257,17 +280,23 @@ class BendPlanner:
             p.effort_weight,
             p.terminal_weight,
             p.terminal_lead,
-            turn_lean(
-                errors,
-                p.turn_gain,
-                p.turn_per_lean,
-                p.turn_lean_max_deg,
-                self._turn[0],  # the integral (PB.TURN's order)
-                p.turn_integral_gain,
-                self._turn[1],  # the offset
-            ),
+            self.lean_ref(errors),
         )
         return cost, fell, at_decision
+
+    def search(self, bend: float, t: float) -> tuple[list, list, list]:
+        """Every candidate's (cost, fell, state at the next decision) in the order of
+        `bends`, from the base context at t (s). With `prune`, the one nearest the bend
+        held until now (rad) goes first and each later rollout stops once it passes the
+        best cost so far: the least cost, its bend and state are the same as without
+        (the others' costs are then lower bounds, their falls those seen)."""
+        n = len(self.bends)
+        out, bound = [None] * n, math.inf
+        for i in sorted(range(n), key=lambda i: abs(self.bends[i] - bend)):
+            out[i] = self.rollout(self.bends[i], t, bound if self.settings.prune else math.inf)
+            bound = min(bound, out[i][0])
+        costs, falls, states = (list(v) for v in zip(*out))
+        return costs, falls, states
 
     def com_height_and_velocity(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """The CoM's height above the slope plane (m) and velocity (m/s, world) of the
@@ -353,7 +382,7 @@ class BendPlanner:
             self.cpu_s += time.process_time() - cpu
             return bend, math.inf, math.inf, len(self.bends), None, self._turn.copy()
         self.base.SetTimeStateAndParametersFrom(self.context)
-        costs, falls, states = zip(*(self.rollout(b, t) for b in self.bends))
+        costs, falls, states = self.search(bend, t)
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
