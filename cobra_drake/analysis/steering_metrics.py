@@ -186,7 +186,8 @@ def predictive_metrics(df) -> dict:
     """The predictive bend's own numbers (steering.mode predictive): how far the state
     it rebuilt from the sensors was from the plant's (RMS and largest lean error, deg;
     RMS CoM speed error, m/s, up to a topple), and the fraction of its decisions at
-    which some candidate fell within the horizon."""
+    which some candidate fell within the horizon (with `prune`, one simulated until it
+    fell: a pruned rollout stops before its fall)."""
     fell, when = toppled(df)
     up = (df.t < when).to_numpy() if fell else np.ones(len(df), bool)
     error = (df.est_state_lean_deg - df.lean_deg).to_numpy()[up]
