@@ -60,6 +60,11 @@ PREDICTIVE_HEADING = (
     "steering.predictive.turn_lean_max_deg=2.0",
 )
 
+# The turn law's offset estimated online (station/predictive.turn_offset_step), from 0,
+# over 3 s: longer than the lean-heading weave's period (1.7-2.9 s), shorter than the
+# step's 8 s; docs/steering-predictive.md, "An estimate of the turn's offset".
+OFFSET_ESTIMATE = ("steering.predictive.turn_offset_time_constant=3.0",)
+
 # scenarios/waypoints.yaml's course (m on the slope plane: x downhill, y across)
 COURSE = (
     "steering.waypoints=[[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]",
@@ -121,6 +126,17 @@ TASKS = {
     "predictive_heading_step": Task(
         "balance_predictive.yaml",
         (*PREDICTIVE_HEADING, "duration=12.0", f"steering.heading_steps={HEADING_STEP}"),
+        lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0) | _predictive(df, c),
+    ),
+    # The same step with the turn law's offset estimated (OFFSET_ESTIMATE).
+    "predictive_heading_step_offset": Task(
+        "balance_predictive.yaml",
+        (
+            *PREDICTIVE_HEADING,
+            *OFFSET_ESTIMATE,
+            "duration=12.0",
+            f"steering.heading_steps={HEADING_STEP}",
+        ),
         lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0) | _predictive(df, c),
     ),
     "predictive_hold_20deg": Task(
