@@ -19,6 +19,7 @@ from cobra_drake.kinematics import loop_normal, loop_tilt
 from cobra_drake.robot.model import MODULE_NAMES, modules
 from cobra_drake.run.runner import Run, run_scenario
 from cobra_drake.station.predictive import (
+    lean_trim_step,
     rollout_cost,
     turn_integral_step,
     turn_lean,
@@ -521,28 +522,33 @@ def test_the_turn_integral_is_held_where_its_part_alone_asks_for_the_limit():
     assert turn_integral_step(10.0, 5.0, 0.15, 1.0, -6.0, 2.0, 0.0) == 0.0  # off
 
 
-def turn_state(integral=0.0, offset=0.0, heading=0.0, lean=0.0, seen=0.0):
+def turn_state(integral=0.0, offset=0.0, heading=0.0, lean=0.0, seen=0.0, trim=0.0):
     """The planner's heading-loop state (PB.TURN's order)."""
-    return np.array([integral, offset, heading, lean, seen])
+    return np.array([integral, offset, heading, lean, seen, trim])
 
 
-def lagged_loop(e0, duration, d, time_constant, offset0=0.0, lag=0.3, dt=0.15):
-    """The heading error (deg), lean (deg) and offset estimate (deg/s) at each decision
-    of the outer loop (gain 1 /s, turn_per_lean -6 deg/s per deg, within 2 deg) on the
-    turn law d(error)/dt = -6 lean + `d` (deg/s), the lean following the lean asked for
-    as a first-order lag of `lag` s. Between decisions both are integrated exactly:
-    lean = ref + (l0 - ref) exp(-t / lag), so the error moves by -6 (ref dt + (l0 - ref)
-    lag (1 - exp(-dt / lag))) + d dt."""
+def lagged_loop(
+    e0, duration, d, time_constant, offset0=0.0, lag=0.3, dt=0.15, bias=0.0, trim_gain=0.0
+):
+    """The heading error (deg), lean (deg), offset estimate (deg/s) and trim (deg) at
+    each decision of the outer loop (gain 1 /s, turn_per_lean -6 deg/s per deg, within 2
+    deg) on the turn law d(error)/dt = -6 lean + `d` (deg/s), the lean following the
+    lean asked for (+ the trim) + `bias` (deg; an inner loop that holds it off) as a
+    first-order lag of `lag` s. Between decisions both are integrated exactly: lean =
+    ref + (l0 - ref) exp(-t / lag), so the error moves by -6 (ref dt + (l0 - ref) lag (1
+    - exp(-dt / lag))) + d dt."""
     gain, a, limit = 1.0, -6.0, 2.0
-    e, lean, offset, path = e0, 0.0, offset0, []
+    e, lean, offset, trim, path = e0, 0.0, offset0, 0.0, []
     decay = math.exp(-dt / lag)
     for _ in range(int(round(duration / dt))):
-        ref = float(turn_lean(e, gain, a, limit, offset_deg_s=offset))
+        asked = float(turn_lean(e, gain, a, limit, offset_deg_s=offset))
+        trim = lean_trim_step(trim, asked, lean, dt, trim_gain, limit)
+        ref = asked + trim + bias
         change = a * (ref * dt + (lean - ref) * lag * (1 - decay)) + d * dt
         lean_now = ref + (lean - ref) * decay
         offset = turn_offset_step(offset, change, lean, lean_now, dt, a, time_constant, limit)
         e, lean = e + change, lean_now
-        path.append((e, lean, offset))
+        path.append((e, lean, offset, trim))
     return np.array(path)
 
 
@@ -578,6 +584,30 @@ def test_a_heading_step_hardly_moves_the_turn_offset_estimate():
     # the step saturates the lean and closes: the test sees the whole manoeuvre
     assert np.abs(known[:, 1]).max() > 1.9  # the limit 2 deg, lagged
     assert abs(known[-1, 0]) < 0.01
+
+
+def test_the_lean_trim_takes_out_a_lean_held_off_its_reference():
+    """A loop whose lean stays 0.5 deg below the lean asked for (bias -0.5), on the law
+    with d = -4 deg/s and the offset estimated (3 s): without the trim the heading
+    settles at turn_per_lean x bias / gain = +3 deg (the estimate finds d, not the
+    bias); with it (0.3 /s) at 0, the trim at +0.5 deg (its fixed point: the lean where
+    it is asked for). On a 30 deg step it holds while the lean asked for is at its limit."""
+    plain = lagged_loop(5.0, 80.0, -4.0, 3.0, bias=-0.5)
+    assert plain[-1, 0] == pytest.approx(3.0, abs=1e-6)
+    assert plain[-1, 2] == pytest.approx(-4.0, abs=1e-6)
+    trimmed = lagged_loop(5.0, 80.0, -4.0, 3.0, bias=-0.5, trim_gain=0.3)
+    assert trimmed[-1, 0] == pytest.approx(0.0, abs=1e-4)
+    assert trimmed[-1, 3] == pytest.approx(0.5, abs=1e-5)
+    step = lagged_loop(30.0, 1.2, 0.0, 0.0, trim_gain=0.3)  # saturated all along
+    assert np.all(step[:, 0] > 12.0) and np.all(step[:, 3] == 0.0)
+
+
+def test_the_lean_trim_step_by_hand():
+    # 0.3 /s x 0.15 s x (1.0 - 0.2) deg; at the limit asked for, held; clamped; off
+    assert lean_trim_step(0.1, 1.0, 0.2, 0.15, 0.3, 2.0) == pytest.approx(0.1 + 0.036)
+    assert lean_trim_step(0.1, 2.0, 0.2, 0.15, 0.3, 2.0) == 0.1
+    assert lean_trim_step(1.99, 1.0, -5.0, 0.15, 0.3, 2.0) == 2.0
+    assert lean_trim_step(0.1, 1.0, 0.2, 0.15, 0.0, 2.0) == 0.0
 
 
 def test_the_turn_offset_step_by_hand():
@@ -695,7 +725,7 @@ def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
     lean = loop_tilt(p, -g / np.linalg.norm(g))
     planner = station.addon("predictive").planner
     first = planner(0.2, x, command, 0.0, None, None)[5]
-    assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0], abs=1e-12)
+    assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0, 0.0], abs=1e-12)
     before = turn_state(offset=1.0, heading=heading - math.radians(1.5), lean=lean + 4.0, seen=1)
     offset = planner(0.2, x, command, 0.0, None, before)[5][1]
     seen = 1.5 / 0.15 + 6.0 * (lean + 4.0 + lean) / 2
@@ -712,6 +742,52 @@ def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
     assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
 
 
+def test_the_planner_trims_the_lean_it_asks_for_by_the_rebuilt_lean():
+    """At a decision the trim grows by lean_trim_gain x the period x (the lean asked for
+    at the rebuilt state's heading error - its lean from the vertical), both by hand;
+    the rollouts then ask for the lean plus the trim: at the trim's clamp +-M (with the
+    lean asked for 0), the extra costs over upright add to 2 M^2 x the horizon."""
+    options = (
+        "steering.predictive.lean_from=vertical",
+        "steering.predictive.turn_gain=1.0",
+        "steering.predictive.lean_trim_gain=0.4",
+    )
+    run = Run(config(0.2, *FAST, *options))
+    run.advance(0.2)
+    station = run.station
+    bend = station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    command = bend.GetInputPort("command").Eval(context).copy()
+    plant_context = station.plant.CreateDefaultContext()
+    station.plant.SetPositionsAndVelocities(plant_context, x)
+    p = np.array(
+        [station.plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in station.bodies]
+    )
+    heading = heading_of(loop_normal(p), station.X_WG.rotation().matrix())[0]
+    g = station.plant.gravity_field().gravity_vector()
+    lean = loop_tilt(p, -g / np.linalg.norm(g))
+    planner = station.addon("predictive").planner
+    command[TC.HEADING_COMMAND] = heading + math.radians(3.0)  # error -3 deg: asks -0.5
+    turn = planner(0.2, x, command, 0.0, None, turn_state(offset=1.2, trim=0.25, seen=1))[5]
+    asked = (3.0 - 1.2) / -6.0  # -(gain x error) - offset, over turn_per_lean
+    assert turn[5] == pytest.approx(0.25 + 0.4 * 0.15 * (asked - lean), rel=1e-9)
+    settings, M, extra = planner.settings, planner.settings.turn_lean_max_deg, []
+    planner.settings = dataclasses.replace(settings, turn_gain=0.0)
+    for side in (1, -1):
+        assert planner(0.2, x, command, 0.0, None, turn_state(trim=side * 10, seen=1))[5][5] == (
+            side * M
+        )
+        referenced = planner.rollout(0.0, 0.2)[0]
+        planner.settings = dataclasses.replace(settings, turn_gain=0.0, lean_trim_gain=0.0)
+        planner(0.2, x, command, 0.0, None, turn_state(seen=1))
+        extra.append(referenced - planner.rollout(0.0, 0.2)[0])
+        planner.settings = dataclasses.replace(settings, turn_gain=0.0)
+    planner.settings = settings
+    assert extra[0] != pytest.approx(extra[1])
+    assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
+
+
 def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returned():
     """PredictiveBend keeps the planner's heading-loop state in its "plan" state: each
     decision is given what the one before returned (0 at the first), and a Context
@@ -720,7 +796,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
 
     def planner(t, x, command, bend, predicted, turn):
         seen.append(turn[0])
-        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 6.0)
+        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 7.0)
 
     builder = DiagramBuilder()
     bend = builder.AddSystem(PB.PredictiveBend(planner, 2, 1, 0.15))
@@ -734,7 +810,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
     simulator.AdvanceTo(0.2)  # decisions at 0 and 0.15
     assert seen == pytest.approx([0.0, 1.0])
     plan = bend.GetOutputPort("plan").Eval(bend.GetMyContextFromRoot(context))
-    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 6.0) * 2 + 0.15)
+    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 7.0) * 2 + 0.15)
     clone = context.Clone()
     simulator.AdvanceTo(0.35)
     Simulator(diagram, clone).AdvanceTo(0.35)
@@ -798,6 +874,8 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
             "steering.predictive.turn_offset_deg_s=-3",  # without turn_gain
             "steering.predictive.turn_offset_deg_s",
         ),
+        ("steering.predictive.lean_trim_gain=-0.1", "steering.predictive.lean_trim_gain"),
+        ("steering.predictive.lean_trim_gain=0.2", "steering.predictive.lean_trim_gain"),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

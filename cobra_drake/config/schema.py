@@ -1067,6 +1067,11 @@ class PredictiveConfig:
     # in it, so a step does not wind it up as it does the integral); 0 and 0: no offset
     turn_offset_deg_s: float = 0.0
     turn_offset_time_constant: float = 0.0  # s; 0: the offset fixed at turn_offset_deg_s
+    # 1/s: a trim added to the lean asked for, grown by lean_trim_gain x (the lean asked
+    # for - the rebuilt lean) while the lean asked for is inside the limit, held within
+    # it: takes out a lean that stays off its reference (the search's own bias), which
+    # the offset's estimate cannot see; 0: off
+    lean_trim_gain: float = 0.0
     # Stop a rollout once its running cost passes the best so far (every term of the
     # cost is >= 0, so it cannot be the least): the same decisions, fewer simulated
     # seconds; the plan's worst_cost and fallen are then of what was simulated.
@@ -1116,6 +1121,7 @@ class PredictiveConfig:
             "turn_gain",
             "turn_integral_gain",
             "turn_offset_time_constant",
+            "lean_trim_gain",
         ):
             value = getattr(self, name)
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
@@ -1124,10 +1130,10 @@ class PredictiveConfig:
             f"{prefix}turn_integral_gain: an integral needs the proportional part, "
             f"turn_gain > 0 (got turn_gain: {self.turn_gain})",
         )
-        for name in ("turn_offset_deg_s", "turn_offset_time_constant"):
+        for name in ("turn_offset_deg_s", "turn_offset_time_constant", "lean_trim_gain"):
             require(
                 getattr(self, name) == 0 or self.turn_gain > 0,
-                f"{prefix}{name}: a turn offset needs the lean reference, turn_gain > 0 "
+                f"{prefix}{name}: needs the lean reference, turn_gain > 0 "
                 f"(got turn_gain: {self.turn_gain})",
             )
         require(

@@ -138,6 +138,27 @@ def turn_offset_step(
     return float(np.clip(offset_deg_s, -limit, limit))
 
 
+def lean_trim_step(
+    trim_deg: float,
+    lean_asked_deg: float,
+    lean_now_deg: float,
+    period: float,
+    trim_gain: float,
+    max_deg: float,
+) -> float:
+    """The trim (deg) added to the lean asked for, one `period` (s) on: it grows by
+    trim_gain (1/s) x period x (the lean asked for - the lean the loop has, deg), so
+    that a lean which stays off its reference (the search's own bias) is asked for that
+    much further; only while the lean asked for is inside +-max_deg (a step's saturated
+    approach, where the lean lags its reference, does not wind it up), held within
+    +-max_deg. 0 with trim_gain 0."""
+    if trim_gain == 0:
+        return 0.0
+    if abs(lean_asked_deg) < max_deg:
+        trim_deg += trim_gain * period * (lean_asked_deg - lean_now_deg)
+    return float(np.clip(trim_deg, -max_deg, max_deg))
+
+
 def planner_config(config: ScenarioConfig) -> ScenarioConfig:
     """The scenario the planner's model is built from: the same robot, contact, slope and
     gravity, the tumbling controller in open-loop mode (the planner sets its bend),
@@ -197,7 +218,7 @@ class BendPlanner:
         self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
-        self._turn = np.zeros(PB.TURN_SEEN - PB.TURN_INTEGRAL + 1)  # the decision's
+        self._turn = np.zeros(PB.TURN_TRIM - PB.TURN_INTEGRAL + 1)  # the decision's
         self.cpu_s = 0.0
         self.decisions = 0
 
@@ -221,11 +242,11 @@ class BendPlanner:
             self.controller.GetMyMutableContextFromRoot(self.context), bend
         )
 
-    def lean_ref(self, heading_error_deg):
+    def lean_ref(self, heading_error_deg, trimmed: bool = True):
         """The lean asked for (deg) at heading errors (deg): `turn_lean` with this
-        decision's integral and offset."""
+        decision's integral and offset, plus its trim (`trimmed`)."""
         p = self.settings
-        return turn_lean(
+        lean = turn_lean(
             heading_error_deg,
             p.turn_gain,
             p.turn_per_lean,
@@ -234,6 +255,7 @@ class BendPlanner:
             p.turn_integral_gain,
             self._turn[1],  # the offset
         )
+        return lean + self._turn[5] if trimmed else lean  # the trim
 
     def rollout(
         self, bend: float, t0: float, bound: float = math.inf
@@ -334,10 +356,11 @@ class BendPlanner:
         """The heading loop's state (PB.TURN) at this decision, from the last one's
         (`turn`, None or unset at the first) and the rebuilt state's lean (deg, from
         `lean_from`) and heading (rad): the integral by `turn_integral_step`, the offset
-        by `turn_offset_step` (at the first decision `turn_offset_deg_s`)."""
+        by `turn_offset_step` (at the first decision `turn_offset_deg_s`), the trim by
+        `lean_trim_step` from the lean they ask for now."""
         p = self.settings
         turn = np.zeros(len(self._turn)) if turn is None else np.array(turn, dtype=float)
-        integral, offset, last_heading, last_lean, seen = turn
+        integral, offset, last_heading, last_lean, seen, trim = turn
         integral = turn_integral_step(
             integral,
             self.heading_error_deg(heading),
@@ -360,7 +383,11 @@ class BendPlanner:
                 p.turn_offset_time_constant,
                 p.turn_lean_max_deg,
             )
-        return np.array([integral, offset, heading, lean, 1.0])  # PB.TURN's order
+        M, ki = p.turn_lean_max_deg, p.turn_integral_gain
+        error = self.heading_error_deg(heading)
+        asked = float(turn_lean(error, p.turn_gain, p.turn_per_lean, M, integral, ki, offset))
+        trim = lean_trim_step(trim, asked, lean, p.decision_period, p.lean_trim_gain, M)
+        return np.array([integral, offset, heading, lean, 1.0, trim])  # PB.TURN's order
 
     def __call__(self, t, x, command, bend, predicted=None, turn=None):
         cpu = time.process_time()
@@ -395,8 +422,8 @@ class PredictiveSteering(AddOn):
     with the steering add-on (before it in the list), whose tumbling controller then
     takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
-    plan_turn_integral (deg s), plan_turn_offset (deg/s), est_state_lean_deg,
-    est_state_vcom_error."""
+    plan_turn_integral (deg s), plan_turn_offset (deg/s), plan_turn_trim (deg),
+    est_state_lean_deg, est_state_vcom_error."""
 
     name = "predictive"
 
@@ -462,6 +489,7 @@ class PredictiveSteering(AddOn):
             "plan_fallen": np.rint(plan[PB.FALLEN]).astype(int),
             "plan_turn_integral": plan[PB.TURN_INTEGRAL],
             "plan_turn_offset": plan[PB.TURN_OFFSET],
+            "plan_turn_trim": plan[PB.TURN_TRIM],
             "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
             "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
         }

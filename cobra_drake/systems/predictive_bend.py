@@ -15,16 +15,17 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 # candidate's (deg^2 s), the number of candidates that fell, then the state of the
 # planner's heading loop (TURN; 0 when it has none): the heading error's integral (deg
 # s), the estimated turn at zero lean (deg/s), the heading (rad) and lean (deg) at the
-# last decision, and 1 once there was one.
+# last decision, 1 once there was one, and the trim added to the lean asked for (deg).
 BEND, COST, WORST, FALLEN = range(4)
-TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN = range(4, 9)
-TURN = slice(TURN_INTEGRAL, TURN_SEEN + 1)
+TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN, TURN_TRIM = range(4, 10)
+TURN = slice(TURN_INTEGRAL, TURN_TRIM + 1)
 PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_integral",
     "turn_offset",
     "turn_heading",
     "turn_lean",
     "turn_seen",
+    "turn_trim",
 )
 
 Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None, np.ndarray]]
