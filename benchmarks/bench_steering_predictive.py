@@ -7,7 +7,8 @@ Full mode: the 35 s balance from a 5 deg lean at IMU seeds SEEDS on the sweep ru
 (studies/steering_runs.py, 2 workers) into out/bench_steering_predictive/cases.jsonl,
 which a full run empties first unless COBRA_BENCH_RESUME=1; per seed and across seeds.
 The target: below 1 deg within 5 s, below 2 deg from then to 35 s. About 50 s of CPU per
-simulated second: a seed is about 30 min on one core of this machine.
+simulated second unpruned (the results'), about 30 with pruned rollouts (measured on the
+heading step): a seed is 20-30 min on one core of this machine.
 
 Quick mode asserts invariants on a 0.45 s run with 3 candidates over 0.3 s: the state
 rebuilt from the noisy sensors leans within 0.5 deg of the plant (the attitude filter's

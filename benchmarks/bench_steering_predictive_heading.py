@@ -6,7 +6,8 @@ lean from the vertical measured from the lean that turns the loop to the command
 otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s; IMU
 on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
 out/bench_steering_predictive_heading/cases.jsonl, which a full run empties first
-unless COBRA_BENCH_RESUME=1. About 45 s of CPU per simulated second.
+unless COBRA_BENCH_RESUME=1. About 45-63 s of CPU per simulated second unpruned (the
+results'), 30-31 pruned.
 
 Quick mode asserts on a 0.45 s run of each task with 3 candidates over 0.3 s that the
 effort limit and the latch hold and that the planner's heading command is the task's.

@@ -9,8 +9,9 @@ bend of scenarios/balance_predictive.yaml (lateral shift, |bend| <= 60 deg, 13 h
 bends over 1.2 s every 0.15 s; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz, seed 1; 12-bit
 encoders). Every probe of the threshold search starts from the same pre-kick state (a
 cloned Context: the planner's decisions repeat), so the controlled threshold is exact
-for that run up to the kick. About 50 s of CPU per simulated second with the bend on: a
-controlled threshold (1 s of run-up, about 12 probes of 1.5 s) is about 15 min of CPU.
+for that run up to the kick. About 50 s of CPU per simulated second with the bend on,
+unpruned (the results'), about 30 pruned (measured on the heading step): a controlled
+threshold (1 s of run-up, about 12 probes of 1.5 s) is 10-15 min of CPU.
 
 Quick mode: the kick at 0.2 s, a 0.2 s horizon, rel_tol 0.5, the planner with 3
 candidates over 0.3 s; it asserts that both searches bracket a threshold and that the
