@@ -695,21 +695,12 @@ def test_the_planner_integrates_the_rebuilt_states_heading_error():
     assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
 
 
-def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
-    """At its first decision the planner's offset is turn_offset_deg_s and it keeps the
-    rebuilt state's heading and lean from the vertical; at the next, the offset moves
-    (1 - exp(-period / tau)) of the way to the turn since (heading change / period)
-    less turn_per_lean x the mean of the two leans. Its rollouts then ask for the
-    offset's lean: at -+turn_per_lean x M, +-M at every sample, whose extra costs over
-    upright add to 2 M^2 x the horizon."""
-    options = (
-        "steering.predictive.lean_from=vertical",
-        "steering.predictive.turn_gain=1.0",
-        "steering.predictive.turn_offset_deg_s=-2.0",
-        "steering.predictive.turn_offset_time_constant=3.0",
-    )
-    run = Run(config(0.2, *FAST, *options))
-    run.advance(0.2)
+def decision_at(t, options):
+    """A run with FAST and `options` advanced to t (s): its planner, the rebuilt state
+    and the command state the bend system sees then, and that state's heading (rad,
+    from the loop's normal) and lean from the vertical (deg), computed here."""
+    run = Run(config(t, *FAST, *options))
+    run.advance(t)
     station = run.station
     bend = station.diagram.GetSubsystemByName("predictive_bend")
     context = bend.GetMyContextFromRoot(run.root)
@@ -723,7 +714,23 @@ def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
     heading = heading_of(loop_normal(p), station.X_WG.rotation().matrix())[0]
     g = station.plant.gravity_field().gravity_vector()
     lean = loop_tilt(p, -g / np.linalg.norm(g))
-    planner = station.addon("predictive").planner
+    return station.addon("predictive").planner, x, command, heading, lean
+
+
+def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
+    """At its first decision the planner's offset is turn_offset_deg_s and it keeps the
+    rebuilt state's heading and lean from the vertical; at the next, the offset moves
+    (1 - exp(-period / tau)) of the way to the turn since (heading change / period)
+    less turn_per_lean x the mean of the two leans. Its rollouts then ask for the
+    offset's lean: at -+turn_per_lean x M, +-M at every sample, whose extra costs over
+    upright add to 2 M^2 x the horizon."""
+    options = (
+        "steering.predictive.lean_from=vertical",
+        "steering.predictive.turn_gain=1.0",
+        "steering.predictive.turn_offset_deg_s=-2.0",
+        "steering.predictive.turn_offset_time_constant=3.0",
+    )
+    planner, x, command, heading, lean = decision_at(0.2, options)
     first = planner(0.2, x, command, 0.0, None, None)[5]
     assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0, 0.0], abs=1e-12)
     before = turn_state(offset=1.0, heading=heading - math.radians(1.5), lean=lean + 4.0, seen=1)
@@ -752,23 +759,8 @@ def test_the_planner_trims_the_lean_it_asks_for_by_the_rebuilt_lean():
         "steering.predictive.turn_gain=1.0",
         "steering.predictive.lean_trim_gain=0.4",
     )
-    run = Run(config(0.2, *FAST, *options))
-    run.advance(0.2)
-    station = run.station
-    bend = station.diagram.GetSubsystemByName("predictive_bend")
-    context = bend.GetMyContextFromRoot(run.root)
-    x = bend.GetInputPort("plant_state").Eval(context)
-    command = bend.GetInputPort("command").Eval(context).copy()
-    plant_context = station.plant.CreateDefaultContext()
-    station.plant.SetPositionsAndVelocities(plant_context, x)
-    p = np.array(
-        [station.plant.EvalBodyPoseInWorld(plant_context, b).translation() for b in station.bodies]
-    )
-    heading = heading_of(loop_normal(p), station.X_WG.rotation().matrix())[0]
-    g = station.plant.gravity_field().gravity_vector()
-    lean = loop_tilt(p, -g / np.linalg.norm(g))
-    planner = station.addon("predictive").planner
-    command[TC.HEADING_COMMAND] = heading + math.radians(3.0)  # error -3 deg: asks -0.5
+    planner, x, command, heading, lean = decision_at(0.2, options)
+    command[TC.HEADING_COMMAND] = heading + math.radians(3.0)  # the error -3 deg
     turn = planner(0.2, x, command, 0.0, None, turn_state(offset=1.2, trim=0.25, seen=1))[5]
     asked = (3.0 - 1.2) / -6.0  # -(gain x error) - offset, over turn_per_lean
     assert turn[5] == pytest.approx(0.25 + 0.4 * 0.15 * (asked - lean), rel=1e-9)
