@@ -185,13 +185,13 @@ class BendPlanner:
     controller's command state at time t (s), `bend` (rad) the bend commanded until now,
     `predicted` the state the last decision predicted for now (or None; see `blend`) and
     `turn` the heading loop's state until now (PB.TURN of the plan: the heading error's
-    integral, the turn offset's estimate, the last decision's heading and lean; None:
-    no decision yet). The rollouts' lean reference holds the updated state. As on the robot, the
-    tumbling controller's update at t still reads `bend`; the candidates take over from
-    its next update. Every decision starts its model's Context afresh, so forks of a run
-    can share the planner. The model is built with `addons_for`
-    (cobra_drake.station.addons_for, passed in: this module is one of the add-ons it
-    picks). `cpu_s` is the process time its decisions took."""
+    integral, the turn offset's estimate, the last decision's heading and lean, the lean
+    trim; None: no decision yet). The rollouts' lean reference holds the updated state.
+    As on the robot, the tumbling controller's update at t still reads `bend`; the
+    candidates take over from its next update. Every decision starts its model's Context
+    afresh, so forks of a run can share the planner. The model is built with
+    `addons_for` (cobra_drake.station.addons_for, passed in: this module is one of the
+    add-ons it picks). `cpu_s` is the process time its decisions took."""
 
     def __init__(self, config: ScenarioConfig, addons_for):
         self.settings = p = config.steering.predictive
@@ -242,9 +242,9 @@ class BendPlanner:
             self.controller.GetMyMutableContextFromRoot(self.context), bend
         )
 
-    def lean_ref(self, heading_error_deg, trimmed: bool = True):
+    def lean_ref(self, heading_error_deg):
         """The lean asked for (deg) at heading errors (deg): `turn_lean` with this
-        decision's integral and offset, plus its trim (`trimmed`)."""
+        decision's integral and offset, plus its trim."""
         p = self.settings
         lean = turn_lean(
             heading_error_deg,
@@ -255,7 +255,7 @@ class BendPlanner:
             p.turn_integral_gain,
             self._turn[1],  # the offset
         )
-        return lean + self._turn[5] if trimmed else lean  # the trim
+        return lean + self._turn[5]  # the trim
 
     def rollout(
         self, bend: float, t0: float, bound: float = math.inf
