@@ -269,7 +269,7 @@ class BendPlanner:
         self.context.SetTimeStateAndParametersFrom(self.base)
         self.set_bend(bend)
         self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
-        leans, errors, fell, at_decision = [], [], False, None
+        leans, errors, refs, fell, at_decision = [], [], [], False, None
         effort, partial = p.effort_weight * math.degrees(bend) ** 2, 0.0
         for k in range(1, self.steps + 1):
             if not fell:
@@ -285,7 +285,8 @@ class BendPlanner:
                 error = self.heading_error_deg(heading)
             leans.append(lean)
             errors.append(error)
-            off = lean - float(self.lean_ref(error))
+            refs.append(float(self.lean_ref(error)))
+            off = lean - refs[-1]
             partial += p.sample_period * (off**2 + p.heading_weight * error**2 + effort)
             if partial > bound * (1 + 1e-9):  # the margin: round-off of the two sums
                 return partial, fell, None
@@ -302,7 +303,7 @@ class BendPlanner:
             p.effort_weight,
             p.terminal_weight,
             p.terminal_lead,
-            self.lean_ref(errors),
+            refs,
         )
         return cost, fell, at_decision
 
@@ -361,9 +362,10 @@ class BendPlanner:
         p = self.settings
         turn = np.zeros(len(self._turn)) if turn is None else np.array(turn, dtype=float)
         integral, offset, last_heading, last_lean, seen, trim = turn
+        M, ki, error = p.turn_lean_max_deg, p.turn_integral_gain, self.heading_error_deg(heading)
         integral = turn_integral_step(
             integral,
-            self.heading_error_deg(heading),
+            error,
             p.decision_period,
             p.turn_gain,
             p.turn_per_lean,
@@ -383,8 +385,6 @@ class BendPlanner:
                 p.turn_offset_time_constant,
                 p.turn_lean_max_deg,
             )
-        M, ki = p.turn_lean_max_deg, p.turn_integral_gain
-        error = self.heading_error_deg(heading)
         asked = float(turn_lean(error, p.turn_gain, p.turn_per_lean, M, integral, ki, offset))
         trim = lean_trim_step(trim, asked, lean, p.decision_period, p.lean_trim_gain, M)
         return np.array([integral, offset, heading, lean, 1.0, trim])  # PB.TURN's order

@@ -110,6 +110,16 @@ def _predictive(df, config) -> dict:
     return SM.predictive_metrics(df) | SM.turn_fit(df, config.environment.slope_deg)
 
 
+def _predictive_step(*extra) -> Task:
+    """The 30 deg heading step at 2 s (12 s) with the predictive bend's heading settings
+    (PREDICTIVE_HEADING) and `extra` overrides."""
+    return Task(
+        "balance_predictive.yaml",
+        (*PREDICTIVE_HEADING, *extra, "duration=12.0", f"steering.heading_steps={HEADING_STEP}"),
+        lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0) | _predictive(df, c),
+    )
+
+
 TASKS = {
     "balance": Task(
         "balance_tumble.yaml",
@@ -123,22 +133,9 @@ TASKS = {
         lambda df, c: SM.balance_metrics(df, c.duration) | _predictive(df, c),
     ),
     # The predictive bend on the heading step and the hold (PREDICTIVE_HEADING).
-    "predictive_heading_step": Task(
-        "balance_predictive.yaml",
-        (*PREDICTIVE_HEADING, "duration=12.0", f"steering.heading_steps={HEADING_STEP}"),
-        lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0) | _predictive(df, c),
-    ),
+    "predictive_heading_step": _predictive_step(),
     # The same step with the turn law's offset estimated (OFFSET_ESTIMATE).
-    "predictive_heading_step_offset": Task(
-        "balance_predictive.yaml",
-        (
-            *PREDICTIVE_HEADING,
-            *OFFSET_ESTIMATE,
-            "duration=12.0",
-            f"steering.heading_steps={HEADING_STEP}",
-        ),
-        lambda df, c: SM.heading_step_metrics(df, 30.0, 2.0) | _predictive(df, c),
-    ),
+    "predictive_heading_step_offset": _predictive_step(*OFFSET_ESTIMATE),
     "predictive_hold_20deg": Task(
         "balance_predictive.yaml",
         (*PREDICTIVE_HEADING, "duration=22.0", "steering.heading_deg=20.0"),
