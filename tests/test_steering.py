@@ -276,6 +276,57 @@ def test_waypoints_are_steered_to_in_order_and_passed_within_the_radius_or_along
     assert steps.heading_command(1.0, 0, 0, 0)[0] == 0.5
 
 
+def test_line_of_sight_steers_along_the_leg_and_closes_the_cross_track_error_as_theory_says():
+    """With `waypoint_lookahead` D the command is the leg's direction chi less atan(e / D)
+    (e: cross-track error, + left of the leg), by hand on a leg at 45 deg. A point moving
+    at v along its command then has de/dt = -v e / sqrt(e^2 + D^2), whose solution is
+    F(e) = F(e0) - v t with F(e) = sqrt(e^2 + D^2) - D ln((D + sqrt(e^2 + D^2)) / e);
+    RK4 of the controller's own command against that closed form. Near the waypoint,
+    where pursuit turns almost square to the leg, the line of sight stays near it."""
+    from cobra_drake.systems.tumble_controller import TumbleController
+
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    course, D = [[10.0, 0.0], [60.0, 50.0]], 4.0
+    los = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=course, waypoint_lookahead=D)
+    chi, u, n = math.pi / 4, np.array([1, 1]) / math.sqrt(2), np.array([-1, 1]) / math.sqrt(2)
+    for along, e in [(3.0, 2.0), (20.0, -1.5), (40.0, 0.0)]:
+        x, y = np.array(course[0]) + along * u + e * n
+        heading, k = los.heading_command(0.0, x, y, 1)
+        assert k == 1 and heading == pytest.approx(chi - math.atan(e / D), abs=1e-12)
+
+    v, dt, e0 = 1.2, 0.01, 3.0
+
+    def velocity(p):
+        h = los.heading_command(0.0, p[0], p[1], 1)[0]
+        return v * np.array([math.cos(h), math.sin(h)])
+
+    def F(e):
+        r = math.hypot(e, D)
+        return r - D * math.log((D + r) / e)
+
+    p = np.array(course[0]) + 1.0 * u + e0 * n
+    for step in range(1, 2001):  # 20 s, 24 m along a 71 m leg
+        k1 = velocity(p)
+        k2 = velocity(p + 0.5 * dt * k1)
+        k3 = velocity(p + 0.5 * dt * k2)
+        k4 = velocity(p + dt * k3)
+        p = p + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        if step % 500 == 0:
+            e = float(n @ (p - np.array(course[0])))
+            assert F(e) == pytest.approx(F(e0) - v * step * dt, abs=1e-7)
+    assert 0 < e < 0.05  # closed from 3 m without crossing the leg
+
+    pursuit = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=course)
+    near = (8.8, 1.5)  # 1.9 m from the first waypoint, 1.5 m left of its leg
+    assert abs(pursuit.heading_command(0.0, *near, 0)[0]) > math.radians(50)
+    assert los.heading_command(0.0, *near, 0)[0] == pytest.approx(-math.atan(1.5 / D))
+    scenario = load_scenario("scenarios/waypoints.yaml", ["steering.waypoint_lookahead=4.0"])
+    station = Run(scenario).station.diagram.GetSubsystemByName("tumble_controller")
+    assert station.heading_command(0.0, 12.0, 1.0, 0)[0] == pytest.approx(
+        math.atan2(4, 13) - math.atan(float(np.array([-4, 13]) @ [12, 1]) / math.hypot(4, 13) / 4)
+    )
+
+
 def test_the_gain_schedule_blends_linearly_between_its_leans():
     from cobra_drake.systems.tumble_controller import TumbleController
 

@@ -1231,6 +1231,9 @@ class SteeringConfig:
     # given, they replace the heading command.
     waypoints: list[list[float]] = dc.field(default_factory=list)
     waypoint_radius: float = 1.0  # m, a waypoint within this distance counts as passed
+    # m: 0 steers straight at the next waypoint (pursuit); > 0 along each leg by line of
+    # sight, the leg's direction turned toward it by atan(cross-track error / lookahead)
+    waypoint_lookahead: float = 0.0
     encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
     encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
     imu: ImuConfig = dc.field(default_factory=ImuConfig)
@@ -1312,6 +1315,11 @@ class SteeringConfig:
             require(value >= 0, f"{prefix}{name}: must be >= 0, got {value}")
         for k, step in enumerate(self.heading_steps):
             require(step.at >= 0, f"{prefix}heading_steps[{k}].at: must be >= 0 s, got {step.at}")
+        require(
+            self.waypoint_lookahead >= 0,
+            f"{prefix}waypoint_lookahead: must be >= 0 m (0: pursuit), got "
+            f"{self.waypoint_lookahead}",
+        )
         for k, w in enumerate(self.waypoints):
             require(len(w) == 2, f"{prefix}waypoints[{k}]: expected [x, y] m, got {w}")
         self.imu.validate(f"{prefix}imu.")

@@ -82,14 +82,15 @@ class TumbleController(LeafSystem):
     `heading_steps` [(t s, heading rad)] (the command from t on; the first from 0) or
     `waypoints` [(x, y) m on the slope plane, from the start] with `waypoint_radius` m
     (a waypoint counts as passed within it, or once the estimate is past it along the
-    path); `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before
-    `start` s it asks for u = 0; with `open_loop_bend` (rad) it asks for that bend
-    from `start` on, with no feedback (the steer map; a parameter of the Context, which
-    `set_open_loop_bend` changes); with `external_bend` it asks for input
-    "bend_command" (rad) instead, read at each update. Input "contact_module" (1..12, 0
-    none) is read only with `phase_weights` (12); `rate_gains` (6), `excitation`
-    (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per rad, rolling radius
-    m) select the other laws and the PRBS (module docstring)."""
+    path), steered to straight (pursuit) or, with `waypoint_lookahead` > 0 m, along each
+    leg by line of sight (heading_command); `pid` (kp, kd) and `effort_limit` N m for
+    the torque prediction; before `start` s it asks for u = 0; with `open_loop_bend`
+    (rad) it asks for that bend from `start` on, with no feedback (the steer map; a
+    parameter of the Context, which `set_open_loop_bend` changes); with `external_bend`
+    it asks for input "bend_command" (rad) instead, read at each update. Input
+    "contact_module" (1..12, 0 none) is read only with `phase_weights` (12); `rate_gains`
+    (6), `excitation` (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per
+    rad, rolling radius m) select the other laws and the PRBS (module docstring)."""
 
     def __init__(
         self,
@@ -101,6 +102,7 @@ class TumbleController(LeafSystem):
         heading_steps=(),
         waypoints=(),
         waypoint_radius: float = 1.0,
+        waypoint_lookahead: float = 0.0,
         pid=(60.0, 1.5),
         effort_limit: float = 10.6,
         torque_margin: float = 0.8,
@@ -123,6 +125,7 @@ class TumbleController(LeafSystem):
         self._steps = sorted((float(t), float(h)) for t, h in heading_steps) or [(0.0, 0.0)]
         self._waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
         self._radius = float(waypoint_radius)
+        self._lookahead = float(waypoint_lookahead)
         self._kp, self._kd = (float(g) for g in pid)
         self._tau_max = torque_margin * float(effort_limit)
         self._integral_limit = float(integral_limit)
@@ -174,17 +177,29 @@ class TumbleController(LeafSystem):
         p = np.array([x, y])
         while waypoint < len(self._waypoints):
             w = self._waypoints[waypoint]
-            before = self._waypoints[waypoint - 1] if waypoint > 0 else np.zeros(2)
-            along = w - before
+            along = w - self._leg_start(waypoint)
             passed = (p - w) @ along > 0 if along @ along > 0 else False
             if np.linalg.norm(p - w) > self._radius and not passed:
                 break
             waypoint += 1
         if waypoint >= len(self._waypoints):  # the course is done: hold the last leg's heading
-            last = self._waypoints[-1] - (self._waypoints[-2] if len(self._waypoints) > 1 else 0)
+            last = self._waypoints[-1] - self._leg_start(len(self._waypoints) - 1)
             return math.atan2(last[1], last[0]), waypoint
-        d = self._waypoints[waypoint] - p
+        start = self._leg_start(waypoint)
+        along = self._waypoints[waypoint] - start
+        if self._lookahead > 0 and along @ along > 0:
+            # Line of sight: the leg's direction, turned toward the leg by atan(e / lookahead)
+            # for a cross-track error e (m, + to the leg's left). The command stays within
+            # 90 deg of the leg however close the waypoint, where pursuit swings.
+            chi = math.atan2(along[1], along[0])
+            e = float(np.array([-math.sin(chi), math.cos(chi)]) @ (p - start))
+            return chi - math.atan(e / self._lookahead), waypoint
+        d = self._waypoints[waypoint] - p  # pursuit: straight at the waypoint
         return math.atan2(d[1], d[0]), waypoint
+
+    def _leg_start(self, waypoint: int) -> np.ndarray:
+        """Where the leg to waypoint `waypoint` starts (m): the one before, or the start."""
+        return self._waypoints[waypoint - 1] if waypoint > 0 else np.zeros(2)
 
     def gains_at(self, lean: float) -> np.ndarray:
         """K at this lean (rad): the schedule's blend, or the one set of gains."""
