@@ -74,6 +74,24 @@ def test_the_predictive_waypoint_task_runs_the_waypoint_scenarios_course():
     assert config.steering.waypoint_radius == course.waypoint_radius
 
 
+def test_path_metrics_split_a_miss_into_the_guidance_and_the_dead_reckoning():
+    """A path along x at 1 m/s, 0.5 m left of a waypoint at (10, 0); the estimate runs
+    0.3 m behind and 0.5 m right of it, so it passes through the waypoint: the controller
+    saw no miss (0), the CoM missed by 0.5 m at 10 s, the reckoning off by hypot(0.3,
+    0.5) there."""
+    from cobra_drake.analysis.steering_metrics import path_metrics
+
+    t = np.linspace(0.0, 20.0, 2001)
+    df = pd.DataFrame({"t": t, "path_x": t, "path_y": 0.5, "est_x": t - 0.3, "est_y": 0.0})
+    df = df.assign(commanded_torque=1.0, predicted_torque=1.0, latch_error=0.0, tilt_deg=0.0)
+    out = path_metrics(df, [[10.0, 0.0]], 1.0)
+    assert out["waypoint_miss_m"] == [pytest.approx(0.5)]
+    assert out["waypoint_miss_time_s"] == [pytest.approx(10.0)]
+    assert out["reckoning_error_at_miss_m"] == [pytest.approx(math.hypot(0.3, 0.5))]
+    assert out["estimated_miss_m"] == [pytest.approx(0.0, abs=1e-12)]
+    assert out["target_met"] and not out["toppled"]
+
+
 def test_the_estimators_and_the_observers_contact_columns_do_not_collide():
     """With the steering and the online observers in one run, the observers'
     est_contact_module is theirs (the estimator's lowest module is est_lowest_module),

@@ -130,14 +130,24 @@ def hold_metrics(df, heading_deg: float = 20.0, after: float = 2.0) -> dict:
 
 def path_metrics(df, waypoints, radius: float = 1.0) -> dict:
     """A waypoint course ([[x, y]] m on the slope plane from the start): each waypoint's
-    closest approach of the CoM's path (m), the path's end (m), toppled and when. Met: up,
-    every waypoint within `radius` m."""
+    closest approach of the CoM's path (m) and when (s); the dead reckoning's error
+    there (m, the controller's position estimate est_x, est_y against the CoM's) and the
+    closest approach of the estimate itself (m, the miss the controller saw); the path's
+    end (m), toppled and when. Met: up, every waypoint within `radius` m."""
     p = df[["path_x", "path_y"]].to_numpy()
-    misses = [float(np.linalg.norm(p - np.asarray(w), axis=1).min()) for w in waypoints]
+    est = df[["est_x", "est_y"]].to_numpy()
+    t = df.t.to_numpy()
+    closest = [int(np.argmin(np.linalg.norm(p - np.asarray(w), axis=1))) for w in waypoints]
+    misses = [float(np.linalg.norm(p[k] - np.asarray(w))) for k, w in zip(closest, waypoints)]
     fell, when = toppled(df)
     return {
         "simulated_s": float(df.t.iloc[-1]),
         "waypoint_miss_m": misses,
+        "waypoint_miss_time_s": [float(t[k]) for k in closest],
+        "reckoning_error_at_miss_m": [float(np.linalg.norm(est[k] - p[k])) for k in closest],
+        "estimated_miss_m": [
+            float(np.linalg.norm(est - np.asarray(w), axis=1).min()) for w in waypoints
+        ],
         "path_end_m": [float(p[-1, 0]), float(p[-1, 1])],
         "toppled": fell,
         "topple_time_s": when,
