@@ -62,6 +62,7 @@ def test_resolved_config_round_trips():
         (["kicks=[{magnitude: -3}]"], r"kicks\[0\].magnitude: must be >= 0"),
         (["output.log_period=0"], "output.log_period: must be > 0"),
         (["steering.waypoint_lookahead=-1"], "steering.waypoint_lookahead: must be >= 0 m"),
+        (["steering.predictive.bend_deltas=[0]"], "steering.predictive.bend_deltas: expected"),
     ],
 )
 def test_bad_input_names_the_field(overrides, message):

@@ -389,14 +389,14 @@ def test_pruned_rollouts_leave_the_decision_as_it_was():
     x = bend.GetInputPort("plant_state").Eval(context)
     command = bend.GetInputPort("command").Eval(context).copy()
     full = planner(0.3, x, command, 0.0)
-    costs, _, states = planner.search(0.0, 0.3)
+    _, costs, _, states = planner.search(0.0, 0.3)
     alone = [planner.rollout(b, 0.3)[0] for b in planner.bends[::-1]][::-1]
     assert costs == alone and full[1] == min(costs)
     planner.settings = dataclasses.replace(planner.settings, prune=True)
     pruned = planner(0.3, x, command, 0.0)
     assert pruned[0] == full[0] and pruned[1] == full[1]
     assert np.array_equal(pruned[4], full[4])
-    cut, _, _ = planner.search(0.0, 0.3)
+    _, cut, _, _ = planner.search(0.0, 0.3)
     best = int(np.argmin(costs))
     others = [i for i in range(len(costs)) if cut[i] != costs[i]]
     assert best not in others
@@ -409,6 +409,31 @@ def test_pruned_rollouts_leave_the_decision_as_it_was():
     for column in ("plan_bend_deg", "plan_cost", "lean_deg", "heading_deg"):
         assert np.array_equal(runs[0][column].to_numpy(), runs[1][column].to_numpy()), column
     assert len(np.unique(runs[0].plan_cost)) >= 4
+
+
+def test_bend_deltas_add_candidates_around_the_held_bend():
+    """`bend_deltas` adds the held bend plus each delta (fractions of u_max), clipped to
+    the limit, not twice; the search tries them and the decision is the least costly of
+    them all: from upright, of the full bends and 3 deg either side of straight, a small one."""
+    fractions = "steering.predictive.bend_fractions=[1, -1]"
+    deltas = "steering.predictive.bend_deltas=[0.05, -0.05]"
+    run = Run(config(0.3, *FAST[:1], fractions, deltas, "initial.lateral_tilt_deg=0"))
+    planner = run.station.addon("predictive").planner
+    u = planner.u_max
+    assert u == pytest.approx(math.radians(60.0))
+    assert np.allclose(planner.candidates(0.5 * u), [u, -u, 0.55 * u, 0.45 * u])
+    assert np.allclose(planner.candidates(-0.98 * u), [u, -u, -0.93 * u])  # -1.03 u: clipped
+    assert np.allclose(planner.candidates(0.95 * u), [u, -u, 0.9 * u])  # u is there
+    run.advance(0.3)
+    bend = run.station.diagram.GetSubsystemByName("predictive_bend")
+    context = bend.GetMyContextFromRoot(run.root)
+    x = bend.GetInputPort("plant_state").Eval(context)
+    command = bend.GetInputPort("command").Eval(context).copy()
+    chosen = planner(0.3, x, command, 0.0)
+    bends, costs, _, _ = planner.search(0.0, 0.3)
+    assert np.allclose(bends, [u, -u, 0.05 * u, -0.05 * u]) and len(costs) == 4
+    assert chosen[0] == bends[int(np.argmin(costs))] and chosen[1] == min(costs)
+    assert abs(chosen[0]) == pytest.approx(0.05 * u)
 
 
 def test_rollout_cost_is_the_sampled_integral():

@@ -1033,6 +1033,10 @@ class PredictiveConfig:
             + [1 / 2, -1 / 2, 3 / 4, -3 / 4, 1.0, -1.0]
         )
     )
+    # more candidates, as fractions of u_max_deg added to the bend held until now
+    # (clipped to u_max_deg; those already among bend_fractions dropped): finer steps
+    # near the bend the loop is balanced on, wherever that is (none by default)
+    bend_deltas: list[float] = dc.field(default_factory=list)
     effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
     heading_weight: float = 0.0  # per deg^2 of heading error
     # The lean the cost weighs: "slope", the loop plane's tilt from the slope's normal
@@ -1111,6 +1115,11 @@ class PredictiveConfig:
             self.bend_fractions and all(abs(f) <= 1 for f in self.bend_fractions),
             f"{prefix}bend_fractions: expected fractions of u_max_deg in [-1, 1], "
             f"got {self.bend_fractions}",
+        )
+        require(
+            all(0 < abs(f) <= 1 for f in self.bend_deltas),
+            f"{prefix}bend_deltas: expected non-zero fractions of u_max_deg in [-1, 1], "
+            f"got {self.bend_deltas}",
         )
         for name in (
             "effort_weight",

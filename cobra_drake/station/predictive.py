@@ -208,7 +208,9 @@ class BendPlanner:
         self.base = self.station.diagram.CreateDefaultContext()
         self.R_WG = self.station.X_WG.rotation().matrix()
         u_max = math.radians(config.steering.u_max_deg)
+        self.u_max = u_max
         self.bends = np.asarray(p.bend_fractions, dtype=float) * u_max
+        self.deltas = np.asarray(p.bend_deltas, dtype=float) * u_max
         self.steps = int(round(p.horizon / p.sample_period))
         self.period = config.steering.period
         self.decision_step = int(round(p.decision_period / p.sample_period))
@@ -307,19 +309,30 @@ class BendPlanner:
         )
         return cost, fell, at_decision
 
-    def search(self, bend: float, t: float) -> tuple[list, list, list]:
-        """Every candidate's (cost, fell, state at the next decision) in the order of
-        `bends`, from the base context at t (s). With `prune`, the one nearest the bend
-        held until now (rad) goes first and each later rollout stops once it passes the
-        best cost so far: the least cost, its bend and state are the same as without
-        (the others' costs are then lower bounds, their falls those seen)."""
-        n = len(self.bends)
+    def candidates(self, bend: float) -> np.ndarray:
+        """The bends (rad) to try when `bend` (rad) is held: `bends`, then the held bend
+        plus each of `deltas`, clipped to +-u_max, less those already in the list."""
+        out = list(self.bends)
+        for d in self.deltas:
+            c = float(np.clip(bend + d, -self.u_max, self.u_max))
+            if min(abs(c - b) for b in out) > 1e-9:
+                out.append(c)
+        return np.array(out)
+
+    def search(self, bend: float, t: float) -> tuple[np.ndarray, list, list, list]:
+        """The candidates (rad) and every one's (cost, fell, state at the next decision)
+        in their order, from the base context at t (s). With `prune`, the one nearest
+        the bend held until now (rad) goes first and each later rollout stops once it
+        passes the best cost so far: the least cost, its bend and state are the same as
+        without (the others' costs are then lower bounds, their falls those seen)."""
+        bends = self.candidates(bend)
+        n = len(bends)
         out, bound = [None] * n, math.inf
-        for i in sorted(range(n), key=lambda i: abs(self.bends[i] - bend)):
-            out[i] = self.rollout(self.bends[i], t, bound if self.settings.prune else math.inf)
+        for i in sorted(range(n), key=lambda i: abs(bends[i] - bend)):
+            out[i] = self.rollout(bends[i], t, bound if self.settings.prune else math.inf)
             bound = min(bound, out[i][0])
         costs, falls, states = (list(v) for v in zip(*out))
-        return costs, falls, states
+        return bends, costs, falls, states
 
     def com_height_and_velocity(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """The CoM's height above the slope plane (m) and velocity (m/s, world) of the
@@ -409,11 +422,11 @@ class BendPlanner:
             self.cpu_s += time.process_time() - cpu
             return bend, math.inf, math.inf, len(self.bends), None, self._turn.copy()
         self.base.SetTimeStateAndParametersFrom(self.context)
-        costs, falls, states = self.search(bend, t)
+        bends, costs, falls, states = self.search(bend, t)
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
-        best_bend, turn = float(self.bends[best]), self._turn.copy()
+        best_bend, turn = float(bends[best]), self._turn.copy()
         return best_bend, costs[best], max(costs), int(sum(falls)), states[best], turn
 
 
