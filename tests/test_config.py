@@ -61,7 +61,8 @@ def test_resolved_config_round_trips():
         (["posture.shape=explicit"], "posture.joint_positions_deg: expected 11 values"),
         (["kicks=[{magnitude: -3}]"], r"kicks\[0\].magnitude: must be >= 0"),
         (["output.log_period=0"], "output.log_period: must be > 0"),
-        (["steering.waypoint_lookahead=-1"], "steering.waypoint_lookahead: must be >= 0 m"),
+        (["steering.waypoint_lookahead=0"], "steering.waypoint_lookahead: must be > 0 m"),
+        (["steering.waypoint_path=arc"], "steering.waypoint_path: unknown .arc."),
         (["steering.predictive.bend_deltas=[0]"], "steering.predictive.bend_deltas: expected"),
     ],
 )

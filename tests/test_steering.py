@@ -276,18 +276,20 @@ def test_waypoints_are_steered_to_in_order_and_passed_within_the_radius_or_along
     assert steps.heading_command(1.0, 0, 0, 0)[0] == 0.5
 
 
-def test_line_of_sight_steers_along_the_leg_and_closes_the_cross_track_error_as_theory_says():
-    """With `waypoint_lookahead` D the command is the leg's direction chi less atan(e / D)
-    (e: cross-track error, + left of the leg), by hand on a leg at 45 deg. A point moving
-    at v along its command then has de/dt = -v e / sqrt(e^2 + D^2), whose solution is
-    F(e) = F(e0) - v t with F(e) = sqrt(e^2 + D^2) - D ln((D + sqrt(e^2 + D^2)) / e);
-    RK4 of the controller's own command against that closed form. Near the waypoint,
-    where pursuit turns almost square to the leg, the line of sight stays near it."""
+def test_along_the_legs_the_command_is_the_line_of_sight_and_closes_the_error_as_theory_says():
+    """`waypoint_path: legs` with lookahead D: on a straight leg the bearing to the point D
+    ahead is the leg's direction chi less atan(e / D) (e: cross-track error, + left of
+    the leg), by hand on a leg at 45 deg. A point moving at v along its command then has
+    de/dt = -v e / sqrt(e^2 + D^2), whose solution is F(e) = F(e0) - v t with F(e) =
+    sqrt(e^2 + D^2) - D ln((D + sqrt(e^2 + D^2)) / e); RK4 of the controller's own command
+    against that closed form. Near a waypoint, where pursuit turns almost square to the
+    leg, the carrot is already on the next leg (by hand)."""
     from cobra_drake.systems.tumble_controller import TumbleController
 
     table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
     course, D = [[10.0, 0.0], [60.0, 50.0]], 4.0
-    los = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=course, waypoint_lookahead=D)
+    kw = dict(waypoints=course, waypoint_path="legs", waypoint_lookahead=D)
+    los = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, **kw)
     chi, u, n = math.pi / 4, np.array([1, 1]) / math.sqrt(2), np.array([-1, 1]) / math.sqrt(2)
     for along, e in [(3.0, 2.0), (20.0, -1.5), (40.0, 0.0)]:
         x, y = np.array(course[0]) + along * u + e * n
@@ -319,12 +321,54 @@ def test_line_of_sight_steers_along_the_leg_and_closes_the_cross_track_error_as_
     pursuit = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=course)
     near = (8.8, 1.5)  # 1.9 m from the first waypoint, 1.5 m left of its leg
     assert abs(pursuit.heading_command(0.0, *near, 0)[0]) > math.radians(50)
-    assert los.heading_command(0.0, *near, 0)[0] == pytest.approx(-math.atan(1.5 / D))
-    scenario = load_scenario("scenarios/waypoints.yaml", ["steering.waypoint_lookahead=4.0"])
+    # nearest point (8.8, 0); D = 4 m on: 2.8 m into the 45 deg leg, at (10, 0) + 2.8 u
+    carrot = np.array([10.0, 0.0]) + 2.8 * u
+    expected = math.atan2(carrot[1] - near[1], carrot[0] - near[0])
+    assert los.heading_command(0.0, *near, 0)[0] == pytest.approx(expected, abs=1e-12)
+    # the station passes the settings on: the first leg, to (13, 4), from (5, 0.5)
+    overrides = ["steering.waypoint_path=legs", "steering.waypoint_lookahead=4.0"]
+    scenario = load_scenario("scenarios/waypoints.yaml", overrides)
     station = Run(scenario).station.diagram.GetSubsystemByName("tumble_controller")
-    assert station.heading_command(0.0, 12.0, 1.0, 0)[0] == pytest.approx(
-        math.atan2(4, 13) - math.atan(float(np.array([-4, 13]) @ [12, 1]) / math.hypot(4, 13) / 4)
+    e = (-4 * 5 + 13 * 0.5) / math.hypot(4, 13)
+    assert station.heading_command(0.0, 5.0, 0.5, 0)[0] == pytest.approx(
+        math.atan2(4, 13) - math.atan(e / 4)
     )
+
+
+def test_the_spline_path_passes_through_the_waypoints_without_corners():
+    """`waypoint_path: spline`: the polyline passes through the start and every waypoint,
+    its pieces are under 6 cm (one per 5 cm of chord) and turn by under 0.5 deg each (no
+    corner) and by almost none at its two ends (natural), it carries on straight past
+    the last; for waypoints on one line it is that line, and the command the line of
+    sight of the legs."""
+    from cobra_drake.systems.tumble_controller import TumbleController, WaypointPath
+
+    course = [[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]
+    path = WaypointPath(course, "spline")
+    knots = np.vstack([[0.0, 0.0], course])
+    for knot in knots:
+        assert np.hypot(*(path.points - knot).T).min() < 1e-9
+    pieces = np.diff(path.points[:-1], axis=0)
+    assert np.hypot(*pieces.T).max() < 0.06
+    turns = np.diff(np.unwrap(np.arctan2(pieces[:, 1], pieces[:, 0])))
+    assert np.abs(turns).max() < math.radians(0.5)
+    # natural: no curvature at the two ends (the turn per piece goes to 0 there)
+    assert max(abs(turns[0]), abs(turns[-1])) < 0.02 * np.abs(turns).max()
+    assert 20 < math.degrees(np.abs(np.arctan2(pieces[:, 1], pieces[:, 0])).max()) < 60
+    assert path.s[-1] > 1000.0
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    line = [[10.0, 5.0], [20.0, 10.0]]
+    both = [
+        TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoints=line, waypoint_path=shape)
+        for shape in ("spline", "legs")
+    ]
+    for x, y in [(3.0, 0.5), (12.0, 7.5), (18.0, 8.0)]:
+        chi = math.atan2(1, 2)
+        e = -math.sin(chi) * x + math.cos(chi) * y
+        for c in both:
+            assert c.heading_command(0.0, x, y, 0)[0] == pytest.approx(
+                chi - math.atan(e / 4.0), abs=1e-9
+            )
 
 
 def test_the_gain_schedule_blends_linearly_between_its_leans():

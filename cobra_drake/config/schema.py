@@ -968,6 +968,7 @@ STEERING_PHASE_PATTERNS = {
     "alternate": (1, 1, 1, -1, -1, 1, 1, -1, -1, 1, 1, -1),
 }
 STEERING_PHASE_SOURCES = ("sensors", "observer")
+WAYPOINT_PATHS = ("pursuit", "legs", "spline")
 
 
 @dc.dataclass
@@ -1240,9 +1241,12 @@ class SteeringConfig:
     # given, they replace the heading command.
     waypoints: list[list[float]] = dc.field(default_factory=list)
     waypoint_radius: float = 1.0  # m, a waypoint within this distance counts as passed
-    # m: 0 steers straight at the next waypoint (pursuit); > 0 along each leg by line of
-    # sight, the leg's direction turned toward it by atan(cross-track error / lookahead)
-    waypoint_lookahead: float = 0.0
+    # how the waypoints are steered to: "pursuit", straight at the next one; "legs", along
+    # the straight legs between them; "spline", along a natural cubic spline through them
+    # (the start included). Along a path the command is the bearing to the point
+    # `waypoint_lookahead` m ahead of the nearest point on it (systems/tumble_controller.py)
+    waypoint_path: str = "pursuit"
+    waypoint_lookahead: float = 4.0  # m, along the path (legs or spline)
     encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
     encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
     imu: ImuConfig = dc.field(default_factory=ImuConfig)
@@ -1325,9 +1329,12 @@ class SteeringConfig:
         for k, step in enumerate(self.heading_steps):
             require(step.at >= 0, f"{prefix}heading_steps[{k}].at: must be >= 0 s, got {step.at}")
         require(
-            self.waypoint_lookahead >= 0,
-            f"{prefix}waypoint_lookahead: must be >= 0 m (0: pursuit), got "
-            f"{self.waypoint_lookahead}",
+            self.waypoint_path in WAYPOINT_PATHS,
+            f"{prefix}waypoint_path: unknown '{self.waypoint_path}' (one of {WAYPOINT_PATHS})",
+        )
+        require(
+            self.waypoint_lookahead > 0,
+            f"{prefix}waypoint_lookahead: must be > 0 m, got {self.waypoint_lookahead}",
         )
         for k, w in enumerate(self.waypoints):
             require(len(w) == 2, f"{prefix}waypoints[{k}]: expected [x, y] m, got {w}")

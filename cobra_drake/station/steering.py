@@ -123,6 +123,7 @@ class Steering(AddOn):
                 or [(0.0, math.radians(s.heading_deg))],
                 waypoints=s.waypoints,
                 waypoint_radius=s.waypoint_radius,
+                waypoint_path=s.waypoint_path,
                 waypoint_lookahead=s.waypoint_lookahead,
                 pid=(config.controller.kp, config.controller.kd),
                 effort_limit=config.model.effort_limit,

@@ -75,6 +75,55 @@ class PostureTable:
         return self._spline(u), self._slope(u)
 
 
+class WaypointPath:
+    """The path through the start (0, 0) and `waypoints` [(x, y) m], `shape` "legs" (the
+    straight legs between them) or "spline" (a natural cubic spline through them in the
+    chord length, as a polyline of a piece per `step` m of it), continued straight past
+    the last along its direction for `beyond` m. `heading(p, lookahead, leg)` is the
+    bearing (rad) from p to the carrot, the point `lookahead` m along the path beyond
+    p's nearest point on it at or after the start of leg `leg` (the legs already done
+    are not searched). On a straight leg that is the line of sight, the leg's direction
+    less atan(e / lookahead) for a cross-track error e (+ left of the leg); ahead of a
+    corner the carrot turns into the next leg before the loop gets there."""
+
+    def __init__(self, waypoints, shape: str = "legs", step: float = 0.05, beyond=1000.0):
+        knots = np.vstack([np.zeros(2), np.asarray(waypoints, dtype=float).reshape(-1, 2)])
+        chord = np.r_[0.0, np.cumsum(np.hypot(*np.diff(knots, axis=0).T))]
+        if shape == "spline" and len(knots) > 2:
+            spline = CubicSpline(chord, knots, axis=0, bc_type="natural")
+            # each piece on its own, so that every knot is a vertex of the polyline
+            pieces = [
+                np.linspace(a, b, int(math.ceil((b - a) / step)) + 1)[:-1]
+                for a, b in zip(chord[:-1], chord[1:])
+            ]
+            u = np.concatenate([*pieces, chord[-1:]])
+            points, end = spline(u), spline(chord[-1], 1)
+            starts = np.r_[0, np.cumsum([len(piece) for piece in pieces])]  # knots' indices
+        else:
+            points, end, starts = knots, knots[-1] - knots[-2], np.arange(len(knots))
+        end = end / np.linalg.norm(end)
+        self.points = np.vstack([points, points[-1] + beyond * end])
+        self.s = np.r_[0.0, np.cumsum(np.hypot(*np.diff(self.points, axis=0).T))]
+        self._starts = starts
+
+    def nearest(self, p, leg: int = 0) -> float:
+        """The arc length (m) of p's nearest point on the path from leg `leg`'s start."""
+        i0 = int(self._starts[min(leg, len(self._starts) - 1)])
+        a, ab = self.points[i0:-1], np.diff(self.points[i0:], axis=0)
+        t = np.clip(((p - a) * ab).sum(axis=1) / (ab * ab).sum(axis=1), 0.0, 1.0)
+        k = int(np.argmin(((a + t[:, None] * ab - p) ** 2).sum(axis=1)))
+        return float(self.s[i0 + k] + t[k] * (self.s[i0 + k + 1] - self.s[i0 + k]))
+
+    def at(self, s: float) -> np.ndarray:
+        """The path's point (m) at arc length s (m)."""
+        return np.array([np.interp(s, self.s, self.points[:, i]) for i in (0, 1)])
+
+    def heading(self, p, lookahead: float, leg: int = 0) -> float:
+        """The bearing (rad) from p (m) to the carrot `lookahead` m ahead (class doc)."""
+        d = self.at(self.nearest(p, leg) + lookahead) - p
+        return math.atan2(d[1], d[0])
+
+
 class TumbleController(LeafSystem):
     """Inputs "estimate" (the estimator's), "joint_position" and "joint_velocity" (the
     encoders'). Outputs "desired_state" ([q_d; v_d] of the 11 joints, for the posture
@@ -82,8 +131,9 @@ class TumbleController(LeafSystem):
     `heading_steps` [(t s, heading rad)] (the command from t on; the first from 0) or
     `waypoints` [(x, y) m on the slope plane, from the start] with `waypoint_radius` m
     (a waypoint counts as passed within it, or once the estimate is past it along the
-    path), steered to straight (pursuit) or, with `waypoint_lookahead` > 0 m, along each
-    leg by line of sight (heading_command); `pid` (kp, kd) and `effort_limit` N m for
+    path), steered to straight (`waypoint_path` "pursuit") or along the path through
+    them ("legs" or "spline", WaypointPath) at the point `waypoint_lookahead` m ahead;
+    `pid` (kp, kd) and `effort_limit` N m for
     the torque prediction; before `start` s it asks for u = 0; with `open_loop_bend`
     (rad) it asks for that bend from `start` on, with no feedback (the steer map; a
     parameter of the Context, which `set_open_loop_bend` changes); with `external_bend`
@@ -102,7 +152,8 @@ class TumbleController(LeafSystem):
         heading_steps=(),
         waypoints=(),
         waypoint_radius: float = 1.0,
-        waypoint_lookahead: float = 0.0,
+        waypoint_path: str = "pursuit",
+        waypoint_lookahead: float = 4.0,
         pid=(60.0, 1.5),
         effort_limit: float = 10.6,
         torque_margin: float = 0.8,
@@ -126,6 +177,11 @@ class TumbleController(LeafSystem):
         self._waypoints = np.asarray(waypoints, dtype=float).reshape(-1, 2)
         self._radius = float(waypoint_radius)
         self._lookahead = float(waypoint_lookahead)
+        self._path = (
+            None
+            if waypoint_path == "pursuit" or len(self._waypoints) == 0
+            else WaypointPath(self._waypoints, waypoint_path)
+        )
         self._kp, self._kd = (float(g) for g in pid)
         self._tau_max = torque_margin * float(effort_limit)
         self._integral_limit = float(integral_limit)
@@ -185,15 +241,10 @@ class TumbleController(LeafSystem):
         if waypoint >= len(self._waypoints):  # the course is done: hold the last leg's heading
             last = self._waypoints[-1] - self._leg_start(len(self._waypoints) - 1)
             return math.atan2(last[1], last[0]), waypoint
-        start = self._leg_start(waypoint)
-        along = self._waypoints[waypoint] - start
-        if self._lookahead > 0 and along @ along > 0:
-            # Line of sight: the leg's direction, turned toward the leg by atan(e / lookahead)
-            # for a cross-track error e (m, + to the leg's left). The command stays within
-            # 90 deg of the leg however close the waypoint, where pursuit swings.
-            chi = math.atan2(along[1], along[0])
-            e = float(np.array([-math.sin(chi), math.cos(chi)]) @ (p - start))
-            return chi - math.atan(e / self._lookahead), waypoint
+        if self._path is not None:
+            # Along the path, at the carrot `lookahead` m ahead (WaypointPath): near a
+            # waypoint the command stays near the path's direction, where pursuit swings.
+            return self._path.heading(p, self._lookahead, waypoint), waypoint
         d = self._waypoints[waypoint] - p  # pursuit: straight at the waypoint
         return math.atan2(d[1], d[0]), waypoint
 

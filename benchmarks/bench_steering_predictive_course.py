@@ -1,0 +1,81 @@
+"""The waypoint course with the predictive bend (docs/steering-predictive.md, "The
+waypoint course"): scenarios/waypoints.yaml's three waypoints, (13, 4), (27, 0), (40, 8)
+m, each to be passed within 1 m, 45 s, at IMU seeds SEEDS, steered to straight
+(pursuit; task predictive_waypoints) and along each leg by line of sight
+(LINE_OF_SIGHT; task predictive_waypoints_los), the same seeds for both. The lookahead
+was chosen on seed 1, which is not among SEEDS. The bend's heading settings are the
+heading tasks' (studies/steering_runs.py, PREDICTIVE_HEADING). Scenario
+scenarios/balance_predictive.yaml otherwise (lateral shift, |bend| <= 60 deg, 13 held
+bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the
+sweep runner (2 workers) into out/bench_steering_predictive_course/cases.jsonl, which a
+full run empties first unless COBRA_BENCH_RESUME=1. About 30 s of CPU per simulated
+second.
+
+Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that both tasks steer
+along the first leg (no cross-track error yet: the same command), within the effort
+limit and the latch.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+from cobra_drake.analysis import steering_metrics as SM
+from cobra_drake.studies import steering_runs as SR
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
+SEEDS = (2, 3, 4)
+TASKS = ("predictive_waypoints", "predictive_waypoints_los")
+WORKERS = 2
+
+
+def invariants() -> dict:
+    """Asserted on short runs (module docstring)."""
+    out = {}
+    first_leg = math.degrees(math.atan2(4.0, 13.0))
+    for task in TASKS:
+        case = SR.task_cases([task], (1,), SR.PREDICTIVE_QUICK)[0]
+        config = SR.case_config(case)
+        df = SR.run_until_fallen(config).timeseries
+        assert (config.steering.waypoint_lookahead > 0) == task.endswith("_los"), task
+        assert abs(df.heading_command_deg - first_leg).max() < 2.0, task
+        checks = SM.invariants(df, config.model.effort_limit)
+        assert checks["within_effort_limit"], (task, checks)
+        assert checks["max_closure_error_m"] < 1e-3, (task, checks)
+        out[task] = checks
+    return out
+
+
+def run(quick: bool = False) -> dict:
+    if quick:
+        return {"quick": True, "invariants": invariants()}
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        CASES.unlink(missing_ok=True)
+    cases = SR.task_cases(TASKS, SEEDS)
+    records = SR.run_task_cases(cases, CASES, WORKERS)
+    out = {
+        "settings": {
+            "scenario": "scenarios/balance_predictive.yaml",
+            "overrides": list(SR.PREDICTIVE_HEADING),
+            "course": list(SR.COURSE),
+            "line_of_sight": list(SR.LINE_OF_SIGHT),
+            "duration_s": 45.0,
+            "slope_deg": 10.0,
+            "contact": "point, SAP 1 ms",
+            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
+            "family": "lateral_shift, |bend| <= 60 deg",
+            "planner": "13 held bends, 1.2 s horizon, every 0.15 s, pruned",
+            "workers": WORKERS,
+            "seeds": list(SEEDS),
+        }
+    }
+    for task in TASKS:
+        mine = [r for r in records if r["params"]["task"] == task]
+        out[task] = {
+            "per_seed": SR.results_by_seed(mine),
+            "across_seeds": SR.seed_summary(mine),
+        }
+    return out
