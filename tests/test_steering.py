@@ -447,6 +447,28 @@ def test_a_steering_run_writes_its_path_and_heading_figures(tmp_path):
         assert df[column].notna().all(), column
 
 
+def test_the_path_figure_draws_the_path_followed_through_the_waypoints():
+    """With `waypoint_path: spline` the add-on's path figure draws the spline it follows
+    (through every waypoint, up to just past the course), with pursuit none."""
+    import pandas as pd
+
+    from cobra_drake.station.steering import Steering
+
+    df = pd.DataFrame({"path_x": [0.0, 20.0], "path_y": [0.0, 1.0]})
+    df = df.assign(est_x=df.path_x, est_y=df.path_y)
+    lines = {}
+    for shape in ("spline", "pursuit"):
+        scenario = load_scenario("scenarios/waypoints.yaml", [f"steering.waypoint_path={shape}"])
+        (_, draw), _ = Steering(scenario).figures(scenario, df)
+        ax = draw().axes[0]
+        lines[shape] = [ln for ln in ax.get_lines() if ln.get_label() == "path followed"]
+    assert not lines["pursuit"] and len(lines["spline"]) == 1
+    xy = np.array(lines["spline"][0].get_xydata())
+    for w in scenario.steering.waypoints:
+        assert np.hypot(*(xy - w).T).min() < 1e-9
+    assert 40.0 <= xy[:, 0].max() <= 42.0
+
+
 def test_the_estimated_contacting_module_is_the_plants_lowest(exact_run):
     """The contact phase from the IMU's attitude and the encoders against the plant's
     own module positions: the lowest module along the slope normal, and the phase (the

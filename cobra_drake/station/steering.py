@@ -23,7 +23,7 @@ from cobra_drake.systems import tumble_controller as TC
 from cobra_drake.systems import tumble_estimator as TE
 from cobra_drake.systems.heading_marker import HeadingMarker
 from cobra_drake.systems.robot_sensors import JointEncoders, NoisyImu
-from cobra_drake.systems.tumble_controller import PostureTable, TumbleController
+from cobra_drake.systems.tumble_controller import PostureTable, TumbleController, WaypointPath
 from cobra_drake.systems.tumble_estimator import TumbleEstimator, heading_of, rolling_radius
 
 
@@ -197,8 +197,13 @@ class Steering(AddOn):
         """figures/path.png (the CoM's path with the waypoints) and
         figures/heading_and_lean.png."""
         s = config.steering
+        planned = (
+            WaypointPath(s.waypoints, s.waypoint_path).points
+            if s.waypoints and s.waypoint_path != "pursuit"
+            else None
+        )
         return [
-            ("path.png", lambda: path_figure(df, s.waypoints, s.waypoint_radius)),
+            ("path.png", lambda: path_figure(df, s.waypoints, s.waypoint_radius, planned)),
             ("heading_and_lean.png", lambda: heading_and_lean_figure(df)),
         ]
 

@@ -9,12 +9,17 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle
 
 
-def path_figure(df: pd.DataFrame, waypoints=(), radius: float = 1.0) -> Figure:
+def path_figure(df: pd.DataFrame, waypoints=(), radius: float = 1.0, planned=None) -> Figure:
     """The CoM's path on the slope plane (x downhill, y across, m) with the waypoints
-    (circles of `radius` m, the distance that counts as passed) and the controller's
-    dead-reckoned path beside it."""
+    (circles of `radius` m, the distance that counts as passed), the controller's
+    dead-reckoned path beside it, and the path it follows (`planned`, (n, 2) m) if
+    given."""
     fig = Figure(figsize=(9, 4.5))
     ax = fig.subplots()
+    if planned is not None:
+        x_end = max(df.path_x.max(), max((w[0] for w in waypoints), default=0.0)) + 2.0
+        shown = planned[planned[:, 0] <= x_end]  # not the straight line on past the end
+        ax.plot(shown[:, 0], shown[:, 1], ":", color="0.4", label="path followed")
     ax.plot(df.path_x, df.path_y, label="CoM (truth)")
     ax.plot(df.est_x, df.est_y, "--", label="controller's dead reckoning")
     for k, (x, y) in enumerate(waypoints):
