@@ -1,19 +1,18 @@
 """The waypoint course with the predictive bend (docs/steering-predictive.md, "The
 waypoint course"): scenarios/waypoints.yaml's three waypoints, (13, 4), (27, 0), (40, 8)
-m, each to be passed within 1 m, 45 s, at IMU seeds SEEDS, steered to straight
-(pursuit; task predictive_waypoints) and along each leg by line of sight
-(LINE_OF_SIGHT; task predictive_waypoints_los), the same seeds for both. The lookahead
-was chosen on seed 1, which is not among SEEDS. The bend's heading settings are the
-heading tasks' (studies/steering_runs.py, PREDICTIVE_HEADING). Scenario
-scenarios/balance_predictive.yaml otherwise (lateral shift, |bend| <= 60 deg, 13 held
-bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the
-sweep runner (2 workers) into out/bench_steering_predictive_course/cases.jsonl, which a
-full run empties first unless COBRA_BENCH_RESUME=1. About 30 s of CPU per simulated
-second.
+m, each to be passed within 1 m, 45 s, at IMU seeds SEEDS, steered along a natural cubic
+spline through them at the point SPLINE_LOOKAHEAD m ahead on it (studies/
+steering_runs.py, SPLINE_PATH; task predictive_waypoints_spline). The lookahead was
+chosen on seed 1, which is not among SEEDS. The bend's heading settings are the heading
+tasks' (PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml otherwise
+(lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s, pruned; IMU on
+L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
+out/bench_steering_predictive_course/cases.jsonl, which a full run empties first unless
+COBRA_BENCH_RESUME=1. About 30 s of CPU per simulated second.
 
-Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that both tasks steer
-along the first leg (no cross-track error yet: the same command), within the effort
-limit and the latch.
+Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that the task follows
+the spline (its command at the start within 2 deg of the bearing of the spline's
+point SPLINE_LOOKAHEAD m along), within the effort limit and the latch.
 """
 
 from __future__ import annotations
@@ -24,24 +23,27 @@ from pathlib import Path
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
+from cobra_drake.systems.tumble_controller import WaypointPath
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
-SEEDS = (2, 3, 4)
-TASKS = ("predictive_waypoints", "predictive_waypoints_los")
+SEEDS = (2, 3, 4, 5)
+TASKS = ("predictive_waypoints_spline",)
 WORKERS = 2
 
 
 def invariants() -> dict:
     """Asserted on short runs (module docstring)."""
     out = {}
-    first_leg = math.degrees(math.atan2(4.0, 13.0))
     for task in TASKS:
         case = SR.task_cases([task], (1,), SR.PREDICTIVE_QUICK)[0]
         config = SR.case_config(case)
         df = SR.run_until_fallen(config).timeseries
-        assert (config.steering.waypoint_lookahead > 0) == task.endswith("_los"), task
-        assert abs(df.heading_command_deg - first_leg).max() < 2.0, task
+        s = config.steering
+        path = WaypointPath(s.waypoints, s.waypoint_path)
+        ahead = path.at(s.waypoint_lookahead)
+        start = math.degrees(math.atan2(ahead[1], ahead[0]))
+        assert abs(df.heading_command_deg.iloc[1] - start) < 2.0, (task, start)
         checks = SM.invariants(df, config.model.effort_limit)
         assert checks["within_effort_limit"], (task, checks)
         assert checks["max_closure_error_m"] < 1e-3, (task, checks)
@@ -61,7 +63,7 @@ def run(quick: bool = False) -> dict:
             "scenario": "scenarios/balance_predictive.yaml",
             "overrides": list(SR.PREDICTIVE_HEADING),
             "course": list(SR.COURSE),
-            "line_of_sight": list(SR.LINE_OF_SIGHT),
+            "path": list(SR.SPLINE_PATH),
             "duration_s": 45.0,
             "slope_deg": 10.0,
             "contact": "point, SAP 1 ms",

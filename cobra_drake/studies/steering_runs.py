@@ -71,6 +71,12 @@ COURSE = (
     "steering.waypoint_radius=1.0",
 )
 
+# The waypoints steered to along a natural cubic spline through them, at the point
+# SPLINE_LOOKAHEAD m ahead on it (systems/tumble_controller.py, WaypointPath), not straight
+# at the next; chosen on seed 1 (docs/steering-predictive.md, "The waypoint course").
+SPLINE_LOOKAHEAD = 4.0
+SPLINE_PATH = ("steering.waypoint_path=spline", f"steering.waypoint_lookahead={SPLINE_LOOKAHEAD}")
+
 # A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
 PREDICTIVE_QUICK = (
     "duration=0.45",
@@ -120,6 +126,19 @@ def _predictive_step(*extra) -> Task:
     )
 
 
+def _predictive_course(*extra) -> Task:
+    """The waypoint course (COURSE, 45 s) with the predictive bend's heading settings
+    (PREDICTIVE_HEADING) and `extra` overrides."""
+    return Task(
+        "balance_predictive.yaml",
+        (*PREDICTIVE_HEADING, *COURSE, *extra, "duration=45.0"),
+        lambda df, c: (
+            SM.path_metrics(df, c.steering.waypoints, c.steering.waypoint_radius)
+            | _predictive(df, c)
+        ),
+    )
+
+
 TASKS = {
     "balance": Task(
         "balance_tumble.yaml",
@@ -141,14 +160,9 @@ TASKS = {
         (*PREDICTIVE_HEADING, "duration=22.0", "steering.heading_deg=20.0"),
         lambda df, c: SM.hold_metrics(df, 20.0) | _predictive(df, c),
     ),
-    "predictive_waypoints": Task(
-        "balance_predictive.yaml",
-        (*PREDICTIVE_HEADING, *COURSE, "duration=45.0"),
-        lambda df, c: (
-            SM.path_metrics(df, c.steering.waypoints, c.steering.waypoint_radius)
-            | _predictive(df, c)
-        ),
-    ),
+    # The waypoint course, steered straight at the next waypoint, or along the spline.
+    "predictive_waypoints": _predictive_course(),
+    "predictive_waypoints_spline": _predictive_course(*SPLINE_PATH),
     "heading_step": Task(
         "steer_tumble.yaml",
         ("duration=12.0",),
