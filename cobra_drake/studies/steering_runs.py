@@ -73,8 +73,9 @@ COURSE = (
 
 # The waypoints steered to along a natural cubic spline through them, at the point
 # SPLINE_LOOKAHEAD m ahead on it (systems/tumble_controller.py, WaypointPath), not straight
-# at the next; chosen on seed 1 (docs/steering-predictive.md, "The waypoint course").
-SPLINE_LOOKAHEAD = 4.0
+# at the next; chosen on seed 1 (at 4 m the path wove 2 m about the spline's first leg;
+# docs/steering-predictive.md, "The waypoint course").
+SPLINE_LOOKAHEAD = 6.0
 SPLINE_PATH = ("steering.waypoint_path=spline", f"steering.waypoint_lookahead={SPLINE_LOOKAHEAD}")
 
 # A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
