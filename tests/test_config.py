@@ -63,6 +63,11 @@ def test_resolved_config_round_trips():
         (["output.log_period=0"], "output.log_period: must be > 0"),
         (["steering.waypoint_lookahead=0"], "steering.waypoint_lookahead: must be > 0 m"),
         (["steering.waypoint_path=arc"], "steering.waypoint_path: unknown .arc."),
+        (
+            ["steering.waypoints=[[5, 1], [5, 1]]"],
+            r"steering.waypoints\[1\]: \[5.0, 1.0\] is where",
+        ),
+        (["steering.waypoints=[[0, 0]]"], r"steering.waypoints\[0\]: \[0.0, 0.0\] is where"),
         (["steering.predictive.bend_deltas=[0]"], "steering.predictive.bend_deltas: expected"),
     ],
 )

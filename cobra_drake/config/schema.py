@@ -1336,8 +1336,15 @@ class SteeringConfig:
             self.waypoint_lookahead > 0,
             f"{prefix}waypoint_lookahead: must be > 0 m, got {self.waypoint_lookahead}",
         )
+        before = [0.0, 0.0]
         for k, w in enumerate(self.waypoints):
             require(len(w) == 2, f"{prefix}waypoints[{k}]: expected [x, y] m, got {w}")
+            require(
+                math.dist(w, before) > 0,
+                f"{prefix}waypoints[{k}]: {w} is where the leg to it starts (the start or "
+                "the waypoint before): a leg needs a length",
+            )
+            before = w
         self.imu.validate(f"{prefix}imu.")
 
 

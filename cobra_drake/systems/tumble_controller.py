@@ -133,14 +133,14 @@ class TumbleController(LeafSystem):
     (a waypoint counts as passed within it, or once the estimate is past it along the
     path), steered to straight (`waypoint_path` "pursuit") or along the path through
     them ("legs" or "spline", WaypointPath) at the point `waypoint_lookahead` m ahead;
-    `pid` (kp, kd) and `effort_limit` N m for
-    the torque prediction; before `start` s it asks for u = 0; with `open_loop_bend`
-    (rad) it asks for that bend from `start` on, with no feedback (the steer map; a
-    parameter of the Context, which `set_open_loop_bend` changes); with `external_bend`
-    it asks for input "bend_command" (rad) instead, read at each update. Input
-    "contact_module" (1..12, 0 none) is read only with `phase_weights` (12); `rate_gains`
-    (6), `excitation` (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per
-    rad, rolling radius m) select the other laws and the PRBS (module docstring)."""
+    `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before `start` s it
+    asks for u = 0; with `open_loop_bend` (rad) it asks for that bend from `start` on,
+    with no feedback (the steer map; a parameter of the Context, which
+    `set_open_loop_bend` changes); with `external_bend` it asks for input
+    "bend_command" (rad) instead, read at each update. Input "contact_module" (1..12, 0
+    none) is read only with `phase_weights` (12); `rate_gains` (6), `excitation`
+    (amplitude rad, period s, seed) and `curvature` (kappa_u 1/m per rad, rolling radius
+    m) select the other laws and the PRBS (module docstring)."""
 
     def __init__(
         self,
