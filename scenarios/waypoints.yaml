@@ -23,6 +23,8 @@ steering:
   gains: [0.5, 0.3, -0.3, -0.05, -0.05]
   waypoints: [[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]   # m: x downhill, y across
   waypoint_radius: 1.0
+  # straight at the next waypoint; legs or spline steer along a path through them
+  waypoint_path: pursuit
   imu: {module: L01, orientation_noise_deg: 0.5, rate_noise: 0.02, seed: 1}
 output:
   log_period: 0.01
