@@ -547,31 +547,46 @@ def test_the_turn_integral_is_held_where_its_part_alone_asks_for_the_limit():
     assert turn_integral_step(10.0, 5.0, 0.15, 1.0, -6.0, 2.0, 0.0) == 0.0  # off
 
 
-def turn_state(integral=0.0, offset=0.0, heading=0.0, lean=0.0, seen=0.0, trim=0.0):
+def turn_state(
+    integral=0.0, offset=0.0, heading=0.0, lean=0.0, seen=0.0, trim=0.0, command=0.0, rate=0.0
+):
     """The planner's heading-loop state (PB.TURN's order)."""
-    return np.array([integral, offset, heading, lean, seen, trim])
+    return np.array([integral, offset, heading, lean, seen, trim, command, rate])
 
 
 def lagged_loop(
-    e0, duration, d, time_constant, offset0=0.0, lag=0.3, dt=0.15, bias=0.0, trim_gain=0.0
+    e0,
+    duration,
+    d,
+    time_constant,
+    offset0=0.0,
+    lag=0.3,
+    dt=0.15,
+    bias=0.0,
+    trim_gain=0.0,
+    ramp=0.0,
+    feedforward=False,
 ):
     """The heading error (deg), lean (deg), offset estimate (deg/s) and trim (deg) at
     each decision of the outer loop (gain 1 /s, turn_per_lean -6 deg/s per deg, within 2
-    deg) on the turn law d(error)/dt = -6 lean + `d` (deg/s), the lean following the
-    lean asked for (+ the trim) + `bias` (deg; an inner loop that holds it off) as a
-    first-order lag of `lag` s. Between decisions both are integrated exactly: lean =
-    ref + (l0 - ref) exp(-t / lag), so the error moves by -6 (ref dt + (l0 - ref) lag (1
-    - exp(-dt / lag))) + d dt."""
+    deg) on the turn law d(error)/dt = -6 lean + `d` - `ramp` (deg/s; the command moves
+    at `ramp`, fed forward with `feedforward`), the lean following the lean asked for (+
+    the trim) + `bias` (deg; an inner loop that holds it off) as a first-order lag of
+    `lag` s. Between decisions both are integrated exactly: lean = ref + (l0 - ref)
+    exp(-t / lag), so the error moves by -6 (ref dt + (l0 - ref) lag (1 - exp(-dt /
+    lag))) + (d - ramp) dt."""
     gain, a, limit = 1.0, -6.0, 2.0
     e, lean, offset, trim, path = e0, 0.0, offset0, 0.0, []
     decay = math.exp(-dt / lag)
     for _ in range(int(round(duration / dt))):
-        asked = float(turn_lean(e, gain, a, limit, offset_deg_s=offset))
+        fed = ramp if feedforward else 0.0
+        asked = float(turn_lean(e, gain, a, limit, offset_deg_s=offset - fed))
         trim = lean_trim_step(trim, asked, lean, dt, trim_gain, limit)
         ref = asked + trim + bias
-        change = a * (ref * dt + (lean - ref) * lag * (1 - decay)) + d * dt
+        change = a * (ref * dt + (lean - ref) * lag * (1 - decay)) + (d - ramp) * dt
         lean_now = ref + (lean - ref) * decay
-        offset = turn_offset_step(offset, change, lean, lean_now, dt, a, time_constant, limit)
+        seen_change = change + ramp * dt  # the heading's own change, not the error's
+        offset = turn_offset_step(offset, seen_change, lean, lean_now, dt, a, time_constant, limit)
         e, lean = e + change, lean_now
         path.append((e, lean, offset, trim))
     return np.array(path)
@@ -609,6 +624,16 @@ def test_a_heading_step_hardly_moves_the_turn_offset_estimate():
     # the step saturates the lean and closes: the test sees the whole manoeuvre
     assert np.abs(known[:, 1]).max() > 1.9  # the limit 2 deg, lagged
     assert abs(known[-1, 0]) < 0.01
+
+
+def test_the_command_rate_fed_forward_takes_out_a_ramps_lag():
+    """A command moving at 3 deg/s (a path's, turning as the loop goes), the offset known
+    (d = -4 deg/s): the proportional loop alone lags it by rate / gain = 3 deg (its fixed
+    point: -gain e - rate = 0); with the rate fed forward the error goes to 0."""
+    lagging = lagged_loop(0.0, 40.0, -4.0, 0.0, offset0=-4.0, ramp=3.0)
+    assert lagging[-1, 0] == pytest.approx(-3.0, rel=1e-9)
+    fed = lagged_loop(0.0, 40.0, -4.0, 0.0, offset0=-4.0, ramp=3.0, feedforward=True)
+    assert fed[-1, 0] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_the_lean_trim_takes_out_a_lean_held_off_its_reference():
@@ -757,7 +782,8 @@ def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
     )
     planner, x, command, heading, lean = decision_at(0.2, options)
     first = planner(0.2, x, command, 0.0, None, None)[5]
-    assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0, 0.0], abs=1e-12)
+    command_now = command[TC.HEADING_COMMAND]
+    assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0, 0.0, command_now, 0.0], abs=1e-12)
     before = turn_state(offset=1.0, heading=heading - math.radians(1.5), lean=lean + 4.0, seen=1)
     offset = planner(0.2, x, command, 0.0, None, before)[5][1]
     seen = 1.5 / 0.15 + 6.0 * (lean + 4.0 + lean) / 2
@@ -805,6 +831,60 @@ def test_the_planner_trims_the_lean_it_asks_for_by_the_rebuilt_lean():
     assert sum(extra) == pytest.approx(2 * M**2 * settings.horizon, rel=1e-9)
 
 
+def test_the_planner_feeds_the_heading_commands_rate_forward():
+    """With `command_rate_feedforward` the planner's rate is the command's change since
+    the last decision over the period (deg/s), held within turn_per_lean x M, 0 at the
+    first decision and with the switch off. In a rollout the command then moves on at
+    that rate: with the heading weighed (1 per deg^2) and the lean reference flattened
+    (turn_per_lean 1e9), cost(+r) + cost(-r) - 2 cost(0) = 2 dt r^2 sum (k dt)^2 over
+    the samples k = 1..N, whatever the headings were."""
+    options = (
+        "steering.predictive.lean_from=vertical",
+        "steering.predictive.turn_gain=1.0",
+        "steering.predictive.command_rate_feedforward=true",
+    )
+    planner, x, command, heading, lean = decision_at(0.2, options)
+    c = command[TC.HEADING_COMMAND]
+    rate = planner(0.2, x, command, 0.0, None, turn_state(command=c - math.radians(1.5), seen=1))
+    assert rate[5][6:] == pytest.approx([c, 10.0], rel=1e-9)  # 1.5 deg over 0.15 s
+    # the command 0.5 s on: 5 deg further along
+    assert planner.heading_error_deg(c + 0.1, 0.5) == pytest.approx(
+        math.degrees(0.1) - 5.0, rel=1e-9
+    )
+    M = planner.settings.turn_lean_max_deg
+    fast = turn_state(command=c + math.radians(30.0), seen=1)
+    assert planner(0.2, x, command, 0.0, None, fast)[5][7] == pytest.approx(-6.0 * M)
+    first = command.copy()
+    first[TC.HEADING_COMMAND] = c + 0.5  # not where the (unset) last command was
+    assert planner(0.2, x, first, 0.0, None, None)[5][7] == 0.0
+    settings = planner.settings
+    planner.settings = dataclasses.replace(settings, command_rate_feedforward=False)
+    assert planner(0.2, x, command, 0.0, None, fast)[5][7] == 0.0
+    flat = dataclasses.replace(
+        settings, turn_gain=0.0, turn_per_lean=1e9, heading_weight=1.0, effort_weight=0.0
+    )
+    planner.settings, costs, r = flat, {}, 8.0
+    for sign in (1, 0, -1):
+        back = math.radians(sign * r * 0.15)
+        turn = planner(0.2, x, command, 0.0, None, turn_state(command=c - back, seen=1))[5]
+        assert turn[7] == pytest.approx(sign * r, rel=1e-9)
+        costs[sign] = planner.rollout(0.0, 0.2)[0]
+    dt, n = flat.sample_period, int(round(flat.horizon / flat.sample_period))
+    by_hand = 2 * dt * r**2 * sum((k * dt) ** 2 for k in range(1, n + 1))
+    assert costs[1] + costs[-1] - 2 * costs[0] == pytest.approx(by_hand, rel=1e-6)
+    assert costs[1] != pytest.approx(costs[-1])  # the headings matter one side at a time
+    # the lean asked for: the rate r fed forward is an offset of -r (the heading unweighed)
+    planner.settings = dataclasses.replace(settings, turn_gain=0.0)
+    back = math.radians(r * 0.15)
+    planner(0.2, x, command, 0.0, None, turn_state(command=c - back, seen=1))
+    fed = planner.rollout(0.0, 0.2)[0]
+    planner(0.2, x, command, 0.0, None, turn_state(offset=-r, command=c, seen=1))
+    assert fed == pytest.approx(planner.rollout(0.0, 0.2)[0], rel=1e-12)
+    planner(0.2, x, command, 0.0, None, turn_state(command=c, seen=1))
+    assert fed != pytest.approx(planner.rollout(0.0, 0.2)[0])
+    planner.settings = settings
+
+
 def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returned():
     """PredictiveBend keeps the planner's heading-loop state in its "plan" state: each
     decision is given what the one before returned (0 at the first), and a Context
@@ -813,7 +893,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
 
     def planner(t, x, command, bend, predicted, turn):
         seen.append(turn[0])
-        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 7.0)
+        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 9.0)
 
     builder = DiagramBuilder()
     bend = builder.AddSystem(PB.PredictiveBend(planner, 2, 1, 0.15))
@@ -827,7 +907,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
     simulator.AdvanceTo(0.2)  # decisions at 0 and 0.15
     assert seen == pytest.approx([0.0, 1.0])
     plan = bend.GetOutputPort("plan").Eval(bend.GetMyContextFromRoot(context))
-    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 7.0) * 2 + 0.15)
+    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 9.0) * 2 + 0.15)
     clone = context.Clone()
     simulator.AdvanceTo(0.35)
     Simulator(diagram, clone).AdvanceTo(0.35)

@@ -1077,6 +1077,12 @@ class PredictiveConfig:
     # it: takes out a lean that stays off its reference (the search's own bias), which
     # the offset's estimate cannot see; 0: off
     lean_trim_gain: float = 0.0
+    # The heading command's rate (deg/s; the change since the last decision over the
+    # period, held within turn_per_lean x turn_lean_max_deg) fed forward: the turn asked
+    # for is that rate - turn_gain x the error, and in a rollout the command moves on at
+    # that rate. For a path's command, which turns as the loop goes; a step's jump is one
+    # period's rate (docs/steering-predictive.md, "The waypoint course along a path").
+    command_rate_feedforward: bool = False
     # Stop a rollout once its running cost passes the best so far (every term of the
     # cost is >= 0, so it cannot be the least): the same decisions, fewer simulated
     # seconds; the plan's worst_cost and fallen are then of what was simulated.

@@ -220,7 +220,7 @@ class BendPlanner:
         self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
-        self._turn = np.zeros(PB.TURN_TRIM - PB.TURN_INTEGRAL + 1)  # the decision's
+        self._turn = np.zeros(PB.TURN_COMMAND_RATE - PB.TURN_INTEGRAL + 1)  # the decision's
         self.cpu_s = 0.0
         self.decisions = 0
 
@@ -233,10 +233,12 @@ class BendPlanner:
         )
         return loop_tilt(p, self.n_lean), heading_of(loop_normal(p), self.R_WG)[0]
 
-    def heading_error_deg(self, heading: float) -> float:
-        """The error (deg) of `heading` (rad) from the decision's command: heading -
+    def heading_error_deg(self, heading: float, ahead: float = 0.0) -> float:
+        """The error (deg) of `heading` (rad) from the decision's command `ahead` s on
+        (moving at the command's rate with `command_rate_feedforward`): heading -
         command, wrapped to +-180."""
-        return math.degrees(wrap_angle(heading - self._heading_command))
+        command = self._heading_command + math.radians(self._turn[7]) * ahead  # the rate
+        return math.degrees(wrap_angle(heading - command))
 
     def set_bend(self, bend: float) -> None:
         """Commands the model's open-loop bend (rad)."""
@@ -255,7 +257,7 @@ class BendPlanner:
             p.turn_lean_max_deg,
             self._turn[0],  # the integral (PB.TURN's order)
             p.turn_integral_gain,
-            self._turn[1],  # the offset
+            self._turn[1] - self._turn[7],  # the offset, less the command's rate fed forward
         )
         return lean + self._turn[5]  # the trim
 
@@ -284,7 +286,7 @@ class BendPlanner:
             if fell:
                 lean, error = FALLEN_LEAN_DEG, 180.0
             else:
-                error = self.heading_error_deg(heading)
+                error = self.heading_error_deg(heading, k * p.sample_period)
             leans.append(lean)
             errors.append(error)
             refs.append(float(self.lean_ref(error)))
@@ -374,8 +376,13 @@ class BendPlanner:
         `lean_trim_step` from the lean they ask for now."""
         p = self.settings
         turn = np.zeros(len(self._turn)) if turn is None else np.array(turn, dtype=float)
-        integral, offset, last_heading, last_lean, seen, trim = turn
+        integral, offset, last_heading, last_lean, seen, trim, last_command, _ = turn
         M, ki, error = p.turn_lean_max_deg, p.turn_integral_gain, self.heading_error_deg(heading)
+        rate = 0.0
+        if seen and p.command_rate_feedforward:
+            change = math.degrees(wrap_angle(self._heading_command - last_command))
+            limit = abs(p.turn_per_lean) * M
+            rate = float(np.clip(change / p.decision_period, -limit, limit))
         integral = turn_integral_step(
             integral,
             error,
@@ -398,9 +405,12 @@ class BendPlanner:
                 p.turn_offset_time_constant,
                 p.turn_lean_max_deg,
             )
-        asked = float(turn_lean(error, p.turn_gain, p.turn_per_lean, M, integral, ki, offset))
+        asked = float(
+            turn_lean(error, p.turn_gain, p.turn_per_lean, M, integral, ki, offset - rate)
+        )
         trim = lean_trim_step(trim, asked, lean, p.decision_period, p.lean_trim_gain, M)
-        return np.array([integral, offset, heading, lean, 1.0, trim])  # PB.TURN's order
+        # PB.TURN's order
+        return np.array([integral, offset, heading, lean, 1.0, trim, self._heading_command, rate])
 
     def __call__(self, t, x, command, bend, predicted=None, turn=None):
         cpu = time.process_time()
@@ -436,6 +446,7 @@ class PredictiveSteering(AddOn):
     takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
     plan_turn_integral (deg s), plan_turn_offset (deg/s), plan_turn_trim (deg),
+    plan_command_rate (deg/s, the heading command's rate fed forward),
     est_state_lean_deg, est_state_vcom_error."""
 
     name = "predictive"
@@ -503,6 +514,7 @@ class PredictiveSteering(AddOn):
             "plan_turn_integral": plan[PB.TURN_INTEGRAL],
             "plan_turn_offset": plan[PB.TURN_OFFSET],
             "plan_turn_trim": plan[PB.TURN_TRIM],
+            "plan_command_rate": plan[PB.TURN_COMMAND_RATE],
             "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
             "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
         }

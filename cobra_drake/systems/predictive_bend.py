@@ -15,10 +15,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 # candidate's (deg^2 s), the number of candidates that fell, then the state of the
 # planner's heading loop (TURN; 0 when it has none): the heading error's integral (deg
 # s), the estimated turn at zero lean (deg/s), the heading (rad) and lean (deg) at the
-# last decision, 1 once there was one, and the trim added to the lean asked for (deg).
+# last decision, 1 once there was one, the trim added to the lean asked for (deg), the
+# heading command at the last decision (rad) and its rate (deg/s).
 BEND, COST, WORST, FALLEN = range(4)
 TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN, TURN_TRIM = range(4, 10)
-TURN = slice(TURN_INTEGRAL, TURN_TRIM + 1)
+TURN_COMMAND, TURN_COMMAND_RATE = range(10, 12)
+TURN = slice(TURN_INTEGRAL, TURN_COMMAND_RATE + 1)
 PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_integral",
     "turn_offset",
@@ -26,6 +28,8 @@ PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_lean",
     "turn_seen",
     "turn_trim",
+    "turn_command",
+    "turn_command_rate",
 )
 
 Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None, np.ndarray]]
