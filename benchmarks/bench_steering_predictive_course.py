@@ -74,10 +74,4 @@ def run(quick: bool = False) -> dict:
             "seeds": list(SEEDS),
         }
     }
-    for task in TASKS:
-        mine = [r for r in records if r["params"]["task"] == task]
-        out[task] = {
-            "per_seed": SR.results_by_seed(mine),
-            "across_seeds": SR.seed_summary(mine),
-        }
-    return out
+    return out | SR.task_summaries(records, TASKS)

@@ -417,18 +417,12 @@ def test_bend_deltas_add_candidates_around_the_held_bend():
     them all: from upright, of the full bends and 3 deg either side of straight, a small one."""
     fractions = "steering.predictive.bend_fractions=[1, -1]"
     deltas = "steering.predictive.bend_deltas=[0.05, -0.05]"
-    run = Run(config(0.3, *FAST[:1], fractions, deltas, "initial.lateral_tilt_deg=0"))
-    planner = run.station.addon("predictive").planner
+    planner, x, command, _, _ = decision_at(0.3, (fractions, deltas, "initial.lateral_tilt_deg=0"))
     u = planner.u_max
     assert u == pytest.approx(math.radians(60.0))
     assert np.allclose(planner.candidates(0.5 * u), [u, -u, 0.55 * u, 0.45 * u])
     assert np.allclose(planner.candidates(-0.98 * u), [u, -u, -0.93 * u])  # -1.03 u: clipped
     assert np.allclose(planner.candidates(0.95 * u), [u, -u, 0.9 * u])  # u is there
-    run.advance(0.3)
-    bend = run.station.diagram.GetSubsystemByName("predictive_bend")
-    context = bend.GetMyContextFromRoot(run.root)
-    x = bend.GetInputPort("plant_state").Eval(context)
-    command = bend.GetInputPort("command").Eval(context).copy()
     chosen = planner(0.3, x, command, 0.0)
     bends, costs, _, _ = planner.search(0.0, 0.3)
     assert np.allclose(bends, [u, -u, 0.05 * u, -0.05 * u]) and len(costs) == 4

@@ -64,6 +64,13 @@ def test_seed_summary_counts_and_spreads():
         "max": 4.0,
         "n": 2,
     }
+    tagged = [
+        {**r, "params": {"task": task, "steering.imu.seed": k}}
+        for k, (r, task) in enumerate(zip(records, ("a", "b", "a")))
+    ]
+    by_task = SR.task_summaries(tagged, ("a", "b"))
+    assert by_task["a"]["across_seeds"]["seeds"] == 2 and by_task["b"]["across_seeds"]["seeds"] == 1
+    assert by_task["a"]["per_seed"] == {"seed_0": results[0], "seed_2": results[2]}
 
 
 def test_the_predictive_waypoint_task_runs_the_waypoint_scenarios_course():

@@ -256,6 +256,16 @@ def results_by_seed(records) -> dict:
     }
 
 
+def task_summaries(records, tasks) -> dict:
+    """{task: {"per_seed": results_by_seed, "across_seeds": seed_summary}} of the records
+    of each task in `tasks`."""
+    out = {}
+    for task in tasks:
+        mine = [r for r in records if r["params"]["task"] == task]
+        out[task] = {"per_seed": results_by_seed(mine), "across_seeds": seed_summary(mine)}
+    return out
+
+
 def seed_summary(records: list[dict]) -> dict:
     """Across the seeds of one task's records: for each numeric result its median,
     smallest and largest (of the seeds where it is defined, `n`); for each boolean the
