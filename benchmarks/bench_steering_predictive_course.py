@@ -1,18 +1,21 @@
 """The waypoint course with the predictive bend (docs/steering-predictive.md, "The
-waypoint course"): scenarios/waypoints.yaml's three waypoints, (13, 4), (27, 0), (40, 8)
-m, each to be passed within 1 m, 45 s, at IMU seeds SEEDS, steered along a natural cubic
-spline through them at the point SPLINE_LOOKAHEAD m ahead on it (studies/
-steering_runs.py, SPLINE_PATH; task predictive_waypoints_spline). The lookahead was
-chosen on seed 1, which is not among SEEDS. The bend's heading settings are the heading
-tasks' (PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml otherwise
-(lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s, pruned; IMU on
-L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
+waypoint course along a path"): scenarios/waypoints.yaml's three waypoints, (13, 4),
+(27, 0), (40, 8) m, each to be passed within 1 m, 45 s, at IMU seeds SEEDS, steered
+along a natural cubic spline through them at the point SPLINE_LOOKAHEAD m ahead on it
+(studies/steering_runs.py, SPLINE_PATH; task predictive_waypoints_spline), and the same
+with the heading command's rate fed forward (COMMAND_RATE; task
+predictive_waypoints_spline_rate), the same seeds for both. The lookahead was chosen on
+seed 1, which is not among SEEDS. The bend's heading settings are the heading tasks'
+(PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml otherwise (lateral
+shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5
+deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
 out/bench_steering_predictive_course/cases.jsonl, which a full run empties first unless
 COBRA_BENCH_RESUME=1. About 30 s of CPU per simulated second.
 
-Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that the task follows
-the spline (its command at the start within 2 deg of the bearing of the spline's
-point SPLINE_LOOKAHEAD m along), within the effort limit and the latch.
+Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that both tasks follow
+the spline (the command at the start within 2 deg of the bearing of the spline's point
+SPLINE_LOOKAHEAD m along), the rate fed forward only in the second, within the effort
+limit and the latch.
 """
 
 from __future__ import annotations
@@ -27,8 +30,8 @@ from cobra_drake.systems.tumble_controller import WaypointPath
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
-SEEDS = (2, 3, 4, 5)
-TASKS = ("predictive_waypoints_spline",)
+SEEDS = (2, 3)
+TASKS = ("predictive_waypoints_spline", "predictive_waypoints_spline_rate")
 WORKERS = 2
 
 
@@ -44,6 +47,7 @@ def invariants() -> dict:
         ahead = path.at(s.waypoint_lookahead)
         start = math.degrees(math.atan2(ahead[1], ahead[0]))
         assert abs(df.heading_command_deg.iloc[1] - start) < 2.0, (task, start)
+        assert s.predictive.command_rate_feedforward == task.endswith("_rate"), task
         checks = SM.invariants(df, config.model.effort_limit)
         assert checks["within_effort_limit"], (task, checks)
         assert checks["max_closure_error_m"] < 1e-3, (task, checks)
@@ -64,6 +68,7 @@ def run(quick: bool = False) -> dict:
             "overrides": list(SR.PREDICTIVE_HEADING),
             "course": list(SR.COURSE),
             "path": list(SR.SPLINE_PATH),
+            "command_rate": list(SR.COMMAND_RATE),
             "duration_s": 45.0,
             "slope_deg": 10.0,
             "contact": "point, SAP 1 ms",

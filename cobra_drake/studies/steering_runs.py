@@ -77,6 +77,8 @@ COURSE = (
 # docs/steering-predictive.md, "The waypoint course").
 SPLINE_LOOKAHEAD = 6.0
 SPLINE_PATH = ("steering.waypoint_path=spline", f"steering.waypoint_lookahead={SPLINE_LOOKAHEAD}")
+# ... with the command's rate fed forward (the spline's command turns as the loop goes).
+COMMAND_RATE = ("steering.predictive.command_rate_feedforward=true",)
 
 # A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
 PREDICTIVE_QUICK = (
@@ -164,6 +166,7 @@ TASKS = {
     # The waypoint course, steered straight at the next waypoint, or along the spline.
     "predictive_waypoints": _predictive_course(),
     "predictive_waypoints_spline": _predictive_course(*SPLINE_PATH),
+    "predictive_waypoints_spline_rate": _predictive_course(*SPLINE_PATH, *COMMAND_RATE),
     "heading_step": Task(
         "steer_tumble.yaml",
         ("duration=12.0",),
