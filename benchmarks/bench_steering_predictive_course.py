@@ -21,10 +21,10 @@ limit and the latch.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
-from cobra_drake.analysis import steering_metrics as SM
+import steering_bench
+
 from cobra_drake.studies import steering_runs as SR
 from cobra_drake.systems.tumble_controller import WaypointPath
 
@@ -48,33 +48,21 @@ def invariants() -> dict:
         start = math.degrees(math.atan2(ahead[1], ahead[0]))
         assert abs(df.heading_command_deg.iloc[1] - start) < 2.0, (task, start)
         assert s.predictive.command_rate_feedforward == task.endswith("_rate"), task
-        checks = SM.invariants(df, config.model.effort_limit)
-        assert checks["within_effort_limit"], (task, checks)
-        assert checks["max_closure_error_m"] < 1e-3, (task, checks)
-        out[task] = checks
+        out[task] = steering_bench.checked_invariants(df, config, task)
     return out
 
 
 def run(quick: bool = False) -> dict:
     if quick:
         return {"quick": True, "invariants": invariants()}
-    if os.environ.get("COBRA_BENCH_RESUME") != "1":
-        CASES.unlink(missing_ok=True)
-    cases = SR.task_cases(TASKS, SEEDS)
-    records = SR.run_task_cases(cases, CASES, WORKERS)
+    records = steering_bench.run_tasks(TASKS, SEEDS, CASES, WORKERS)
     out = {
         "settings": {
-            "scenario": "scenarios/balance_predictive.yaml",
-            "overrides": list(SR.PREDICTIVE_HEADING),
+            **steering_bench.PREDICTIVE_SETTINGS,
             "course": list(SR.COURSE),
             "path": list(SR.SPLINE_PATH),
             "command_rate": list(SR.COMMAND_RATE),
             "duration_s": 45.0,
-            "slope_deg": 10.0,
-            "contact": "point, SAP 1 ms",
-            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
-            "family": "lateral_shift, |bend| <= 60 deg",
-            "planner": "13 held bends, 1.2 s horizon, every 0.15 s, pruned",
             "workers": WORKERS,
             "seeds": list(SEEDS),
         }

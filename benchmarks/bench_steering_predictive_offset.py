@@ -17,10 +17,10 @@ logs its estimate and the proportional one none, within the effort limit and the
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-from cobra_drake.analysis import steering_metrics as SM
+import steering_bench
+
 from cobra_drake.studies import steering_runs as SR
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -39,31 +39,19 @@ def invariants() -> dict:
         df = SR.run_until_fallen(config).timeseries
         estimated = config.steering.predictive.turn_offset_time_constant > 0
         assert (df.plan_turn_offset.abs().max() > 0) == estimated, task
-        checks = SM.invariants(df, config.model.effort_limit)
-        assert checks["within_effort_limit"], (task, checks)
-        assert checks["max_closure_error_m"] < 1e-3, (task, checks)
-        out[task] = checks
+        out[task] = steering_bench.checked_invariants(df, config, task)
     return out
 
 
 def run(quick: bool = False) -> dict:
     if quick:
         return {"quick": True, "invariants": invariants()}
-    if os.environ.get("COBRA_BENCH_RESUME") != "1":
-        CASES.unlink(missing_ok=True)
-    cases = SR.task_cases(TASKS, SEEDS)
-    records = SR.run_task_cases(cases, CASES, WORKERS)
+    records = steering_bench.run_tasks(TASKS, SEEDS, CASES, WORKERS)
     out = {
         "settings": {
-            "scenario": "scenarios/balance_predictive.yaml",
-            "overrides": list(SR.PREDICTIVE_HEADING),
+            **steering_bench.PREDICTIVE_SETTINGS,
             "offset_estimate": list(SR.OFFSET_ESTIMATE),
             "heading_step": SR.HEADING_STEP,
-            "slope_deg": 10.0,
-            "contact": "point, SAP 1 ms",
-            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
-            "family": "lateral_shift, |bend| <= 60 deg",
-            "planner": "13 held bends, 1.2 s horizon, every 0.15 s, pruned",
             "workers": WORKERS,
             "seeds": list(SEEDS),
         }

@@ -1,0 +1,37 @@
+"""Shared by the predictive steering benches that run tasks on seeds
+(bench_steering_predictive_offset.py, bench_steering_predictive_course.py)."""
+
+from __future__ import annotations
+
+import os
+
+from cobra_drake.analysis import steering_metrics as SM
+from cobra_drake.studies import steering_runs as SR
+
+# What the tasks run on (scenarios/balance_predictive.yaml with PREDICTIVE_HEADING).
+PREDICTIVE_SETTINGS = {
+    "scenario": "scenarios/balance_predictive.yaml",
+    "overrides": list(SR.PREDICTIVE_HEADING),
+    "slope_deg": 10.0,
+    "contact": "point, SAP 1 ms",
+    "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
+    "family": "lateral_shift, |bend| <= 60 deg",
+    "planner": "13 held bends, 1.2 s horizon, every 0.15 s, pruned",
+}
+
+
+def checked_invariants(df, config, task: str) -> dict:
+    """The run's invariants (analysis/steering_metrics.invariants), asserted: the PID's
+    command within the effort limit, the latch's closure error under 1 mm."""
+    checks = SM.invariants(df, config.model.effort_limit)
+    assert checks["within_effort_limit"], (task, checks)
+    assert checks["max_closure_error_m"] < 1e-3, (task, checks)
+    return checks
+
+
+def run_tasks(tasks, seeds, cases, workers: int) -> list[dict]:
+    """The records of `tasks` at `seeds` on the sweep runner into `cases` (a JSON-lines
+    file), emptied first unless COBRA_BENCH_RESUME=1 (then a rerun resumes from it)."""
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        cases.unlink(missing_ok=True)
+    return SR.run_task_cases(SR.task_cases(tasks, seeds), cases, workers)
