@@ -177,6 +177,13 @@ def planner_config(config: ScenarioConfig) -> ScenarioConfig:
     )
 
 
+# Where in the heading loop's state (PB.TURN, as the planner keeps it) each part is.
+_INTEGRAL, _OFFSET, _TRIM, _RATE = (
+    i - PB.TURN_INTEGRAL
+    for i in (PB.TURN_INTEGRAL, PB.TURN_OFFSET, PB.TURN_TRIM, PB.TURN_COMMAND_RATE)
+)
+
+
 class BendPlanner:
     """The planner of `config` (steering.mode predictive): `__call__(t, x, command,
     bend, predicted, turn)` returns (bend rad, cost, worst cost, candidates fallen,
@@ -237,7 +244,7 @@ class BendPlanner:
         """The error (deg) of `heading` (rad) from the decision's command `ahead` s on
         (moving at the command's rate with `command_rate_feedforward`): heading -
         command, wrapped to +-180."""
-        command = self._heading_command + math.radians(self._turn[7]) * ahead  # the rate
+        command = self._heading_command + math.radians(self._turn[_RATE]) * ahead
         return math.degrees(wrap_angle(heading - command))
 
     def set_bend(self, bend: float) -> None:
@@ -255,11 +262,11 @@ class BendPlanner:
             p.turn_gain,
             p.turn_per_lean,
             p.turn_lean_max_deg,
-            self._turn[0],  # the integral (PB.TURN's order)
+            self._turn[_INTEGRAL],
             p.turn_integral_gain,
-            self._turn[1] - self._turn[7],  # the offset, less the command's rate fed forward
+            self._turn[_OFFSET] - self._turn[_RATE],  # the command's rate fed forward
         )
-        return lean + self._turn[5]  # the trim
+        return lean + self._turn[_TRIM]
 
     def rollout(
         self, bend: float, t0: float, bound: float = math.inf
