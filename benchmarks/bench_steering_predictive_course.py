@@ -1,11 +1,11 @@
 """The waypoint course with the predictive bend (docs/steering-predictive.md, "The
 waypoint course along a path"): scenarios/waypoints.yaml's three waypoints, (13, 4),
-(27, 0), (40, 8) m, each to be passed within 1 m, 45 s, at IMU seeds SEEDS, steered
+(27, 0), (40, 8) m, each to be passed within 1 m, 45 s, at IMU seeds, steered
 along a natural cubic spline through them at the point SPLINE_LOOKAHEAD m ahead on it
 (studies/steering_runs.py, SPLINE_PATH; task predictive_waypoints_spline), and the same
 with the heading command's rate fed forward (COMMAND_RATE; task
-predictive_waypoints_spline_rate), the same seeds for both. The lookahead was chosen on
-seed 1, which is not among SEEDS. The bend's heading settings are the heading tasks'
+predictive_waypoints_spline_rate), each at its seeds in SEEDS. The lookahead was chosen
+on seed 1, which is not among them. The bend's heading settings are the heading tasks'
 (PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml otherwise (lateral
 shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5
 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
@@ -30,8 +30,9 @@ from cobra_drake.systems.tumble_controller import WaypointPath
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
-SEEDS = (2, 3)
-TASKS = ("predictive_waypoints_spline", "predictive_waypoints_spline_rate")
+# The rate's task, the best, on more seeds than the spline alone.
+SEEDS = {"predictive_waypoints_spline": (2, 3), "predictive_waypoints_spline_rate": (2, 3, 4, 5)}
+TASKS = tuple(SEEDS)
 WORKERS = 2
 
 
@@ -64,7 +65,7 @@ def run(quick: bool = False) -> dict:
             "command_rate": list(SR.COMMAND_RATE),
             "duration_s": 45.0,
             "workers": WORKERS,
-            "seeds": list(SEEDS),
+            "seeds": {task: list(seeds) for task, seeds in SEEDS.items()},
         }
     }
     return out | SR.task_summaries(records, TASKS)

@@ -30,8 +30,12 @@ def checked_invariants(df, config, task: str) -> dict:
 
 
 def run_tasks(tasks, seeds, cases, workers: int) -> list[dict]:
-    """The records of `tasks` at `seeds` on the sweep runner into `cases` (a JSON-lines
-    file), emptied first unless COBRA_BENCH_RESUME=1 (then a rerun resumes from it)."""
+    """The records of `tasks` at `seeds` (IMU seeds, or {task: its seeds}) on the sweep
+    runner into `cases` (a JSON-lines file), emptied first unless COBRA_BENCH_RESUME=1
+    (then a rerun resumes from it)."""
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         cases.unlink(missing_ok=True)
-    return SR.run_task_cases(SR.task_cases(tasks, seeds), cases, workers)
+    if not isinstance(seeds, dict):
+        seeds = dict.fromkeys(tasks, seeds)
+    todo = [case for task in tasks for case in SR.task_cases([task], seeds[task])]
+    return SR.run_task_cases(todo, cases, workers)
