@@ -63,6 +63,13 @@ def test_resolved_config_round_trips():
         (["output.log_period=0"], "output.log_period: must be > 0"),
         (["steering.waypoint_lookahead=0"], "steering.waypoint_lookahead: must be > 0 m"),
         (["steering.waypoint_path=arc"], "steering.waypoint_path: unknown .arc."),
+        (["steering.waypoint_aim=lead"], "steering.waypoint_aim: unknown .lead."),
+        (["steering.waypoint_aim=tangent"], "steering.waypoint_aim: 'tangent' needs a path"),
+        (["steering.waypoint_start=fall"], "steering.waypoint_start: unknown .fall."),
+        (
+            ["steering.waypoint_path=legs", "steering.waypoint_start=heading"],
+            "steering.waypoint_start: 'heading' needs waypoint_path spline, not legs",
+        ),
         (
             ["steering.waypoints=[[5, 1], [5, 1]]"],
             r"steering.waypoints\[1\]: \[5.0, 1.0\] is where",

@@ -371,6 +371,104 @@ def test_the_spline_path_passes_through_the_waypoints_without_corners():
             )
 
 
+def test_the_spline_can_leave_the_start_the_way_the_loop_rolls_off():
+    """`waypoint_start: heading`: the spline leaves (0, 0) along initial.heading_deg
+    (its first piece's direction, to the turn of one 5 cm piece), still through every
+    waypoint and natural at the far end; the station builds the controller's path, and
+    the figure's, that way. Natural, the first piece points 27 deg off the fall line."""
+    from cobra_drake.station.steering import waypoint_start
+    from cobra_drake.systems.tumble_controller import WaypointPath
+
+    course = [[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]
+
+    def first_direction(path):
+        d = path.points[1] - path.points[0]
+        return math.atan2(d[1], d[0])
+
+    assert math.degrees(first_direction(WaypointPath(course, "spline"))) > 20
+    for start in (0.0, math.radians(-15)):
+        path = WaypointPath(course, "spline", start=start)
+        assert first_direction(path) == pytest.approx(start, abs=0.01)
+        for knot in course:
+            assert np.hypot(*(path.points - knot).T).min() < 1e-9
+        pieces = np.diff(path.points[:-1], axis=0)
+        turns = np.diff(np.unwrap(np.arctan2(pieces[:, 1], pieces[:, 0])))
+        assert abs(turns[-1]) < 0.02 * np.abs(turns).max()
+    overrides = ["steering.waypoint_path=spline", "steering.waypoint_start=heading"]
+    config = load_scenario("scenarios/waypoints.yaml", [*overrides, "initial.heading_deg=-15"])
+    assert waypoint_start(config) == pytest.approx(math.radians(-15))
+    station = Run(config).station
+    controller = station.diagram.GetSubsystemByName("tumble_controller")
+    # at the start, on the path: the carrot 4 m ahead on a path leaving along -15 deg
+    carrot = WaypointPath(course, "spline", start=math.radians(-15)).at(4.0)
+    assert controller.heading_command(0.0, 0.0, 0.0, 0)[0] == pytest.approx(
+        math.atan2(carrot[1], carrot[0]), abs=1e-12
+    )
+    natural = load_scenario("scenarios/waypoints.yaml", overrides[:1])
+    assert waypoint_start(natural) is None
+
+
+def test_the_tangent_aim_closes_the_error_on_a_curve_as_on_a_line_where_the_carrot_cuts():
+    """On a circle of radius R (legs through its points every 0.25 m), a point moving at v
+    along its command, RK4: with `waypoint_aim: tangent` (the path's direction less
+    atan(e / D)) de/dt = -v e / sqrt(e^2 + D^2) as on a line, so e(t) solves F(e) = F(e0)
+    - v t (test_along_the_legs_...); the carrot D m ahead instead settles inside, where
+    its bearing is the point's own heading: radius R cos(D / R), e = R (1 - cos(D / R)).
+    The legs' chords are within 0.25^2 / 8R = 0.5 mm of the circle. On a straight leg
+    the two aims are one command; the station passes the aim on."""
+    from scipy.optimize import brentq
+
+    from cobra_drake.systems.tumble_controller import TumbleController, WaypointPath
+
+    R, D, v, dt = 15.0, 6.0, 1.2, 0.01
+    theta = np.arange(1, int(1.5 * math.pi * R / 0.25)) * 0.25 / R
+    path = WaypointPath(np.c_[R * np.sin(theta), R * (1 - np.cos(theta))], "legs")
+
+    def F(e):
+        r = math.hypot(e, D)
+        return r - D * math.log((D + r) / e)
+
+    def run(aim, e0, seconds):
+        p, es = np.array([0.0, e0]), []
+        for step in range(1, int(round(seconds / dt)) + 1):
+            ks = [np.zeros(2)]
+            for a in (0.0, 0.5, 0.5, 1.0):
+                h = aim(p + a * dt * ks[-1], D)
+                ks.append(v * np.array([math.cos(h), math.sin(h)]))
+            p = p + dt / 6 * (ks[1] + 2 * ks[2] + 2 * ks[3] + ks[4])
+            es.append((step * dt, R - math.hypot(p[0], p[1] - R)))  # + inside (left)
+        return es
+
+    e0 = 2.0
+    for t, e in run(path.tangent_heading, e0, 20.0)[99::100]:
+        expected = brentq(lambda x, t=t: F(x) - (F(e0) - v * t), 1e-9, e0)
+        assert e == pytest.approx(expected, abs=1e-3), t
+    assert abs(e) < 0.05  # closed on the curve
+    settled = R * (1 - math.cos(D / R))  # 1.18 m inside
+    assert run(path.heading, 0.0, 40.0)[-1][1] == pytest.approx(settled, abs=0.01)
+
+    line = WaypointPath([[10.0, 5.0], [20.0, 10.0]], "legs")
+    for p in [(3.0, 0.5), (12.0, -7.5)]:
+        assert line.tangent_heading(p, D) == pytest.approx(line.heading(p, D), abs=1e-12)
+    table = PostureTable(np.array([-1.0, 0.0, 1.0]), np.zeros((3, 11)))
+    course = [[13.0, 4.0], [27.0, 0.0], [40.0, 8.0]]
+    kw = dict(waypoints=course, waypoint_path="spline", waypoint_lookahead=D)
+    tangent = TumbleController(table, [0] * 5, 0.01, 0.5, 1.0, waypoint_aim="tangent", **kw)
+    spline = WaypointPath(course, "spline")
+    near = np.array([12.0, 5.0])
+    assert tangent.heading_command(0.0, *near, 0)[0] == spline.tangent_heading(near, D)
+    overrides = [
+        "steering.waypoint_path=spline",
+        f"steering.waypoint_lookahead={D}",
+        "steering.waypoint_aim=tangent",
+    ]
+    station = Run(load_scenario("scenarios/waypoints.yaml", overrides)).station
+    controller = station.diagram.GetSubsystemByName("tumble_controller")
+    assert controller.heading_command(0.0, 20.0, 1.0, 1)[0] == pytest.approx(
+        spline.tangent_heading((20.0, 1.0), D, 1), abs=1e-12
+    )
+
+
 def test_the_gain_schedule_blends_linearly_between_its_leans():
     from cobra_drake.systems.tumble_controller import TumbleController
 

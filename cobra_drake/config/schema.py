@@ -969,6 +969,8 @@ STEERING_PHASE_PATTERNS = {
 }
 STEERING_PHASE_SOURCES = ("sensors", "observer")
 WAYPOINT_PATHS = ("pursuit", "legs", "spline")
+WAYPOINT_AIMS = ("carrot", "tangent")
+WAYPOINT_STARTS = ("natural", "heading")
 
 
 @dc.dataclass
@@ -1250,9 +1252,15 @@ class SteeringConfig:
     # how the waypoints are steered to: "pursuit", straight at the next one; "legs", along
     # the straight legs between them; "spline", along a natural cubic spline through them
     # (the start included). Along a path the command is the bearing to the point
-    # `waypoint_lookahead` m ahead of the nearest point on it (systems/tumble_controller.py)
+    # `waypoint_lookahead` m ahead of the nearest point on it (waypoint_aim "carrot"), or
+    # the path's direction there less atan(cross-track error / waypoint_lookahead)
+    # ("tangent": no inside cut on a curve; systems/tumble_controller.py, WaypointPath)
     waypoint_path: str = "pursuit"
     waypoint_lookahead: float = 4.0  # m, along the path (legs or spline)
+    waypoint_aim: str = "carrot"
+    # the spline's start: "natural" (no curvature), or "heading", leaving the start along
+    # initial.heading_deg, the way the loop rolls off (no step in the command at t = 0)
+    waypoint_start: str = "natural"
     encoder_resolution_deg: float = 360.0 / 4096  # the XH540's 12-bit encoder
     encoder_velocity_resolution: float = 0.229 * 2 * math.pi / 60  # rad/s (0.229 rev/min)
     imu: ImuConfig = dc.field(default_factory=ImuConfig)
@@ -1337,6 +1345,24 @@ class SteeringConfig:
         require(
             self.waypoint_path in WAYPOINT_PATHS,
             f"{prefix}waypoint_path: unknown '{self.waypoint_path}' (one of {WAYPOINT_PATHS})",
+        )
+        require(
+            self.waypoint_aim in WAYPOINT_AIMS,
+            f"{prefix}waypoint_aim: unknown '{self.waypoint_aim}' (one of {WAYPOINT_AIMS})",
+        )
+        require(
+            self.waypoint_aim == "carrot" or self.waypoint_path != "pursuit",
+            f"{prefix}waypoint_aim: 'tangent' needs a path (waypoint_path legs or spline), "
+            "not pursuit",
+        )
+        require(
+            self.waypoint_start in WAYPOINT_STARTS,
+            f"{prefix}waypoint_start: unknown '{self.waypoint_start}' (one of {WAYPOINT_STARTS})",
+        )
+        require(
+            self.waypoint_start == "natural" or self.waypoint_path == "spline",
+            f"{prefix}waypoint_start: 'heading' needs waypoint_path spline, "
+            f"not {self.waypoint_path}",
         )
         require(
             self.waypoint_lookahead > 0,

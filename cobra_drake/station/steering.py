@@ -35,6 +35,14 @@ def posture_table(config: ScenarioConfig, base) -> PostureTable:
     return PostureTable(u, closed_bend_table(config.model, np.asarray(base), s.family, u))
 
 
+def waypoint_start(config: ScenarioConfig) -> float | None:
+    """The direction (rad) the waypoints' spline leaves the start along: the loop's initial
+    heading with `steering.waypoint_start` "heading", else None (natural)."""
+    if config.steering.waypoint_start == "heading":
+        return math.radians(config.initial.heading_deg)
+    return None
+
+
 def true_headings(positions: np.ndarray, R_WG) -> np.ndarray:
     """Heading (rad, unwrapped) of the loop through module centres (samples, 12, 3)."""
     R = np.asarray(R_WG.matrix())
@@ -125,6 +133,8 @@ class Steering(AddOn):
                 waypoint_radius=s.waypoint_radius,
                 waypoint_path=s.waypoint_path,
                 waypoint_lookahead=s.waypoint_lookahead,
+                waypoint_aim=s.waypoint_aim,
+                waypoint_start=waypoint_start(config),
                 pid=(config.controller.kp, config.controller.kd),
                 effort_limit=config.model.effort_limit,
                 torque_margin=s.torque_margin,
@@ -198,7 +208,7 @@ class Steering(AddOn):
         figures/heading_and_lean.png."""
         s = config.steering
         planned = (
-            WaypointPath(s.waypoints, s.waypoint_path).points
+            WaypointPath(s.waypoints, s.waypoint_path, start=waypoint_start(config)).points
             if s.waypoints and s.waypoint_path != "pursuit"
             else None
         )

@@ -79,6 +79,11 @@ SPLINE_LOOKAHEAD = 6.0
 SPLINE_PATH = ("steering.waypoint_path=spline", f"steering.waypoint_lookahead={SPLINE_LOOKAHEAD}")
 # ... with the command's rate fed forward (the spline's command turns as the loop goes).
 COMMAND_RATE = ("steering.predictive.command_rate_feedforward=true",)
+# ... by the spline's own direction at the nearest point (waypoint_aim tangent): the
+# carrot cuts inside a curve of radius R by R (1 - cos(lookahead / R)), the tangent not.
+TANGENT_AIM = ("steering.waypoint_aim=tangent",)
+# ... on a spline that leaves the start the way the loop rolls off (no step at t = 0).
+HEADING_START = ("steering.waypoint_start=heading",)
 
 # A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
 PREDICTIVE_QUICK = (
@@ -167,6 +172,12 @@ TASKS = {
     "predictive_waypoints": _predictive_course(),
     "predictive_waypoints_spline": _predictive_course(*SPLINE_PATH),
     "predictive_waypoints_spline_rate": _predictive_course(*SPLINE_PATH, *COMMAND_RATE),
+    "predictive_waypoints_tangent_rate": _predictive_course(
+        *SPLINE_PATH, *COMMAND_RATE, *TANGENT_AIM
+    ),
+    "predictive_waypoints_tangent_start_rate": _predictive_course(
+        *SPLINE_PATH, *COMMAND_RATE, *TANGENT_AIM, *HEADING_START
+    ),
     "heading_step": Task(
         "steer_tumble.yaml",
         ("duration=12.0",),

@@ -77,20 +77,30 @@ class PostureTable:
 
 class WaypointPath:
     """The path through the start (0, 0) and `waypoints` [(x, y) m], `shape` "legs" (the
-    straight legs between them) or "spline" (a natural cubic spline through them in the
-    chord length, as a polyline of a piece per `step` m of it), continued straight past
-    the last along its direction for `beyond` m. `heading(p, lookahead, leg)` is the
+    straight legs between them) or "spline" (a cubic spline through them in the chord
+    length, natural, or leaving the start along the direction `start` rad if given; as
+    a polyline of a piece per `step` m of it), continued straight past the last along
+    its direction for `beyond` m. `heading(p, lookahead, leg)` is the
     bearing (rad) from p to the carrot, the point `lookahead` m along the path beyond
     p's nearest point on it at or after the start of leg `leg` (the legs already done
     are not searched). On a straight leg that is the line of sight, the leg's direction
     less atan(e / lookahead) for a cross-track error e (+ left of the leg); ahead of a
-    corner the carrot turns into the next leg before the loop gets there."""
+    corner the carrot turns into the next leg before the loop gets there, and on a curve
+    of radius R it cuts inside, by R (1 - cos(lookahead / R)) once settled.
+    `tangent_heading` is the path's own direction at the nearest point less atan(e /
+    lookahead): on a straight leg the same, on a curve no inside cut (de/dt = -v e /
+    sqrt(e^2 + lookahead^2) on any path, as on a line)."""
 
-    def __init__(self, waypoints, shape: str = "legs", step: float = 0.05, beyond=1000.0):
+    def __init__(
+        self, waypoints, shape: str = "legs", step: float = 0.05, beyond=1000.0, start=None
+    ):
         knots = np.vstack([np.zeros(2), np.asarray(waypoints, dtype=float).reshape(-1, 2)])
         chord = np.r_[0.0, np.cumsum(np.hypot(*np.diff(knots, axis=0).T))]
-        if shape == "spline" and len(knots) > 2:
-            spline = CubicSpline(chord, knots, axis=0, bc_type="natural")
+        if shape == "spline" and (len(knots) > 2 or start is not None):
+            # natural at both ends, or leaving the start along `start` (rad), as the loop
+            # does (a unit first derivative in the chord length, which is about arc length)
+            first = (2, [0.0, 0.0]) if start is None else (1, [math.cos(start), math.sin(start)])
+            spline = CubicSpline(chord, knots, axis=0, bc_type=(first, (2, [0.0, 0.0])))
             # each piece on its own, so that every knot is a vertex of the polyline
             pieces = [
                 np.linspace(a, b, int(math.ceil((b - a) / step)) + 1)[:-1]
@@ -108,11 +118,17 @@ class WaypointPath:
 
     def nearest(self, p, leg: int = 0) -> float:
         """The arc length (m) of p's nearest point on the path from leg `leg`'s start."""
+        k, t = self._nearest_piece(p, leg)
+        return float(self.s[k] + t * (self.s[k + 1] - self.s[k]))
+
+    def _nearest_piece(self, p, leg: int) -> tuple[int, float]:
+        """(the index of the polyline's piece that holds p's nearest point, at and after
+        leg `leg`'s start; the fraction along it, 0..1)."""
         i0 = int(self._starts[min(leg, len(self._starts) - 1)])
         a, ab = self.points[i0:-1], np.diff(self.points[i0:], axis=0)
         t = np.clip(((p - a) * ab).sum(axis=1) / (ab * ab).sum(axis=1), 0.0, 1.0)
         k = int(np.argmin(((a + t[:, None] * ab - p) ** 2).sum(axis=1)))
-        return float(self.s[i0 + k] + t[k] * (self.s[i0 + k + 1] - self.s[i0 + k]))
+        return i0 + k, float(t[k])
 
     def at(self, s: float) -> np.ndarray:
         """The path's point (m) at arc length s (m)."""
@@ -123,6 +139,15 @@ class WaypointPath:
         d = self.at(self.nearest(p, leg) + lookahead) - p
         return math.atan2(d[1], d[0])
 
+    def tangent_heading(self, p, lookahead: float, leg: int = 0) -> float:
+        """The path's direction (rad) at p's nearest point less atan(e / `lookahead`),
+        e the signed distance (m, + left) of p from the line of the piece there."""
+        k, _ = self._nearest_piece(p, leg)
+        along = self.points[k + 1] - self.points[k]
+        r = np.asarray(p, dtype=float) - self.points[k]
+        e = (along[0] * r[1] - along[1] * r[0]) / np.linalg.norm(along)
+        return math.atan2(along[1], along[0]) - math.atan(e / lookahead)
+
 
 class TumbleController(LeafSystem):
     """Inputs "estimate" (the estimator's), "joint_position" and "joint_velocity" (the
@@ -132,7 +157,9 @@ class TumbleController(LeafSystem):
     `waypoints` [(x, y) m on the slope plane, from the start] with `waypoint_radius` m
     (a waypoint counts as passed within it, or once the estimate is past it along the
     path), steered to straight (`waypoint_path` "pursuit") or along the path through
-    them ("legs" or "spline", WaypointPath) at the point `waypoint_lookahead` m ahead;
+    them ("legs" or "spline", WaypointPath) at the point `waypoint_lookahead` m ahead
+    (`waypoint_aim` "carrot") or by the path's direction there ("tangent"), the spline
+    leaving the start along `waypoint_start` rad if given;
     `pid` (kp, kd) and `effort_limit` N m for the torque prediction; before `start` s it
     asks for u = 0; with `open_loop_bend` (rad) it asks for that bend from `start` on,
     with no feedback (the steer map; a parameter of the Context, which
@@ -154,6 +181,8 @@ class TumbleController(LeafSystem):
         waypoint_radius: float = 1.0,
         waypoint_path: str = "pursuit",
         waypoint_lookahead: float = 4.0,
+        waypoint_aim: str = "carrot",
+        waypoint_start: float | None = None,
         pid=(60.0, 1.5),
         effort_limit: float = 10.6,
         torque_margin: float = 0.8,
@@ -180,8 +209,9 @@ class TumbleController(LeafSystem):
         self._path = (
             None
             if waypoint_path == "pursuit" or len(self._waypoints) == 0
-            else WaypointPath(self._waypoints, waypoint_path)
+            else WaypointPath(self._waypoints, waypoint_path, start=waypoint_start)
         )
+        self._tangent = waypoint_aim == "tangent"
         self._kp, self._kd = (float(g) for g in pid)
         self._tau_max = torque_margin * float(effort_limit)
         self._integral_limit = float(integral_limit)
@@ -242,8 +272,10 @@ class TumbleController(LeafSystem):
             last = self._waypoints[-1] - self._leg_start(len(self._waypoints) - 1)
             return math.atan2(last[1], last[0]), waypoint
         if self._path is not None:
-            # Along the path, at the carrot `lookahead` m ahead (WaypointPath): near a
-            # waypoint the command stays near the path's direction, where pursuit swings.
+            # Along the path (WaypointPath): near a waypoint the command stays near the
+            # path's direction, where pursuit swings.
+            if self._tangent:
+                return self._path.tangent_heading(p, self._lookahead, waypoint), waypoint
             return self._path.heading(p, self._lookahead, waypoint), waypoint
         d = self._waypoints[waypoint] - p  # pursuit: straight at the waypoint
         return math.atan2(d[1], d[0]), waypoint
