@@ -445,7 +445,7 @@ def test_the_tangent_aim_closes_the_error_on_a_curve_as_on_a_line_where_the_carr
         assert e == pytest.approx(expected, abs=1e-3), t
     assert abs(e) < 0.05  # closed on the curve
     settled = R * (1 - math.cos(D / R))  # 1.18 m inside
-    assert run(path.heading, 0.0, 40.0)[-1][1] == pytest.approx(settled, abs=0.01)
+    assert run(path.heading, 0.0, 40.0)[-1][1] == pytest.approx(settled, abs=1e-3)
 
     line = WaypointPath([[10.0, 5.0], [20.0, 10.0]], "legs")
     for p in [(3.0, 0.5), (12.0, -7.5)]:
