@@ -4,18 +4,19 @@ waypoint course along a path"): scenarios/waypoints.yaml's three waypoints, (13,
 along a natural cubic spline through them at the point SPLINE_LOOKAHEAD m ahead on it
 (studies/steering_runs.py, SPLINE_PATH; task predictive_waypoints_spline), and the same
 with the heading command's rate fed forward (COMMAND_RATE; task
-predictive_waypoints_spline_rate), each at its seeds in SEEDS. The lookahead was chosen
-on seed 1, which is not among them. The bend's heading settings are the heading tasks'
-(PREDICTIVE_HEADING). Scenario scenarios/balance_predictive.yaml otherwise (lateral
-shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5
-deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
-out/bench_steering_predictive_course/cases.jsonl, which a full run empties first unless
-COBRA_BENCH_RESUME=1. About 30 s of CPU per simulated second.
+predictive_waypoints_spline_rate), and with it on a spline that leaves the start along
+the loop's initial heading (HEADING_START; task predictive_waypoints_spline_start_rate),
+each at its seeds in SEEDS. The lookahead was chosen on seed 1, which is not among them.
+The bend's heading settings are the heading tasks' (PREDICTIVE_HEADING). Scenario
+scenarios/balance_predictive.yaml otherwise (lateral shift, |bend| <= 60 deg, 13 held
+bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On
+the sweep runner (2 workers) into out/bench_steering_predictive_course/cases.jsonl,
+which a full run empties first unless COBRA_BENCH_RESUME=1. About 30 s of CPU per simulated second.
 
-Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that both tasks follow
-the spline (the command at the start within 2 deg of the bearing of the spline's point
-SPLINE_LOOKAHEAD m along), the rate fed forward only in the second, within the effort
-limit and the latch.
+Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that every task follows
+its spline (the command at the start within 2 deg of the bearing of the spline's point
+SPLINE_LOOKAHEAD m along), the rate fed forward and the heading start only where the
+task says, within the effort limit and the latch.
 """
 
 from __future__ import annotations
@@ -25,13 +26,18 @@ from pathlib import Path
 
 import steering_bench
 
+from cobra_drake.station.steering import waypoint_start
 from cobra_drake.studies import steering_runs as SR
 from cobra_drake.systems.tumble_controller import WaypointPath
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
 # The rate's task, the best, on more seeds than the spline alone.
-SEEDS = {"predictive_waypoints_spline": (2, 3), "predictive_waypoints_spline_rate": (2, 3, 4, 5)}
+SEEDS = {
+    "predictive_waypoints_spline": (2, 3),
+    "predictive_waypoints_spline_rate": (2, 3, 4, 5),
+    "predictive_waypoints_spline_start_rate": (2, 3, 4, 5),
+}
 TASKS = tuple(SEEDS)
 WORKERS = 2
 
@@ -44,11 +50,12 @@ def invariants() -> dict:
         config = SR.case_config(case)
         df = SR.run_until_fallen(config).timeseries
         s = config.steering
-        path = WaypointPath(s.waypoints, s.waypoint_path)
+        path = WaypointPath(s.waypoints, s.waypoint_path, start=waypoint_start(config))
         ahead = path.at(s.waypoint_lookahead)
         start = math.degrees(math.atan2(ahead[1], ahead[0]))
         assert abs(df.heading_command_deg.iloc[1] - start) < 2.0, (task, start)
         assert s.predictive.command_rate_feedforward == task.endswith("_rate"), task
+        assert (s.waypoint_start == "heading") == ("_start" in task), task
         out[task] = steering_bench.checked_invariants(df, config, task)
     return out
 
@@ -63,6 +70,7 @@ def run(quick: bool = False) -> dict:
             "course": list(SR.COURSE),
             "path": list(SR.SPLINE_PATH),
             "command_rate": list(SR.COMMAND_RATE),
+            "heading_start": list(SR.HEADING_START),
             "duration_s": 45.0,
             "workers": WORKERS,
             "seeds": {task: list(seeds) for task, seeds in SEEDS.items()},

@@ -172,6 +172,9 @@ TASKS = {
     "predictive_waypoints": _predictive_course(),
     "predictive_waypoints_spline": _predictive_course(*SPLINE_PATH),
     "predictive_waypoints_spline_rate": _predictive_course(*SPLINE_PATH, *COMMAND_RATE),
+    "predictive_waypoints_spline_start_rate": _predictive_course(
+        *SPLINE_PATH, *COMMAND_RATE, *HEADING_START
+    ),
     "predictive_waypoints_tangent_rate": _predictive_course(
         *SPLINE_PATH, *COMMAND_RATE, *TANGENT_AIM
     ),
