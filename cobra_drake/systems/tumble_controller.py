@@ -80,10 +80,10 @@ class WaypointPath:
     straight legs between them) or "spline" (a cubic spline through them in the chord
     length, natural, or leaving the start along the direction `start` rad if given; as
     a polyline of a piece per `step` m of it), continued straight past the last along
-    its direction for `beyond` m. `heading(p, lookahead, leg)` is the
-    bearing (rad) from p to the carrot, the point `lookahead` m along the path beyond
-    p's nearest point on it at or after the start of leg `leg` (the legs already done
-    are not searched). On a straight leg that is the line of sight, the leg's direction
+    its direction for `beyond` m. `heading(p, lookahead, leg)` is the bearing (rad)
+    from p to the carrot, the point `lookahead` m along the path beyond p's nearest
+    point on it at or after the start of leg `leg` (the legs already done are not
+    searched). On a straight leg that is the line of sight, the leg's direction
     less atan(e / lookahead) for a cross-track error e (+ left of the leg); ahead of a
     corner the carrot turns into the next leg before the loop gets there, and on a curve
     of radius R it cuts inside, by R (1 - cos(lookahead / R)) once settled.
