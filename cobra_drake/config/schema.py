@@ -1257,7 +1257,7 @@ class SteeringConfig:
     # ("tangent": no inside cut on a curve; systems/tumble_controller.py, WaypointPath)
     waypoint_path: str = "pursuit"
     waypoint_lookahead: float = 4.0  # m, along the path (legs or spline)
-    waypoint_aim: str = "carrot"
+    waypoint_aim: str = "carrot"  # "carrot" or "tangent", along a path (the comment above)
     # the spline's start: "natural" (no curvature), or "heading", leaving the start along
     # initial.heading_deg, the way the loop rolls off (no step in the command at t = 0)
     waypoint_start: str = "natural"
