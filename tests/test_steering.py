@@ -374,8 +374,8 @@ def test_the_spline_path_passes_through_the_waypoints_without_corners():
 def test_the_spline_can_leave_the_start_the_way_the_loop_rolls_off():
     """`waypoint_start: heading`: the spline leaves (0, 0) along initial.heading_deg
     (its first piece's direction, to the turn of one 5 cm piece), still through every
-    waypoint and natural at the far end; the station builds the controller's path, and
-    the figure's, that way. Natural, the first piece points 27 deg off the fall line."""
+    waypoint and natural at the far end; the station builds the controller's path that
+    way. Natural, the first piece points 27 deg off the fall line."""
     from cobra_drake.station.steering import waypoint_start
     from cobra_drake.systems.tumble_controller import WaypointPath
 
