@@ -26,9 +26,8 @@ from pathlib import Path
 
 import steering_bench
 
-from cobra_drake.station.steering import waypoint_start
+from cobra_drake.station.steering import planned_path
 from cobra_drake.studies import steering_runs as SR
-from cobra_drake.systems.tumble_controller import WaypointPath
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
@@ -50,7 +49,7 @@ def invariants() -> dict:
         config = SR.case_config(case)
         df = SR.run_until_fallen(config).timeseries
         s = config.steering
-        path = WaypointPath(s.waypoints, s.waypoint_path, start=waypoint_start(config))
+        path = planned_path(config)
         ahead = path.at(s.waypoint_lookahead)
         start = math.degrees(math.atan2(ahead[1], ahead[0]))
         assert abs(df.heading_command_deg.iloc[1] - start) < 2.0, (task, start)

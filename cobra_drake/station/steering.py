@@ -43,6 +43,15 @@ def waypoint_start(config: ScenarioConfig) -> float | None:
     return None
 
 
+def planned_path(config: ScenarioConfig) -> WaypointPath | None:
+    """The path the controller steers along (`steering.waypoint_path` legs or spline
+    through the waypoints), or None (pursuit, or no waypoints)."""
+    s = config.steering
+    if not s.waypoints or s.waypoint_path == "pursuit":
+        return None
+    return WaypointPath(s.waypoints, s.waypoint_path, start=waypoint_start(config))
+
+
 def true_headings(positions: np.ndarray, R_WG) -> np.ndarray:
     """Heading (rad, unwrapped) of the loop through module centres (samples, 12, 3)."""
     R = np.asarray(R_WG.matrix())
@@ -207,11 +216,8 @@ class Steering(AddOn):
         """figures/path.png (the CoM's path with the waypoints) and
         figures/heading_and_lean.png."""
         s = config.steering
-        planned = (
-            WaypointPath(s.waypoints, s.waypoint_path, start=waypoint_start(config)).points
-            if s.waypoints and s.waypoint_path != "pursuit"
-            else None
-        )
+        path = planned_path(config)
+        planned = None if path is None else path.points
         return [
             ("path.png", lambda: path_figure(df, s.waypoints, s.waypoint_radius, planned)),
             ("heading_and_lean.png", lambda: heading_and_lean_figure(df)),
