@@ -29,7 +29,7 @@ from cobra_drake.systems import predictive_bend as PB
 from cobra_drake.systems import tumble_controller as TC
 from cobra_drake.systems.attitude_filter import AttitudeFilter, rotation_vector, wxyz
 from cobra_drake.systems.robot_sensors import quaternion_to_matrix, rotation_from_vector
-from cobra_drake.systems.tumble_estimator import heading_of
+from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
 
 SCENARIO = "scenarios/balance_predictive.yaml"
 # A planner cheap enough for tests: 3 candidates over 0.3 s.
@@ -542,10 +542,18 @@ def test_the_turn_integral_is_held_where_its_part_alone_asks_for_the_limit():
 
 
 def turn_state(
-    integral=0.0, offset=0.0, heading=0.0, lean=0.0, seen=0.0, trim=0.0, command=0.0, rate=0.0
+    integral=0.0,
+    offset=0.0,
+    heading=0.0,
+    lean=0.0,
+    seen=0.0,
+    trim=0.0,
+    command=0.0,
+    rate=0.0,
+    asked=0.0,
 ):
     """The planner's heading-loop state (PB.TURN's order)."""
-    return np.array([integral, offset, heading, lean, seen, trim, command, rate])
+    return np.array([integral, offset, heading, lean, seen, trim, command, rate, asked])
 
 
 def lagged_loop(
@@ -777,7 +785,11 @@ def test_the_planner_estimates_the_turn_offset_from_the_rebuilt_states_turn():
     planner, x, command, heading, lean = decision_at(0.2, options)
     first = planner(0.2, x, command, 0.0, None, None)[5]
     command_now = command[TC.HEADING_COMMAND]
-    assert first[1:] == pytest.approx([-2.0, heading, lean, 1.0, 0.0, command_now, 0.0], abs=1e-12)
+    error = math.degrees(wrap_angle(heading - command_now))
+    asked = float(np.clip((-error + 2.0) / -6.0, -2.0, 2.0))  # gain 1, offset -2, within 2
+    assert first[1:] == pytest.approx(
+        [-2.0, heading, lean, 1.0, 0.0, command_now, 0.0, asked], abs=1e-12
+    )
     before = turn_state(offset=1.0, heading=heading - math.radians(1.5), lean=lean + 4.0, seen=1)
     offset = planner(0.2, x, command, 0.0, None, before)[5][1]
     seen = 1.5 / 0.15 + 6.0 * (lean + 4.0 + lean) / 2
@@ -809,6 +821,12 @@ def test_the_planner_trims_the_lean_it_asks_for_by_the_rebuilt_lean():
     turn = planner(0.2, x, command, 0.0, None, turn_state(offset=1.2, trim=0.25, seen=1))[5]
     asked = (3.0 - 1.2) / -6.0  # -(gain x error) - offset, over turn_per_lean
     assert turn[5] == pytest.approx(0.25 + 0.4 * 0.15 * (asked - lean), rel=1e-9)
+    assert turn[8] == pytest.approx(asked, rel=1e-9)  # logged as plan_turn_lean
+    command[TC.HEADING_COMMAND] = heading + math.radians(30.0)  # 30 / 6 deg: past the limit
+    assert planner(0.2, x, command, 0.0, None, turn_state(seen=1))[5][8] == pytest.approx(
+        -planner.settings.turn_lean_max_deg
+    )
+    command[TC.HEADING_COMMAND] = heading + math.radians(3.0)
     settings, M, extra = planner.settings, planner.settings.turn_lean_max_deg, []
     planner.settings = dataclasses.replace(settings, turn_gain=0.0)
     for side in (1, -1):
@@ -840,7 +858,7 @@ def test_the_planner_feeds_the_heading_commands_rate_forward():
     planner, x, command, heading, lean = decision_at(0.2, options)
     c = command[TC.HEADING_COMMAND]
     rate = planner(0.2, x, command, 0.0, None, turn_state(command=c - math.radians(1.5), seen=1))
-    assert rate[5][6:] == pytest.approx([c, 10.0], rel=1e-9)  # 1.5 deg over 0.15 s
+    assert rate[5][6:8] == pytest.approx([c, 10.0], rel=1e-9)  # 1.5 deg over 0.15 s
     # the command 0.5 s on: 5 deg further along
     assert planner.heading_error_deg(c + 0.1, 0.5) == pytest.approx(
         math.degrees(0.1) - 5.0, rel=1e-9
@@ -887,7 +905,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
 
     def planner(t, x, command, bend, predicted, turn):
         seen.append(turn[0])
-        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 9.0)
+        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 10.0)
 
     builder = DiagramBuilder()
     bend = builder.AddSystem(PB.PredictiveBend(planner, 2, 1, 0.15))
@@ -901,7 +919,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
     simulator.AdvanceTo(0.2)  # decisions at 0 and 0.15
     assert seen == pytest.approx([0.0, 1.0])
     plan = bend.GetOutputPort("plan").Eval(bend.GetMyContextFromRoot(context))
-    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 9.0) * 2 + 0.15)
+    assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 10.0) * 2 + 0.15)
     clone = context.Clone()
     simulator.AdvanceTo(0.35)
     Simulator(diagram, clone).AdvanceTo(0.35)

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cobra_drake.analysis.steering_metrics import module_agreement, turn_fit
+from cobra_drake.analysis.steering_metrics import module_agreement, turn_fit, turn_limit_metrics
 from cobra_drake.config import load_scenario
 from cobra_drake.robot.state_kinematics import state_kinematics
 from cobra_drake.run.runner import Run
@@ -41,6 +41,22 @@ def test_module_agreement_finds_a_known_lag():
     gappy = np.where(np.arange(2000) % 4 == 0, 0, truth)
     b = module_agreement(t, gappy, truth)
     assert b["none"] == pytest.approx(0.25) and b["agreement"] == pytest.approx(0.75)
+
+
+def test_the_turn_limit_counts_the_decisions_that_asked_for_the_whole_lean():
+    """Of 10 samples, the first before any decision (plan_cost 0), 3 of the 9 after at
+    +-2 deg (one a hair inside, 2 - 1e-12, is at it; 1.99 is not) and one after the loop
+    fell (tilt past 45 deg) that does not count: 3 of the 8 decided while up."""
+    df = pd.DataFrame(
+        {
+            "t": np.arange(10) * 0.15,
+            "plan_cost": [0.0] + [1.0] * 9,
+            "plan_turn_lean": [2.0, 2.0, -2.0, 1.99, 2.0 - 1e-12, 0.3, -1.0, 0.0, 1.5, 2.0],
+            "tilt_deg": [0.0] * 9 + [80.0],
+        }
+    )
+    assert turn_limit_metrics(df, 2.0)["turn_lean_at_limit"] == pytest.approx(3 / 8)
+    assert turn_limit_metrics(df, 3.0)["turn_lean_at_limit"] == 0.0
 
 
 def test_seed_summary_counts_and_spreads():

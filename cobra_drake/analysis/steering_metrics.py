@@ -212,6 +212,19 @@ def predictive_metrics(df) -> dict:
     }
 
 
+def turn_limit_metrics(df, limit_deg: float) -> dict:
+    """How often the turn law asked for its whole lean limit `limit_deg` (deg;
+    steering.predictive.turn_lean_max_deg): the fraction of the samples up to a topple
+    from the first decision on whose plan_turn_lean is at +-limit_deg. There the loop
+    was asked to turn as fast as the limit lets it, so what it asked for did not follow
+    the heading error any more."""
+    fell, when = toppled(df)
+    up = (df.t < when).to_numpy() if fell else np.ones(len(df), bool)
+    decided = up & (df.plan_cost.to_numpy() > 0)
+    at_limit = np.abs(df.plan_turn_lean.to_numpy()) >= limit_deg * (1 - 1e-9)
+    return {"turn_lean_at_limit": float(np.mean(at_limit[decided])) if decided.any() else 0.0}
+
+
 def turn_fit(df, slope_deg: float, after: float = 1.5, window: int = 31) -> dict:
     """How the loop's turn follows its lean: the least-squares fit, over t >= `after` s
     (up to a topple), of the turn rate r (deg/s, the Savitzky-Golay slope of the

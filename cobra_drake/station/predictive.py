@@ -227,7 +227,7 @@ class BendPlanner:
         self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
-        self._turn = np.zeros(PB.TURN_COMMAND_RATE - PB.TURN_INTEGRAL + 1)  # the decision's
+        self._turn = np.zeros(PB.TURN_LEAN_ASKED - PB.TURN_INTEGRAL + 1)  # the decision's
         self.cpu_s = 0.0
         self.decisions = 0
 
@@ -380,10 +380,10 @@ class BendPlanner:
         (`turn`, None or unset at the first) and the rebuilt state's lean (deg, from
         `lean_from`) and heading (rad): the integral by `turn_integral_step`, the offset
         by `turn_offset_step` (at the first decision `turn_offset_deg_s`), the trim by
-        `lean_trim_step` from the lean they ask for now."""
+        `lean_trim_step` from the lean they ask for now (`turn_lean`, kept last)."""
         p = self.settings
         turn = np.zeros(len(self._turn)) if turn is None else np.array(turn, dtype=float)
-        integral, offset, last_heading, last_lean, seen, trim, last_command, _ = turn
+        integral, offset, last_heading, last_lean, seen, trim, last_command, _, _ = turn
         M, ki, error = p.turn_lean_max_deg, p.turn_integral_gain, self.heading_error_deg(heading)
         rate = 0.0
         if seen and p.command_rate_feedforward:
@@ -417,7 +417,8 @@ class BendPlanner:
         )
         trim = lean_trim_step(trim, asked, lean, p.decision_period, p.lean_trim_gain, M)
         # PB.TURN's order
-        return np.array([integral, offset, heading, lean, 1.0, trim, self._heading_command, rate])
+        command = self._heading_command
+        return np.array([integral, offset, heading, lean, 1.0, trim, command, rate, asked])
 
     def __call__(self, t, x, command, bend, predicted=None, turn=None):
         cpu = time.process_time()
@@ -453,8 +454,9 @@ class PredictiveSteering(AddOn):
     takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
     plan_turn_integral (deg s), plan_turn_offset (deg/s), plan_turn_trim (deg),
-    plan_command_rate (deg/s, the heading command's rate fed forward),
-    est_state_lean_deg, est_state_vcom_error."""
+    plan_command_rate (deg/s, the heading command's rate fed forward), plan_turn_lean
+    (deg, the lean the turn law asked for, trim aside), est_state_lean_deg,
+    est_state_vcom_error."""
 
     name = "predictive"
 
@@ -522,6 +524,7 @@ class PredictiveSteering(AddOn):
             "plan_turn_offset": plan[PB.TURN_OFFSET],
             "plan_turn_trim": plan[PB.TURN_TRIM],
             "plan_command_rate": plan[PB.TURN_COMMAND_RATE],
+            "plan_turn_lean": plan[PB.TURN_LEAN_ASKED],
             "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
             "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
         }

@@ -120,8 +120,14 @@ def _phase_metrics(df, config) -> dict:
 
 
 def _predictive(df, config) -> dict:
-    """The predictive bend's own numbers and how its loop's turn followed its lean."""
-    return SM.predictive_metrics(df) | SM.turn_fit(df, config.environment.slope_deg)
+    """The predictive bend's own numbers, how often its turn law asked for the whole lean
+    limit, and how its loop's turn followed its lean."""
+    limit = config.steering.predictive.turn_lean_max_deg
+    return (
+        SM.predictive_metrics(df)
+        | SM.turn_limit_metrics(df, limit)
+        | SM.turn_fit(df, config.environment.slope_deg)
+    )
 
 
 def _predictive_step(*extra) -> Task:

@@ -16,11 +16,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 # planner's heading loop (TURN; 0 when it has none): the heading error's integral (deg
 # s), the estimated turn at zero lean (deg/s), the heading (rad) and lean (deg) at the
 # last decision, 1 once there was one, the trim added to the lean asked for (deg), the
-# heading command at the last decision (rad) and its rate (deg/s).
+# heading command at the last decision (rad) and its rate (deg/s), and the lean the turn
+# law asked for then (deg from the vertical, within the turn's lean limit; the trim not
+# included): at the limit, the loop turns as fast as the limit lets it.
 BEND, COST, WORST, FALLEN = range(4)
 TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN, TURN_TRIM = range(4, 10)
-TURN_COMMAND, TURN_COMMAND_RATE = range(10, 12)
-TURN = slice(TURN_INTEGRAL, TURN_COMMAND_RATE + 1)
+TURN_COMMAND, TURN_COMMAND_RATE, TURN_LEAN_ASKED = range(10, 13)
+TURN = slice(TURN_INTEGRAL, TURN_LEAN_ASKED + 1)
 PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_integral",
     "turn_offset",
@@ -30,6 +32,7 @@ PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_trim",
     "turn_command",
     "turn_command_rate",
+    "turn_lean_asked",
 )
 
 Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None, np.ndarray]]
