@@ -6,7 +6,12 @@ along a natural cubic spline through them at the point SPLINE_LOOKAHEAD m ahead 
 with the heading command's rate fed forward (COMMAND_RATE; task
 predictive_waypoints_spline_rate), and with it on a spline that leaves the start along
 the loop's initial heading (HEADING_START; task predictive_waypoints_spline_start_rate),
-each at its seeds in SEEDS. The lookahead was chosen on seed 1, which is not among them.
+and with the lean asked for to turn within 3 deg (WIDE_TURN; task
+predictive_waypoints_spline_wide_rate) or with the rate's lean on top of the 2 deg
+(RATE_OUTSIDE; task predictive_waypoints_spline_outside_rate), each at its seeds in
+SEEDS. The lookahead was
+chosen on seed 1, which is not among them, and the 3 deg from seed 1's run (its lean
+reference at the 2 deg limit 41 % of the time, through both turns).
 The bend's heading settings are the heading tasks' (PREDICTIVE_HEADING). Scenario
 scenarios/balance_predictive.yaml otherwise (lateral shift, |bend| <= 60 deg, 13 held
 bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On
@@ -15,8 +20,8 @@ which a full run empties first unless COBRA_BENCH_RESUME=1. About 30 s of CPU pe
 
 Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that every task follows
 its spline (the command at the start within 2 deg of the bearing of the spline's point
-SPLINE_LOOKAHEAD m along), the rate fed forward and the heading start only where the
-task says, within the effort limit and the latch.
+SPLINE_LOOKAHEAD m along), the rate fed forward, the heading start and the wider turn
+lean only where the task says, within the effort limit and the latch.
 """
 
 from __future__ import annotations
@@ -36,6 +41,8 @@ SEEDS = {
     "predictive_waypoints_spline": (2, 3),
     "predictive_waypoints_spline_rate": (2, 3, 4, 5),
     "predictive_waypoints_spline_start_rate": (2, 3, 4, 5),
+    "predictive_waypoints_spline_wide_rate": (3, 5, 2, 4),
+    "predictive_waypoints_spline_outside_rate": (3, 5, 2, 4),
 }
 TASKS = tuple(SEEDS)
 WORKERS = 2
@@ -55,6 +62,9 @@ def invariants() -> dict:
         assert abs(df.heading_command_deg.iloc[1] - start) < 2.0, (task, start)
         assert s.predictive.command_rate_feedforward == task.endswith("_rate"), task
         assert (s.waypoint_start == "heading") == ("_start" in task), task
+        assert (s.predictive.turn_lean_max_deg == 3.0) == ("_wide" in task), task
+        outside = s.predictive.command_rate_outside_limit
+        assert outside == ("_outside" in task), task
         out[task] = steering_bench.checked_invariants(df, config, task)
     return out
 
@@ -70,6 +80,8 @@ def run(quick: bool = False) -> dict:
             "path": list(SR.SPLINE_PATH),
             "command_rate": list(SR.COMMAND_RATE),
             "heading_start": list(SR.HEADING_START),
+            "wide_turn": list(SR.WIDE_TURN),
+            "rate_outside": list(SR.RATE_OUTSIDE),
             "duration_s": 45.0,
             "workers": WORKERS,
             "seeds": {task: list(seeds) for task, seeds in SEEDS.items()},

@@ -897,6 +897,36 @@ def test_the_planner_feeds_the_heading_commands_rate_forward():
     planner.settings = settings
 
 
+def test_the_rate_fed_forward_outside_the_limit_asks_for_its_lean_on_top_of_it():
+    """With `command_rate_outside_limit` the lean of the fed-forward rate r (r /
+    turn_per_lean) comes after the feedback's clip to +-M: with an offset that alone
+    asks for 3 deg (clipped to M = 2) and r = +6, 0, -6 deg/s, the lean asked for is 1,
+    2, 3 deg (logged; by hand), so with only the lean weighed cost(3) + cost(1) -
+    2 cost(2) = 2 N dt (1 deg)^2 over the N samples, whatever the leans were. With the
+    switch off the rate is inside the one clip: 2 deg each time, the same three costs."""
+    options = (
+        "steering.predictive.lean_from=vertical",
+        "steering.predictive.turn_gain=1.0",
+        "steering.predictive.command_rate_feedforward=true",
+        "steering.predictive.command_rate_outside_limit=true",
+    )
+    planner, x, command, heading, lean = decision_at(0.2, options)
+    c, settings = command[TC.HEADING_COMMAND], planner.settings
+    flat = dataclasses.replace(settings, turn_gain=0.0, heading_weight=0.0, effort_weight=0.0)
+    dt, n = flat.sample_period, int(round(flat.horizon / flat.sample_period))
+    for outside, asked_by_hand in ((True, (1.0, 2.0, 3.0)), (False, (2.0, 2.0, 2.0))):
+        planner.settings = dataclasses.replace(flat, command_rate_outside_limit=outside)
+        costs = []
+        for r, want in zip((6.0, 0.0, -6.0), asked_by_hand):
+            before = turn_state(offset=18.0, command=c - math.radians(r * 0.15), seen=1)
+            turn = planner(0.2, x, command, 0.0, None, before)[5]
+            assert turn[7:] == pytest.approx([r, want], rel=1e-9)  # the rate, the lean asked
+            costs.append(planner.rollout(0.0, 0.2)[0])
+        second = costs[2] + costs[0] - 2 * costs[1]
+        assert second == pytest.approx(2 * n * dt if outside else 0.0, rel=1e-9, abs=1e-9)
+    planner.settings = settings
+
+
 def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returned():
     """PredictiveBend keeps the planner's heading-loop state in its "plan" state: each
     decision is given what the one before returned (0 at the first), and a Context
@@ -985,6 +1015,10 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
         ),
         ("steering.predictive.lean_trim_gain=-0.1", "steering.predictive.lean_trim_gain"),
         ("steering.predictive.lean_trim_gain=0.2", "steering.predictive.lean_trim_gain"),
+        (
+            "steering.predictive.command_rate_outside_limit=true",  # without the rate
+            "steering.predictive.command_rate_outside_limit",
+        ),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

@@ -1085,6 +1085,11 @@ class PredictiveConfig:
     # that rate. For a path's command, which turns as the loop goes; a step's jump is one
     # period's rate (docs/steering-predictive.md, "The waypoint course along a path").
     command_rate_feedforward: bool = False
+    # The fed-forward rate's lean (rate / turn_per_lean) added after the feedback's clip
+    # to +-turn_lean_max_deg, not inside it: the feedback keeps its limit while the lean
+    # that follows the path's own turn comes on top (the total within twice the limit).
+    # Off: one clip of both, so on a turn the feedback has only what the path leaves it.
+    command_rate_outside_limit: bool = False
     # Stop a rollout once its running cost passes the best so far (every term of the
     # cost is >= 0, so it cannot be the least): the same decisions, fewer simulated
     # seconds; the plan's worst_cost and fallen are then of what was simulated.
@@ -1169,6 +1174,11 @@ class PredictiveConfig:
             0 < self.turn_lean_max_deg < self.fallen_deg,
             f"{prefix}turn_lean_max_deg: must be in (0, fallen_deg = {self.fallen_deg}) deg, "
             f"got {self.turn_lean_max_deg}",
+        )
+        require(
+            not self.command_rate_outside_limit or self.command_rate_feedforward,
+            f"{prefix}command_rate_outside_limit: needs the rate fed forward, "
+            f"command_rate_feedforward: true",
         )
         require(
             self.turn_gain == 0 or self.lean_from == "vertical",

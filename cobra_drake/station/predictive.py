@@ -81,15 +81,19 @@ def turn_lean(
     integral_deg_s: float = 0.0,
     integral_gain: float = 0.0,
     offset_deg_s: float = 0.0,
+    outside_deg_s: float = 0.0,
 ):
     """The lean from the vertical (deg) that turns the loop back to its commanded heading
     at turn_gain (1/s) x the heading error (deg; heading - command) + integral_gain
     (1/s^2) x the error's integral (deg s), by the loop's own turn law, turn rate =
     turn_per_lean (deg/s per deg) x that lean + offset_deg_s (the turn at zero lean;
-    analysis/steering_metrics.turn_fit measures both), held within +-max_deg."""
+    analysis/steering_metrics.turn_fit measures both), held within +-max_deg; plus
+    outside_deg_s / turn_per_lean, the lean of a turn (deg/s) asked for outside that
+    limit (the command's rate with `command_rate_outside_limit`)."""
     error = np.asarray(heading_error_deg, dtype=float)
     want = -(turn_gain * error + integral_gain * integral_deg_s)  # deg/s
-    return np.clip((want - offset_deg_s) / turn_per_lean, -max_deg, max_deg)
+    held = np.clip((want - offset_deg_s) / turn_per_lean, -max_deg, max_deg)
+    return held + outside_deg_s / turn_per_lean
 
 
 def turn_integral_step(
@@ -264,9 +268,17 @@ class BendPlanner:
             p.turn_lean_max_deg,
             self._turn[_INTEGRAL],
             p.turn_integral_gain,
-            self._turn[_OFFSET] - self._turn[_RATE],  # the command's rate fed forward
+            *self.offset_and_outside(self._turn[_OFFSET], self._turn[_RATE]),
         )
         return lean + self._turn[_TRIM]
+
+    def offset_and_outside(self, offset: float, rate: float) -> tuple[float, float]:
+        """`turn_lean`'s offset_deg_s and outside_deg_s (deg/s) for the turn law's offset
+        and the command's rate fed forward: the rate inside the limit (an offset of
+        -rate), or outside it with `command_rate_outside_limit`."""
+        if self.settings.command_rate_outside_limit:
+            return offset, rate
+        return offset - rate, 0.0
 
     def rollout(
         self, bend: float, t0: float, bound: float = math.inf
@@ -413,7 +425,15 @@ class BendPlanner:
                 p.turn_lean_max_deg,
             )
         asked = float(
-            turn_lean(error, p.turn_gain, p.turn_per_lean, M, integral, ki, offset - rate)
+            turn_lean(
+                error,
+                p.turn_gain,
+                p.turn_per_lean,
+                M,
+                integral,
+                ki,
+                *self.offset_and_outside(offset, rate),
+            )
         )
         trim = lean_trim_step(trim, asked, lean, p.decision_period, p.lean_trim_gain, M)
         # PB.TURN's order

@@ -84,6 +84,14 @@ COMMAND_RATE = ("steering.predictive.command_rate_feedforward=true",)
 TANGENT_AIM = ("steering.waypoint_aim=tangent",)
 # ... on a spline that leaves the start the way the loop rolls off (no step at t = 0).
 HEADING_START = ("steering.waypoint_start=heading",)
+# ... with the lean asked for to turn held within 3 deg, not 2: the spline's turns ask
+# for 6-9 deg/s at the loop's 1.25 m/s (radius 8.2-11 m), at and past what 2 deg gave
+# on the course (4-7 deg/s; docs/steering-predictive.md, "The turn's limit").
+WIDE_TURN = ("steering.predictive.turn_lean_max_deg=3.0",)
+# ... with the rate's lean on top of the feedback's 2 deg (command_rate_outside_limit):
+# the lean that follows the path's turn does not use up the feedback's limit, which the
+# wider limit gave the feedback too (seed 3 fell at 33.6 s with it).
+RATE_OUTSIDE = ("steering.predictive.command_rate_outside_limit=true",)
 
 # A predictive bend cheap enough for the benchmarks' quick runs: 3 candidates over 0.3 s.
 PREDICTIVE_QUICK = (
@@ -178,6 +186,12 @@ TASKS = {
     "predictive_waypoints": _predictive_course(),
     "predictive_waypoints_spline": _predictive_course(*SPLINE_PATH),
     "predictive_waypoints_spline_rate": _predictive_course(*SPLINE_PATH, *COMMAND_RATE),
+    "predictive_waypoints_spline_wide_rate": _predictive_course(
+        *SPLINE_PATH, *WIDE_TURN, *COMMAND_RATE
+    ),
+    "predictive_waypoints_spline_outside_rate": _predictive_course(
+        *SPLINE_PATH, *COMMAND_RATE, *RATE_OUTSIDE
+    ),
     "predictive_waypoints_spline_start_rate": _predictive_course(
         *SPLINE_PATH, *COMMAND_RATE, *HEADING_START
     ),
