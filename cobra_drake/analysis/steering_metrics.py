@@ -215,9 +215,10 @@ def predictive_metrics(df) -> dict:
 def turn_limit_metrics(df, limit_deg: float) -> dict:
     """How often the turn law asked for its whole lean limit `limit_deg` (deg;
     steering.predictive.turn_lean_max_deg): the fraction of the samples up to a topple
-    from the first decision on whose plan_turn_lean is at +-limit_deg. There the loop
-    was asked to turn as fast as the limit lets it, so what it asked for did not follow
-    the heading error any more."""
+    from the first decision on whose plan_turn_lean is at +-limit_deg (or past it, by
+    the rate's lean with command_rate_outside_limit). There the loop was asked to turn
+    as fast as the limit lets it, so what it asked for did not follow the heading error
+    any more."""
     fell, when = toppled(df)
     up = (df.t < when).to_numpy() if fell else np.ones(len(df), bool)
     decided = up & (df.plan_cost.to_numpy() > 0)

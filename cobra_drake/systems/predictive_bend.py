@@ -17,8 +17,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 # s), the estimated turn at zero lean (deg/s), the heading (rad) and lean (deg) at the
 # last decision, 1 once there was one, the trim added to the lean asked for (deg), the
 # heading command at the last decision (rad) and its rate (deg/s), and the lean the turn
-# law asked for then (deg from the vertical, within the turn's lean limit; the trim not
-# included): at the limit, the loop turns as fast as the limit lets it.
+# law asked for then (deg from the vertical, the trim not included; within the turn's
+# lean limit, or past it by the rate's lean with command_rate_outside_limit): at the
+# limit, the loop turns as fast as the limit lets it.
 BEND, COST, WORST, FALLEN = range(4)
 TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN, TURN_TRIM = range(4, 10)
 TURN_COMMAND, TURN_COMMAND_RATE, TURN_LEAN_ASKED = range(10, 13)
