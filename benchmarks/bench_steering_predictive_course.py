@@ -42,7 +42,7 @@ SEEDS = {
     "predictive_waypoints_spline_rate": (2, 3, 4, 5),
     "predictive_waypoints_spline_start_rate": (2, 3, 4, 5),
     "predictive_waypoints_spline_wide_rate": (3, 5, 2, 4),
-    "predictive_waypoints_spline_outside_rate": (3, 5, 2, 4),
+    "predictive_waypoints_spline_outside_rate": (3, 5),  # stopped there: both worse
 }
 TASKS = tuple(SEEDS)
 WORKERS = 2
