@@ -9,9 +9,9 @@ the loop's initial heading (HEADING_START; task predictive_waypoints_spline_star
 and with the lean asked for to turn within 3 deg (WIDE_TURN; task
 predictive_waypoints_spline_wide_rate) or with the rate's lean on top of the 2 deg
 (RATE_OUTSIDE; task predictive_waypoints_spline_outside_rate), each at its seeds in
-SEEDS. The lookahead was
-chosen on seed 1, which is not among them, and the 3 deg from seed 1's run (its lean
-reference at the 2 deg limit 41 % of the time, through both turns).
+SEEDS. The lookahead was chosen on seed 1, which is not among them, and both ways to
+turn harder from seed 1's run (its lean reference at the 2 deg limit 41 % of the time,
+through both turns).
 The bend's heading settings are the heading tasks' (PREDICTIVE_HEADING). Scenario
 scenarios/balance_predictive.yaml otherwise (lateral shift, |bend| <= 60 deg, 13 held
 bends over 1.2 s every 0.15 s, pruned; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On
@@ -20,8 +20,9 @@ which a full run empties first unless COBRA_BENCH_RESUME=1. About 30 s of CPU pe
 
 Quick mode asserts on a 0.45 s run with 3 candidates over 0.3 s that every task follows
 its spline (the command at the start within 2 deg of the bearing of the spline's point
-SPLINE_LOOKAHEAD m along), the rate fed forward, the heading start and the wider turn
-lean only where the task says, within the effort limit and the latch.
+SPLINE_LOOKAHEAD m along), the rate fed forward, the heading start, the wider turn
+lean and the rate's lean outside the limit only where the task says, within the
+effort limit and the latch.
 """
 
 from __future__ import annotations
