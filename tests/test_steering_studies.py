@@ -44,9 +44,10 @@ def test_module_agreement_finds_a_known_lag():
 
 
 def test_the_turn_limit_counts_the_decisions_that_asked_for_the_whole_lean():
-    """Of 10 samples, the first before any decision (plan_cost 0), 3 of the 9 after at
-    +-2 deg (one a hair inside, 2 - 1e-12, is at it; 1.99 is not) and one after the loop
-    fell (tilt past 45 deg) that does not count: 3 of the 8 decided while up."""
+    """Of 10 samples the first is before any decision (plan_cost 0); of the 9 after, 4
+    are at +-2 deg (2 - 1e-12, a hair inside, is at it; 1.99 is not), the last of them
+    after the loop fell (tilt past 45 deg), which does not count: 3 of the 8 decided
+    while up."""
     df = pd.DataFrame(
         {
             "t": np.arange(10) * 0.15,
