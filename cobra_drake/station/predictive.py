@@ -231,7 +231,7 @@ class BendPlanner:
         self.n_lean = self.n_G if p.lean_from == "slope" else -g / np.linalg.norm(g)
         self.scratch = self.plant.CreateDefaultContext()
         self._heading_command = 0.0  # rad, the decision's (the controller's command state)
-        self._turn = np.zeros(PB.TURN_LEAN_ASKED - PB.TURN_INTEGRAL + 1)  # the decision's
+        self._turn = np.zeros(PB.TURN.stop - PB.TURN.start)  # the decision's (PB.TURN)
         self.cpu_s = 0.0
         self.decisions = 0
 
