@@ -389,7 +389,8 @@ def test_pruned_rollouts_leave_the_decision_as_it_was():
     x = bend.GetInputPort("plant_state").Eval(context)
     command = bend.GetInputPort("command").Eval(context).copy()
     full = planner(0.3, x, command, 0.0)
-    _, costs, _, states = planner.search(0.0, 0.3)
+    plans, costs, _, states = planner.search(0.0, 0.3)
+    assert np.array_equal(plans[:, 0], plans[:, 1])  # held bends only
     alone = [planner.rollout(b, 0.3)[0] for b in planner.bends[::-1]][::-1]
     assert costs == alone and full[1] == min(costs)
     planner.settings = dataclasses.replace(planner.settings, prune=True)
@@ -424,10 +425,63 @@ def test_bend_deltas_add_candidates_around_the_held_bend():
     assert np.allclose(planner.candidates(-0.98 * u), [u, -u, -0.93 * u])  # -1.03 u: clipped
     assert np.allclose(planner.candidates(0.95 * u), [u, -u, 0.9 * u])  # u is there
     chosen = planner(0.3, x, command, 0.0)
-    bends, costs, _, _ = planner.search(0.0, 0.3)
+    plans, costs, _, _ = planner.search(0.0, 0.3)
+    bends = plans[:, 0]
     assert np.allclose(bends, [u, -u, 0.05 * u, -0.05 * u]) and len(costs) == 4
     assert chosen[0] == bends[int(np.argmin(costs))] and chosen[1] == min(costs)
     assert abs(chosen[0]) == pytest.approx(0.05 * u)
+
+
+def test_two_segment_plans_switch_their_bend_after_the_first_segment():
+    """With `switch_fractions` each candidate is tried held and switching, from
+    `switch_after` s on, to each of them it is not already (by hand). The switch cannot
+    reach back: the state at the next decision (0.15 s, before the switch at 0.2 s) is
+    the held rollout's bit for bit, and the switch acts on the rest (the lean's cost
+    alone differs). The effort term is
+    that of the bend each sample's period was under: the cost's change with the effort
+    weight w is w dt (k b1^2 + (N - k) b2^2) (N = 8 samples, k = 4 before the switch;
+    deg). The decision is the least costly plan, and returns the bend it switches to."""
+    options = (
+        "steering.predictive.horizon=0.4",
+        "steering.predictive.switch_fractions=[0, 0.5]",
+        "steering.predictive.switch_after=0.2",
+        "steering.predictive.prune=false",
+    )
+    planner, x, command, _, _ = decision_at(0.3, options)
+    u = planner.u_max
+    half = 0.5 * u
+    expected = [(0, 0), (0, half), (u, u), (u, 0), (u, half), (-u, -u), (-u, 0), (-u, half)]
+    assert np.allclose(planner.plans(0.0), expected)
+    chosen = planner(0.3, x, command, 0.0)  # also sets the model's state at the decision
+    plans, costs, _, _ = planner.search(0.0, 0.3)
+    best = int(np.argmin(costs))
+    assert chosen[0] == plans[best, 0] and chosen[6] == plans[best, 1] and chosen[1] == costs[best]
+    held = planner.rollout(u, 0.3)
+    assert costs[2] == held[0]  # the held plan is the held rollout
+    settings, w, dt = planner.settings, 0.01, 0.05
+    planner.settings = dataclasses.replace(settings, effort_weight=0.0)  # the lean alone
+    lean_held = planner.rollout(u, 0.3)[0]
+    for then in (0.0, half):
+        switched = planner.rollout(u, 0.3, then=then)
+        assert np.array_equal(switched[2], held[2])
+        assert switched[0] != pytest.approx(lean_held, rel=1e-6)
+    for first, then in ((u, 0.0), (u, half), (-u, half)):
+        costs_by_weight = []
+        for weight in (0.0, w):
+            planner.settings = dataclasses.replace(settings, effort_weight=weight)
+            costs_by_weight.append(planner.rollout(first, 0.3, then=then)[0])
+        by_hand = w * dt * (4 * math.degrees(first) ** 2 + 4 * math.degrees(then) ** 2)
+        assert costs_by_weight[1] - costs_by_weight[0] == pytest.approx(by_hand, rel=1e-9)
+    planner.settings = settings
+
+
+def test_the_switch_must_fall_inside_the_horizon_on_a_sample():
+    two = "steering.predictive.switch_fractions=[0.5]"
+    config(1.0, two, "steering.predictive.switch_after=0.3")  # 1.2 s horizon, 0.05 s samples
+    for after in ("0.33", "1.2", "0"):
+        with pytest.raises(ConfigError) as e:
+            config(1.0, two, f"steering.predictive.switch_after={after}")
+        assert "switch_after" in str(e.value) and "\n" not in str(e.value)
 
 
 def test_rollout_cost_is_the_sampled_integral():
@@ -935,7 +989,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
 
     def planner(t, x, command, bend, predicted, turn):
         seen.append(turn[0])
-        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 10.0)
+        return 0.0, 0.0, 0.0, 0, None, turn + t + np.arange(1.0, 10.0), -t
 
     builder = DiagramBuilder()
     bend = builder.AddSystem(PB.PredictiveBend(planner, 2, 1, 0.15))
@@ -950,6 +1004,7 @@ def test_the_bend_system_hands_each_decision_the_turn_state_the_last_one_returne
     assert seen == pytest.approx([0.0, 1.0])
     plan = bend.GetOutputPort("plan").Eval(bend.GetMyContextFromRoot(context))
     assert plan[PB.TURN] == pytest.approx(np.arange(1.0, 10.0) * 2 + 0.15)
+    assert plan[PB.BEND_THEN] == -0.15  # the last decision's
     clone = context.Clone()
     simulator.AdvanceTo(0.35)
     Simulator(diagram, clone).AdvanceTo(0.35)
@@ -1019,6 +1074,7 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
             "steering.predictive.command_rate_outside_limit=true",  # without the rate
             "steering.predictive.command_rate_outside_limit",
         ),
+        ("steering.predictive.switch_fractions=[1.5]", "steering.predictive.switch_fractions"),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

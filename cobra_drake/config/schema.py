@@ -1040,6 +1040,13 @@ class PredictiveConfig:
     # (clipped to u_max_deg; those already among bend_fractions dropped): finer steps
     # near the bend the loop is balanced on, wherever that is (none by default)
     bend_deltas: list[float] = dc.field(default_factory=list)
+    # Two-segment candidates: each candidate bend is also tried switching, from the
+    # controller's update `switch_after` s into the rollout, to each of these bends
+    # (fractions of u_max_deg): a pulse, then a counter-bend or a release, which a held
+    # bend cannot plan. Only the first segment is commanded; the next decision plans
+    # again. [] (default): held bends only.
+    switch_fractions: list[float] = dc.field(default_factory=list)
+    switch_after: float = 0.3  # s into the rollout the second segment starts
     effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
     heading_weight: float = 0.0  # per deg^2 of heading error
     # The lean the cost weighs: "slope", the loop plane's tilt from the slope's normal
@@ -1135,6 +1142,19 @@ class PredictiveConfig:
             f"{prefix}bend_deltas: expected non-zero fractions of u_max_deg in [-1, 1], "
             f"got {self.bend_deltas}",
         )
+        require(
+            all(abs(f) <= 1 for f in self.switch_fractions),
+            f"{prefix}switch_fractions: expected fractions of u_max_deg in [-1, 1], "
+            f"got {self.switch_fractions}",
+        )
+        if self.switch_fractions:
+            k = self.switch_after / self.sample_period
+            require(
+                abs(k - round(k)) < 1e-6 and 0 < round(k) * self.sample_period < self.horizon,
+                f"{prefix}switch_after: {self.switch_after:g} s must be a multiple of "
+                f"sample_period ({self.sample_period:g} s) inside the horizon "
+                f"(0, {self.horizon:g}) s",
+            )
         for name in (
             "effort_weight",
             "heading_weight",

@@ -192,17 +192,18 @@ class BendPlanner:
     """The planner of `config` (steering.mode predictive): `__call__(t, x, command,
     bend, predicted, turn)` returns (bend rad, cost, worst cost, candidates fallen,
     the best rollout's state one decision period on, the heading loop's state updated
-    by `turn_update`) for the rebuilt plant state `x` ([q; v]), the tumbling
-    controller's command state at time t (s), `bend` (rad) the bend commanded until now,
-    `predicted` the state the last decision predicted for now (or None; see `blend`) and
-    `turn` the heading loop's state until now (PB.TURN of the plan: the heading error's
-    integral, the turn offset's estimate, the last decision's heading and lean, the lean
-    trim; None: no decision yet). The rollouts' lean reference holds the updated state.
-    As on the robot, the tumbling controller's update at t still reads `bend`; the
-    candidates take over from its next update. Every decision starts its model's Context
-    afresh, so forks of a run can share the planner. The model is built with
-    `addons_for` (cobra_drake.station.addons_for, passed in: this module is one of the
-    add-ons it picks). `cpu_s` is the process time its decisions took."""
+    by `turn_update`, the bend the best plan switches to later: `plans`) for the
+    rebuilt plant state `x` ([q; v]), the tumbling controller's command state at time t
+    (s), `bend` (rad) the bend commanded until now, `predicted` the state the last
+    decision predicted for now (or None; see `blend`) and `turn` the heading loop's
+    state until now (PB.TURN of the plan: the heading error's integral, the turn
+    offset's estimate, the last decision's heading and lean, the lean trim; None: no
+    decision yet). The rollouts' lean reference holds the updated state. As on the
+    robot, the tumbling controller's update at t still reads `bend`; the candidates
+    take over from its next update. Every decision starts its model's Context afresh,
+    so forks of a run can share the planner. The model is built with `addons_for`
+    (cobra_drake.station.addons_for, passed in: this module is one of the add-ons it
+    picks). `cpu_s` is the process time its decisions took."""
 
     def __init__(self, config: ScenarioConfig, addons_for):
         self.settings = p = config.steering.predictive
@@ -222,6 +223,8 @@ class BendPlanner:
         self.u_max = u_max
         self.bends = np.asarray(p.bend_fractions, dtype=float) * u_max
         self.deltas = np.asarray(p.bend_deltas, dtype=float) * u_max
+        self.switches = np.asarray(p.switch_fractions, dtype=float) * u_max
+        self.switch_step = int(round(p.switch_after / p.sample_period))
         self.steps = int(round(p.horizon / p.sample_period))
         self.period = config.steering.period
         self.decision_step = int(round(p.decision_period / p.sample_period))
@@ -281,19 +284,21 @@ class BendPlanner:
         return offset - rate, 0.0
 
     def rollout(
-        self, bend: float, t0: float, bound: float = math.inf
+        self, bend: float, t0: float, bound: float = math.inf, then: float | None = None
     ) -> tuple[float, bool, np.ndarray | None]:
         """(cost deg^2 s, fell, the plant's state one decision period after t0 or None
         if it fell by then) of holding `bend` (rad) from the base context, sampled every
-        sample_period from t0 (s). A rollout whose running cost passes `bound` (the best
-        cost so far) stops there: it returns that partial cost, a lower bound of its own
-        (every term of the cost is >= 0), so it cannot be the least."""
+        sample_period from t0 (s); with `then` (rad), the bend switches to it at the
+        sample `switch_after` s on (the controller's update there reads it). A rollout
+        whose running cost passes `bound` (the best cost so far) stops there: it returns
+        that partial cost, a lower bound of its own (every term of the cost is >= 0), so
+        it cannot be the least."""
         p = self.settings
         self.context.SetTimeStateAndParametersFrom(self.base)
         self.set_bend(bend)
         self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
-        leans, errors, refs, fell, at_decision = [], [], [], False, None
-        effort, partial = p.effort_weight * math.degrees(bend) ** 2, 0.0
+        leans, errors, refs, bends, fell, at_decision = [], [], [], [], False, None
+        partial, now = 0.0, bend
         for k in range(1, self.steps + 1):
             if not fell:
                 try:
@@ -309,7 +314,9 @@ class BendPlanner:
             leans.append(lean)
             errors.append(error)
             refs.append(float(self.lean_ref(error)))
+            bends.append(math.degrees(now))  # the bend this sample's period was under
             off = lean - refs[-1]
+            effort = p.effort_weight * bends[-1] ** 2
             partial += p.sample_period * (off**2 + p.heading_weight * error**2 + effort)
             if partial > bound * (1 + 1e-9):  # the margin: round-off of the two sums
                 return partial, fell, None
@@ -317,10 +324,13 @@ class BendPlanner:
                 at_decision = self.plant.GetPositionsAndVelocities(
                     self.plant.GetMyContextFromRoot(self.context)
                 ).copy()
+            if k == self.switch_step and then is not None:
+                now = then
+                self.set_bend(then)
         cost = rollout_cost(
             leans,
             errors,
-            math.degrees(bend),
+            bends,
             p.sample_period,
             p.heading_weight,
             p.effort_weight,
@@ -340,20 +350,41 @@ class BendPlanner:
                 out.append(c)
         return np.array(out)
 
+    def plans(self, bend: float) -> np.ndarray:
+        """The plans (n x 2: the bend, then the bend from `switch_after` s on; rad) to
+        try when `bend` (rad) is held: each candidate held (the same bend twice), then,
+        with `switch_fractions`, each candidate switching to each of `switches` it is
+        not already."""
+        out = []
+        for b in self.candidates(bend):
+            out.append((b, b))
+            out.extend((b, s) for s in self.switches if abs(s - b) > 1e-9)
+        return np.array(out)
+
     def search(self, bend: float, t: float) -> tuple[np.ndarray, list, list, list]:
-        """The candidates (rad) and every one's (cost, fell, state at the next decision)
-        in their order, from the base context at t (s). With `prune`, the one nearest
-        the bend held until now (rad) goes first and each later rollout stops once it
-        passes the best cost so far: the least cost, its bend and state are the same as
-        without (the others' costs are then lower bounds, their falls those seen)."""
-        bends = self.candidates(bend)
-        n = len(bends)
+        """The plans (`plans`, rad) and every one's (cost, fell, state at the next
+        decision) in their order, from the base context at t (s). With `prune`, the
+        held candidate nearest the bend held until now (rad) goes first and each later
+        rollout stops once it passes the best cost so far: the least cost, its plan and
+        state are the same as without (the others' costs are then lower bounds, their
+        falls those seen)."""
+        plans = self.plans(bend)
+        n = len(plans)
         out, bound = [None] * n, math.inf
-        for i in sorted(range(n), key=lambda i: abs(bends[i] - bend)):
-            out[i] = self.rollout(bends[i], t, bound if self.settings.prune else math.inf)
+        order = sorted(
+            range(n), key=lambda i: (abs(plans[i, 0] - bend), plans[i, 0] != plans[i, 1])
+        )
+        for i in order:
+            first, then = plans[i]
+            out[i] = self.rollout(
+                first,
+                t,
+                bound if self.settings.prune else math.inf,
+                None if then == first else then,
+            )
             bound = min(bound, out[i][0])
         costs, falls, states = (list(v) for v in zip(*out))
-        return bends, costs, falls, states
+        return plans, costs, falls, states
 
     def com_height_and_velocity(self, x: np.ndarray) -> tuple[float, np.ndarray]:
         """The CoM's height above the slope plane (m) and velocity (m/s, world) of the
@@ -458,14 +489,16 @@ class BendPlanner:
             self.simulator.AdvanceTo(round(t + self.period, 9))
         except RuntimeError:  # the model fails from this state: keep the bend
             self.cpu_s += time.process_time() - cpu
-            return bend, math.inf, math.inf, len(self.bends), None, self._turn.copy()
+            n = len(self.plans(bend))
+            return bend, math.inf, math.inf, n, None, self._turn.copy(), bend
         self.base.SetTimeStateAndParametersFrom(self.context)
-        bends, costs, falls, states = self.search(bend, t)
+        plans, costs, falls, states = self.search(bend, t)
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
-        best_bend, turn = float(bends[best]), self._turn.copy()
-        return best_bend, costs[best], max(costs), int(sum(falls)), states[best], turn
+        first, then = (float(b) for b in plans[best])
+        turn = self._turn.copy()
+        return first, costs[best], max(costs), int(sum(falls)), states[best], turn, then
 
 
 class PredictiveSteering(AddOn):
@@ -475,7 +508,8 @@ class PredictiveSteering(AddOn):
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
     plan_turn_integral (deg s), plan_turn_offset (deg/s), plan_turn_trim (deg),
     plan_command_rate (deg/s, the heading command's rate fed forward), plan_turn_lean
-    (deg, the lean the turn law asked for, trim aside), est_state_lean_deg,
+    (deg, the lean the turn law asked for, trim aside), plan_bend_then_deg (the bend
+    the chosen plan switches to later, the bend itself when held), est_state_lean_deg,
     est_state_vcom_error."""
 
     name = "predictive"
@@ -545,6 +579,7 @@ class PredictiveSteering(AddOn):
             "plan_turn_trim": plan[PB.TURN_TRIM],
             "plan_command_rate": plan[PB.TURN_COMMAND_RATE],
             "plan_turn_lean": plan[PB.TURN_LEAN_ASKED],
+            "plan_bend_then_deg": np.degrees(plan[PB.BEND_THEN]),
             "est_state_lean_deg": np.array([loop_tilt(p, n_G) for p in est.positions]),
             "est_state_vcom_error": np.linalg.norm(est.vcom - kinematics.vcom, axis=1),
         }

@@ -19,11 +19,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 # heading command at the last decision (rad) and its rate (deg/s), and the lean the turn
 # law asked for then (deg from the vertical, the trim not included; within the turn's
 # lean limit, or past it by the rate's lean with command_rate_outside_limit): at the
-# limit, the loop turns as fast as the limit lets it.
+# limit, the loop turns as fast as the limit lets it. Last, the bend the chosen plan
+# switches to later (rad; the bend itself when it is held: switch_fractions).
 BEND, COST, WORST, FALLEN = range(4)
 TURN_INTEGRAL, TURN_OFFSET, TURN_HEADING, TURN_LEAN, TURN_SEEN, TURN_TRIM = range(4, 10)
 TURN_COMMAND, TURN_COMMAND_RATE, TURN_LEAN_ASKED = range(10, 13)
 TURN = slice(TURN_INTEGRAL, TURN_LEAN_ASKED + 1)
+BEND_THEN = TURN_LEAN_ASKED + 1
 PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_integral",
     "turn_offset",
@@ -34,9 +36,12 @@ PLAN_NAMES = ("bend", "cost", "worst_cost", "fallen") + (
     "turn_command",
     "turn_command_rate",
     "turn_lean_asked",
+    "bend_then",
 )
 
-Planner = typing.Callable[..., tuple[float, float, float, int, np.ndarray | None, np.ndarray]]
+Planner = typing.Callable[
+    ..., tuple[float, float, float, int, np.ndarray | None, np.ndarray, float]
+]
 
 
 class PredictiveBend(LeafSystem):
@@ -45,12 +50,12 @@ class PredictiveBend(LeafSystem):
     first decision) and "plan" (PLAN_NAMES). Every `period` s from t = 0,
     `planner(t, x, command, bend, predicted, turn)` returns (bend rad, cost, worst
     cost, candidates fallen, the state it predicts for the next decision or None, the
-    heading loop's state updated), given the bend commanded until now (rad; the tumbling
-    controller, updating at the same instant, still reads it), the state the last
-    decision predicted for now (None at the first) and the heading loop's state until
-    now (plan[TURN]). The prediction is the second group of this system's discrete state
-    ([q; v], then 1 when set), so a cloned Context carries it, as it carries the heading
-    loop's state (in "plan")."""
+    heading loop's state updated, the bend its plan switches to later, rad), given the
+    bend commanded until now (rad; the tumbling controller, updating at the same
+    instant, still reads it), the state the last decision predicted for now (None at
+    the first) and the heading loop's state until now (plan[TURN]). The prediction is
+    the second group of this system's discrete state ([q; v], then 1 when set), so a
+    cloned Context carries it, as it carries the heading loop's state (in "plan")."""
 
     def __init__(self, planner: Planner, nx: int, n_command: int, period: float):
         super().__init__()
@@ -66,7 +71,7 @@ class PredictiveBend(LeafSystem):
     def _update(self, context, state):
         plan = context.get_discrete_state(self._plan).value()
         held = context.get_discrete_state(self._prediction).value()
-        bend, cost, worst, fallen, predicted, turn = self._planner(
+        bend, cost, worst, fallen, predicted, turn, then = self._planner(
             context.get_time(),
             self._x.Eval(context).copy(),
             self._command.Eval(context).copy(),
@@ -74,7 +79,7 @@ class PredictiveBend(LeafSystem):
             held[:-1].copy() if held[-1] else None,
             plan[TURN].copy(),
         )
-        state.get_mutable_vector(self._plan).SetFromVector([bend, cost, worst, fallen, *turn])
+        state.get_mutable_vector(self._plan).SetFromVector([bend, cost, worst, fallen, *turn, then])
         held = np.zeros(len(held)) if predicted is None else np.append(predicted, 1.0)
         state.get_mutable_vector(self._prediction).SetFromVector(held)
 
