@@ -6,7 +6,8 @@ lean from the vertical measured from the lean that turns the loop to the command
 otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 s; IMU
 on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
 out/bench_steering_predictive_heading/cases.jsonl, which a full run empties first
-unless COBRA_BENCH_RESUME=1. About 45-63 s of CPU per simulated second unpruned (the
+unless COBRA_BENCH_RESUME=1 (then only the cases not in it run, and the elapsed time
+is theirs). About 45-63 s of CPU per simulated second unpruned (the
 results'), 30-31 pruned.
 
 Quick mode asserts on a 0.45 s run of each task with 3 candidates over 0.3 s that the
@@ -24,8 +25,8 @@ from cobra_drake.studies import steering_runs as SR
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
 STEP_SEEDS = (1, 2, 3, 4, 5)
-# The 20 deg hold is 22 s, about 20 min of CPU a seed: one seed.
-HOLD_SEEDS = (1,)
+# The 20 deg hold is 22 s, about 12 min of CPU a seed pruned.
+HOLD_SEEDS = (1, 2, 3, 4, 5)
 WORKERS = 2
 QUICK = SR.PREDICTIVE_QUICK
 
@@ -85,5 +86,8 @@ def run(quick: bool = False) -> dict:
             "per_seed": SR.results_by_seed(by_task["predictive_heading_step"]),
             "across_seeds": SR.seed_summary(by_task["predictive_heading_step"]),
         },
-        "hold_20deg": {"per_seed": SR.results_by_seed(by_task["predictive_hold_20deg"])},
+        "hold_20deg": {
+            "per_seed": SR.results_by_seed(by_task["predictive_hold_20deg"]),
+            "across_seeds": SR.seed_summary(by_task["predictive_hold_20deg"]),
+        },
     }
