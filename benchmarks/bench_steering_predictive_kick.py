@@ -11,11 +11,14 @@ encoders). Every probe of the threshold search starts from the same pre-kick sta
 cloned Context: the planner's decisions repeat), so the controlled threshold is exact
 for that run up to the kick. About 50 s of CPU per simulated second with the bend on,
 unpruned (the results'), about 30 pruned (measured on the heading step): a controlled
-threshold (1 s of run-up, about 12 probes of 1.5 s) is 10-15 min of CPU.
+threshold (1 s of run-up, about 12 probes of 1.5 s) is 10-15 min of CPU. Then the same
+with two-segment candidates (TWO_SEGMENT: each held bend also switching after 0.3 s
+to 0 or +-half the bend limit; about 2.3x the CPU).
 
 Quick mode: the kick at 0.2 s, a 0.2 s horizon, rel_tol 0.5, the planner with 3
 candidates over 0.3 s; it asserts that both searches bracket a threshold and that the
-planner decided during the controlled probes.
+planner decided during the controlled probes, also with two segments (switching at
+0.15 s).
 """
 
 from __future__ import annotations
@@ -42,6 +45,11 @@ PREDICTIVE = [
     "steering.predictive.horizon=1.2",
     "steering.predictive.decision_period=0.15",
     "observer.enabled=false",
+]
+# Two-segment candidates (docs/steering-predictive.md, "Two-segment candidates")
+TWO_SEGMENT = [
+    "steering.predictive.switch_fractions=[0, 0.5, -0.5]",
+    "steering.predictive.switch_after=0.3",
 ]
 QUICK = [
     "topple.kick_time=0.2",
@@ -94,12 +102,23 @@ def run(quick: bool = False) -> dict:
         "passive": threshold(START + extra),
         "predictive": threshold(START + PREDICTIVE + extra),
     }
-    p, c = out["passive"]["threshold_N"], out["predictive"]["threshold_N"]
-    out["ratio"] = c / p if p > 0 and math.isfinite(p) and math.isfinite(c) else math.nan
-    out["target_met"] = bool(out["ratio"] >= 3.0)
+    if not quick:
+        out["settings"]["two_segment_overrides"] = TWO_SEGMENT
+        out["predictive_two_segment"] = threshold(START + PREDICTIVE + TWO_SEGMENT)
+    p = out["passive"]["threshold_N"]
+    for key, name in (("predictive", "ratio"), ("predictive_two_segment", "ratio_two_segment")):
+        if key in out:
+            c = out[key]["threshold_N"]
+            ok = p > 0 and math.isfinite(p) and math.isfinite(c)
+            out[name] = c / p if ok else math.nan
+    out["target_met"] = bool(max(out["ratio"], out.get("ratio_two_segment", 0.0)) >= 3.0)
     if quick:
         for key in ("passive", "predictive"):
             assert out[key]["status"] == "ok", out[key]
         out["decisions_in_a_probe"] = planner_decides(START + PREDICTIVE + extra)
         assert out["decisions_in_a_probe"] >= 1, out
+        # the two-segment plans, switching inside quick mode's 0.3 s horizon
+        two = [TWO_SEGMENT[0], "steering.predictive.switch_after=0.15"]
+        out["decisions_in_a_probe_two_segment"] = planner_decides(START + PREDICTIVE + extra + two)
+        assert out["decisions_in_a_probe_two_segment"] >= 1, out
     return out
