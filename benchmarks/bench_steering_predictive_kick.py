@@ -1,19 +1,21 @@
-"""The kick threshold with the predictive bend on, beside the passive one (issue 14's
-target: at least 3x; docs/steering-predictive.md, "The kick").
+"""The kick threshold with the predictive bend on, beside the passive one, on IMU seeds
+SEEDS (issue 14's target: at least 3x; docs/steering-predictive.md, "The kick").
 
 The topple study's question (scenarios/topple_paper.yaml: 10 deg, point contact, SAP
 1 ms; a 50 ms half-sine sideways kick at the top module after 1 s; toppled = the loop
 plane 60 deg from upright within 1.5 s of the kick), from the upright hexagon at
 3.2 rad/s, as bench_steering.py asks it of the curvature law. Controlled: the predictive
 bend of scenarios/balance_predictive.yaml (lateral shift, |bend| <= 60 deg, 13 held
-bends over 1.2 s every 0.15 s; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz, seed 1; 12-bit
-encoders). Every probe of the threshold search starts from the same pre-kick state (a
-cloned Context: the planner's decisions repeat), so the controlled threshold is exact
-for that run up to the kick. About 50 s of CPU per simulated second with the bend on,
-unpruned (the results'), about 30 pruned (measured on the heading step): a controlled
-threshold (1 s of run-up, about 12 probes of 1.5 s) is 10-15 min of CPU. Then the same
-with two-segment candidates (TWO_SEGMENT: each held bend also switching after 0.3 s
-to 0 or +-half the bend limit; about 2.3x the CPU).
+bends over 1.2 s every 0.15 s; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz; 12-bit
+encoders), in the VARIANTS: held bends, two-segment candidates (TWO_SEGMENT: each held
+bend also switching after 0.3 s to 0 or +-half the bend limit), and the same switches
+only while the lean is large (SCHEDULED). The passive threshold has no IMU, so it is
+searched once. Every probe of a search starts from the same pre-kick state (a cloned
+Context: the planner's decisions repeat), so a controlled threshold is exact for that
+run up to the kick; the IMU's noise makes that state, so each seed is its own question.
+About 10 min of CPU for a held search, 25 with two segments. On the sweep runner
+(WORKERS processes) into out/bench_steering_predictive_kick/cases.jsonl, which a full
+run empties first unless COBRA_BENCH_RESUME=1 (then only the cases not in it run).
 
 Quick mode: the kick at 0.2 s, a 0.2 s horizon, rel_tol 0.5, the planner with 3
 candidates over 0.3 s; it asserts that both searches bracket a threshold and that the
@@ -24,13 +26,19 @@ planner decided during the controlled probes, also with two segments (switching 
 from __future__ import annotations
 
 import math
+import os
+import statistics
 import time
 from pathlib import Path
 
+from cobra_drake.studies import sweeps
 from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
+CASES = REPO_ROOT / "out" / "bench_steering_predictive_kick" / "cases.jsonl"
+SEEDS = (1, 2, 3)
+WORKERS = 2
 START = ["initial.spin_rate=3.2"]
 # scenarios/balance_predictive.yaml's controller, for a scenario with no steering: group
 PREDICTIVE = [
@@ -51,6 +59,11 @@ TWO_SEGMENT = [
     "steering.predictive.switch_fractions=[0, 0.5, -0.5]",
     "steering.predictive.switch_after=0.3",
 ]
+# The controlled searches: the overrides after START + PREDICTIVE
+VARIANTS = {
+    "predictive": [],
+    "predictive_two_segment": TWO_SEGMENT,
+}
 QUICK = [
     "topple.kick_time=0.2",
     "topple.horizon=0.2",
@@ -81,6 +94,43 @@ def threshold(overrides: list[str]) -> dict:
     }
 
 
+def _case_threshold(case: dict) -> dict:
+    return threshold(case["overrides"])
+
+
+def run_kick_case(case: dict) -> dict:
+    """One case's record (sweeps.run_case) with `threshold` of its overrides as the result."""
+    return sweeps.run_case(case, fn=_case_threshold)
+
+
+def kick_case(variant: str, seed: int | None) -> dict:
+    """The case of one threshold search: passive (`seed` None) or a VARIANTS entry at
+    IMU seed `seed`; its id hashes its overrides, so a resumed run finds it."""
+    if seed is None:
+        overrides = list(START)
+    else:
+        overrides = START + PREDICTIVE + VARIANTS[variant] + [f"steering.imu.seed={seed}"]
+    params = {"variant": variant, "seed": seed}
+    cid = sweeps.case_id("kick", {"overrides": overrides}, params)
+    return {"id": cid, "kind": "kick", "params": params, "overrides": overrides}
+
+
+def ratios(passive: float, records: list[dict]) -> dict:
+    """Each seed's controlled threshold over the passive one, and their spread."""
+    per_seed = {}
+    for r in records:
+        c = (r.get("result") or {}).get("threshold_N", math.nan)
+        ok = passive > 0 and math.isfinite(passive) and math.isfinite(c)
+        per_seed[f"seed_{r['params']['seed']}"] = c / passive if ok else math.nan
+    values = [v for v in per_seed.values() if math.isfinite(v)]
+    spread = (
+        {"min": min(values), "median": statistics.median(values), "max": max(values)}
+        if values
+        else {}
+    )
+    return {"per_seed": per_seed, **spread, "n": len(values), "of": len(per_seed)}
+
+
 def planner_decides(overrides: list[str]) -> int:
     """How many decisions the predictive bend made in one probe from the kick (quick)."""
     config, topple = load_topple(SCENARIO, overrides)
@@ -91,34 +141,59 @@ def planner_decides(overrides: list[str]) -> int:
     return planner.decisions - before
 
 
+def run_quick() -> dict:
+    out = {
+        "passive": threshold(START + QUICK),
+        "predictive": threshold(START + PREDICTIVE + QUICK),
+    }
+    for key in ("passive", "predictive"):
+        assert out[key]["status"] == "ok", out[key]
+    out["decisions_in_a_probe"] = planner_decides(START + PREDICTIVE + QUICK)
+    assert out["decisions_in_a_probe"] >= 1, out
+    # the two-segment plans, switching inside quick mode's 0.3 s horizon
+    two = [TWO_SEGMENT[0], "steering.predictive.switch_after=0.15"]
+    out["decisions_in_a_probe_two_segment"] = planner_decides(START + PREDICTIVE + QUICK + two)
+    assert out["decisions_in_a_probe_two_segment"] >= 1, out
+    return out
+
+
 def run(quick: bool = False) -> dict:
-    extra = QUICK if quick else []
+    if quick:
+        return run_quick()
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        CASES.unlink(missing_ok=True)
+    # The two-segment searches first: the longest.
+    controlled = [kick_case(v, s) for v in reversed(VARIANTS) for s in SEEDS]
+    passive_case = kick_case("passive", None)
+    records = sweeps.run_sweep(
+        [*controlled, passive_case], CASES, workers=WORKERS, fn=run_kick_case
+    )
+    by_id = {r["id"]: r for r in records}
+    for c in [*controlled, passive_case]:  # a case that never finished (its workers died)
+        by_id.setdefault(c["id"], {"params": c["params"], "error": "not run"})
+    passive = (by_id[passive_case["id"]].get("result") or {}).get("threshold_N", math.nan)
     out = {
         "settings": {
             "scenario": "scenarios/topple_paper.yaml",
-            "overrides": START + extra,
+            "overrides": START,
             "controlled_overrides": PREDICTIVE,
+            "variants": VARIANTS,
+            "imu_seeds": list(SEEDS),
+            "workers": WORKERS,
         },
-        "passive": threshold(START + extra),
-        "predictive": threshold(START + PREDICTIVE + extra),
+        "passive": by_id[passive_case["id"]].get("result")
+        or {"error": by_id[passive_case["id"]].get("error")},
     }
-    if not quick:
-        out["settings"]["two_segment_overrides"] = TWO_SEGMENT
-        out["predictive_two_segment"] = threshold(START + PREDICTIVE + TWO_SEGMENT)
-    p = out["passive"]["threshold_N"]
-    for key, name in (("predictive", "ratio"), ("predictive_two_segment", "ratio_two_segment")):
-        if key in out:
-            c = out[key]["threshold_N"]
-            ok = p > 0 and math.isfinite(p) and math.isfinite(c)
-            out[name] = c / p if ok else math.nan
-    out["target_met"] = bool(max(out["ratio"], out.get("ratio_two_segment", 0.0)) >= 3.0)
-    if quick:
-        for key in ("passive", "predictive"):
-            assert out[key]["status"] == "ok", out[key]
-        out["decisions_in_a_probe"] = planner_decides(START + PREDICTIVE + extra)
-        assert out["decisions_in_a_probe"] >= 1, out
-        # the two-segment plans, switching inside quick mode's 0.3 s horizon
-        two = [TWO_SEGMENT[0], "steering.predictive.switch_after=0.15"]
-        out["decisions_in_a_probe_two_segment"] = planner_decides(START + PREDICTIVE + extra + two)
-        assert out["decisions_in_a_probe_two_segment"] >= 1, out
+    met = False
+    for variant in VARIANTS:
+        mine = [by_id[c["id"]] for c in controlled if c["params"]["variant"] == variant]
+        out[variant] = {
+            "per_seed": {
+                f"seed_{r['params']['seed']}": r.get("result") or {"error": r.get("error")}
+                for r in mine
+            },
+            "ratio": ratios(passive, mine),
+        }
+        met = met or out[variant]["ratio"].get("min", 0.0) >= 3.0
+    out["target_met_on_every_seed"] = met
     return out

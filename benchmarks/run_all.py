@@ -53,6 +53,8 @@ def discover() -> dict[str, Path]:
 def load(path: Path):
     spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
+    # Registered, so that a bench's own functions can be sent to its spawned workers.
+    sys.modules[spec.name] = module
     spec.loader.exec_module(module)
     return module
 
@@ -70,13 +72,15 @@ def physical_results(result: dict) -> dict:
 def timed_record(name: str, compute, quick: bool = False, **extra) -> dict:
     """The record of a results file: `compute()`'s results with the machine, the date,
     the elapsed time and the load average (1, 5, 15 min) before and after it (the
-    machine is shared); `extra` fields go before the results."""
+    machine is shared); `extra` fields go before the results. With COBRA_BENCH_RESUME=1
+    the record says it resumed: its elapsed time is then only that of the cases run."""
     start, before = time.perf_counter(), os.getloadavg()
     results = compute()
     return {
         "benchmark": name,
         "quick": quick,
         "machine": machine(),
+        "resumed": os.environ.get("COBRA_BENCH_RESUME") == "1",
         **extra,
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "elapsed_s": time.perf_counter() - start,
@@ -96,6 +100,7 @@ def run(names: list[str] | None = None, quick: bool = False, write: bool = True)
         print(f"[bench] {name} ...", flush=True)
         data = timed_record(name, lambda n=name: load(found[n]).run(quick=quick), quick)
         results[name] = data
+        print(f"[bench] {name} done in {data['elapsed_s']:.0f} s", flush=True)
         if write:
             RESULTS.mkdir(exist_ok=True)
             (RESULTS / f"{name}.json").write_text(json.dumps(data, indent=2, default=float) + "\n")
@@ -139,6 +144,7 @@ def write_readme() -> Path:
             f"{data['date']}; {m['cpu']}, {m['cores']} cores; Python {m['python']}, "
             f"drake {m['drake']}{'; QUICK settings' if data['quick'] else ''}; "
             f"took {data['elapsed_s']:.1f} s"
+            + (" (resumed: the cases run then)" if data.get("resumed") else "")
             + (
                 "; load average {:.2f} before, {:.2f} after".format(
                     data["load_average"]["before"][0], data["load_average"]["after"][0]
