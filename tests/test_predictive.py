@@ -475,6 +475,39 @@ def test_two_segment_plans_switch_their_bend_after_the_first_segment():
     planner.settings = settings
 
 
+def test_two_segment_plans_are_tried_only_while_the_lean_is_past_switch_above():
+    """With `switch_above_deg` a decision tries the switching plans only where the lean
+    (from the vertical here, computed from the rebuilt state; upright asked for) is at
+    least that large: just above the lean, the decision is the least and the worst cost
+    of the held plans of an unscheduled search, and holds its bend; just below, it is
+    the unscheduled decision."""
+    options = (
+        "steering.predictive.horizon=0.4",
+        "steering.predictive.switch_fractions=[1]",
+        "steering.predictive.switch_after=0.1",
+        "steering.predictive.prune=false",
+        "steering.predictive.lean_from=vertical",
+    )
+    planner, x, command, _, lean = decision_at(0.3, options)
+    assert abs(lean) > 1.0  # the 5 deg start has not died out
+    unscheduled = planner(0.3, x, command, 0.0)
+    plans, costs, _, _ = planner.search(0.0, 0.3)
+    costs = np.array(costs)
+    held = costs[plans[:, 0] == plans[:, 1]]
+    assert len(held) == 3 and len(costs) == 5
+    # the switches change the decision here, so the schedule can be seen
+    assert (min(costs), max(costs)) != (min(held), max(held))
+    assert (unscheduled[1], unscheduled[2]) == (min(costs), max(costs))
+    settings = planner.settings
+    for above, expected in ((abs(lean) + 0.05, held), (abs(lean) - 0.05, costs)):
+        planner.settings = dataclasses.replace(settings, switch_above_deg=above)
+        chosen = planner(0.3, x, command, 0.0)
+        assert (chosen[1], chosen[2]) == (min(expected), max(expected)), above
+        if expected is held:
+            assert chosen[6] == chosen[0]
+    planner.settings = settings
+
+
 def test_the_switch_must_fall_inside_the_horizon_on_a_sample():
     two = "steering.predictive.switch_fractions=[0.5]"
     config(1.0, two, "steering.predictive.switch_after=0.3")  # 1.2 s horizon, 0.05 s samples
@@ -1075,6 +1108,7 @@ def test_the_lean_from_the_vertical_is_the_slope_lean_turned_by_the_heading():
             "steering.predictive.command_rate_outside_limit",
         ),
         ("steering.predictive.switch_fractions=[1.5]", "steering.predictive.switch_fractions"),
+        ("steering.predictive.switch_above_deg=-1", "steering.predictive.switch_above_deg"),
         ("steering.mode=predictve", "steering.mode"),
     ],
 )

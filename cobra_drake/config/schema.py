@@ -1047,6 +1047,10 @@ class PredictiveConfig:
     # again. [] (default): held bends only.
     switch_fractions: list[float] = dc.field(default_factory=list)
     switch_after: float = 0.3  # s into the rollout the second segment starts
+    # deg: the two-segment plans are tried only at decisions where the lean is at least
+    # this far from the lean asked for (as the cost weighs it), held bends alone below:
+    # switches while the loop is knocked over, not while it balances. 0: at every one.
+    switch_above_deg: float = 0.0
     effort_weight: float = 0.001  # per deg^2 of bend (a 10 deg bend costs a 0.3 deg lean)
     heading_weight: float = 0.0  # per deg^2 of heading error
     # The lean the cost weighs: "slope", the loop plane's tilt from the slope's normal
@@ -1156,6 +1160,7 @@ class PredictiveConfig:
                 f"(0, {self.horizon:g}) s",
             )
         for name in (
+            "switch_above_deg",
             "effort_weight",
             "heading_weight",
             "attitude_time_constant",

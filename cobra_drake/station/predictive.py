@@ -350,25 +350,35 @@ class BendPlanner:
                 out.append(c)
         return np.array(out)
 
-    def plans(self, bend: float) -> np.ndarray:
+    def plans(self, bend: float, switching: bool = True) -> np.ndarray:
         """The plans (n x 2: the bend, then the bend from `switch_after` s on; rad) to
         try when `bend` (rad) is held: each candidate held (the same bend twice), then,
-        with `switch_fractions`, each candidate switching to each of `switches` it is
-        not already."""
+        with `switch_fractions` and `switching`, each candidate switching to each of
+        `switches` it is not already."""
         out = []
         for b in self.candidates(bend):
             out.append((b, b))
-            out.extend((b, s) for s in self.switches if abs(s - b) > 1e-9)
+            if switching:
+                out.extend((b, s) for s in self.switches if abs(s - b) > 1e-9)
         return np.array(out)
 
-    def search(self, bend: float, t: float) -> tuple[np.ndarray, list, list, list]:
+    def switching(self) -> bool:
+        """Whether this decision tries the two-segment plans: the model's lean (deg, as
+        the cost weighs it) at least `switch_above_deg` from the lean asked for."""
+        lean, heading = self.lean_and_heading()
+        off = lean - float(self.lean_ref(self.heading_error_deg(heading)))
+        return abs(off) >= self.settings.switch_above_deg
+
+    def search(
+        self, bend: float, t: float, switching: bool = True
+    ) -> tuple[np.ndarray, list, list, list]:
         """The plans (`plans`, rad) and every one's (cost, fell, state at the next
         decision) in their order, from the base context at t (s). With `prune`, the
         held candidate nearest the bend held until now (rad) goes first and each later
         rollout stops once it passes the best cost so far: the least cost, its plan and
         state are the same as without (the others' costs are then lower bounds, their
         falls those seen)."""
-        plans = self.plans(bend)
+        plans = self.plans(bend, switching)
         n = len(plans)
         out, bound = [None] * n, math.inf
         order = sorted(
@@ -484,15 +494,16 @@ class BendPlanner:
         self.set_bend(bend)
         self._heading_command = float(command[TC.HEADING_COMMAND])
         self._turn = self.turn_update(turn, *self.lean_and_heading())
+        switching = self.switching()  # on the state at t, with this decision's reference
         self.simulator.Initialize()
         try:
             self.simulator.AdvanceTo(round(t + self.period, 9))
         except RuntimeError:  # the model fails from this state: keep the bend
             self.cpu_s += time.process_time() - cpu
-            n = len(self.plans(bend))
+            n = len(self.plans(bend, switching))
             return bend, math.inf, math.inf, n, None, self._turn.copy(), bend
         self.base.SetTimeStateAndParametersFrom(self.context)
-        plans, costs, falls, states = self.search(bend, t)
+        plans, costs, falls, states = self.search(bend, t, switching)
         best = int(np.argmin(costs))
         self.cpu_s += time.process_time() - cpu
         self.decisions += 1
