@@ -59,10 +59,14 @@ TWO_SEGMENT = [
     "steering.predictive.switch_fractions=[0, 0.5, -0.5]",
     "steering.predictive.switch_after=0.3",
 ]
+# The same switches only at decisions where the lean is 5 deg or more: before the kick
+# (upright, noise about 0.5 deg) the plans are held bends, after it they may switch.
+SCHEDULED = [*TWO_SEGMENT, "steering.predictive.switch_above_deg=5"]
 # The controlled searches: the overrides after START + PREDICTIVE
 VARIANTS = {
     "predictive": [],
     "predictive_two_segment": TWO_SEGMENT,
+    "predictive_scheduled": SCHEDULED,
 }
 QUICK = [
     "topple.kick_time=0.2",
@@ -163,7 +167,8 @@ def run(quick: bool = False) -> dict:
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
     # The two-segment searches first: the longest.
-    controlled = [kick_case(v, s) for v in reversed(VARIANTS) for s in SEEDS]
+    order = ["predictive_two_segment", "predictive_scheduled", "predictive"]
+    controlled = [kick_case(v, s) for v in order for s in SEEDS]
     passive_case = kick_case("passive", None)
     records = sweeps.run_sweep(
         [*controlled, passive_case], CASES, workers=WORKERS, fn=run_kick_case
