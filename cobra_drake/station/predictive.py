@@ -362,10 +362,10 @@ class BendPlanner:
                 out.extend((b, s) for s in self.switches if abs(s - b) > 1e-9)
         return np.array(out)
 
-    def switching(self) -> bool:
-        """Whether this decision tries the two-segment plans: the model's lean (deg, as
-        the cost weighs it) at least `switch_above_deg` from the lean asked for."""
-        lean, heading = self.lean_and_heading()
+    def switching(self, lean: float, heading: float) -> bool:
+        """Whether a decision at this lean (deg, as the cost weighs it) and heading (rad)
+        tries the two-segment plans: the lean at least `switch_above_deg` from the lean
+        asked for."""
         off = lean - float(self.lean_ref(self.heading_error_deg(heading)))
         return abs(off) >= self.settings.switch_above_deg
 
@@ -493,8 +493,9 @@ class BendPlanner:
         self.controller.GetMyMutableContextFromRoot(self.context).SetDiscreteState(command)
         self.set_bend(bend)
         self._heading_command = float(command[TC.HEADING_COMMAND])
-        self._turn = self.turn_update(turn, *self.lean_and_heading())
-        switching = self.switching()  # on the state at t, with this decision's reference
+        lean, heading = self.lean_and_heading()
+        self._turn = self.turn_update(turn, lean, heading)
+        switching = self.switching(lean, heading)  # with this decision's lean reference
         self.simulator.Initialize()
         try:
             self.simulator.AdvanceTo(round(t + self.period, 9))
