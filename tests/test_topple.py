@@ -92,6 +92,8 @@ def test_just_below_stays_upright_and_just_above_topples_resimulated(fast):
         ("topple.module=L13", "topple.module"),
         ("topple.horizn=1", "topple.horizn"),
         ("topple.direction=[0,0,0]", "topple.direction"),
+        ("topple.side=0", "topple.side"),
+        ("topple.side=2", "topple.side"),
     ],
 )
 def test_bad_topple_settings_name_the_field(override, field):

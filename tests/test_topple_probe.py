@@ -140,6 +140,29 @@ def test_a_kick_gives_the_free_loop_its_impulse_as_momentum(shape, module, direc
     assert not result.toppled and result.max_tilt_deg < topple.tilt_deg
 
 
+def test_a_kick_from_the_other_side_is_the_same_kick_reversed():
+    """`topple.side=-1` from the same state: the free loop's momentum gains minus the
+    impulse of side +1, and the loop tilts the other way. Along the loop normal (the one
+    the tilt is signed by) a push at the top module tilts it negative: its angular
+    impulse r x J, r up from the CoM, turns the normal n about up x n, so n moves
+    toward -up (rigid-body theory, whichever way n is oriented)."""
+    config, topple = _load(FREE)
+    impulses, tilts = {}, {}
+    for side in (1, -1):
+        probe = KickProbe(config, dataclasses.replace(topple, side=side))
+        p0, _ = _momentum(probe)
+        result = probe.probe(5.0)
+        impulses[side] = _momentum(probe)[0] - p0
+        tilts[side] = probe.watch.samples[-1][1]
+        assert not result.toppled and result.max_tilt_deg > 0.1
+    J = np.linalg.norm(impulses[1])
+    assert J == pytest.approx(_impulse(5.0, topple), rel=1e-3)
+    # the same size, opposite (to the few 1e-5 N s the resting contact adds to both)
+    assert np.linalg.norm(impulses[-1]) == pytest.approx(J, rel=1e-6)
+    assert impulses[-1] @ impulses[1] / J**2 == pytest.approx(-1.0, abs=1e-6)
+    assert tilts[1] < -0.1 and tilts[-1] > 0.1
+
+
 @pytest.mark.parametrize(("tilt", "spin"), [(0.0, 3.0), (25.0, -1.5), (-70.0, 8.0)])
 def test_the_gauge_reads_a_rigid_tilt_and_spin_set_on_the_plant(free, tilt, spin):
     """The upright loop turned rigidly by `tilt` deg about the downhill axis through its
@@ -325,10 +348,12 @@ def test_a_kick_scenario_is_the_topple_settings_one_kick():
         ]
     )
     topple.direction = [0.0, 1.0, 0.0]
+    topple.side = -1
     before = copy.deepcopy(config)
     c = kick_scenario(config, topple, 42)
     (kick,) = c.kicks
     assert (kick.start, kick.duration, kick.shape, kick.module) == (0.75, 0.2, "constant", "L07")
+    assert kick.side == -1
     assert kick.magnitude == 42.0 and isinstance(kick.magnitude, float)
     assert kick.direction == [0.0, 1.0, 0.0] and kick.direction is not topple.direction
     assert c.duration == pytest.approx(0.75 + 0.4)

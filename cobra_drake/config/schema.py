@@ -52,8 +52,11 @@ def check_gain_rate(gain: float, rate: float, prefix: str = "observer.") -> None
         )
 
 
-def check_pulse(shape: str, direction: list[float], module: str, prefix: str) -> None:
-    """The checks a kick and the topple search's kick share: shape, direction, module."""
+def check_pulse(
+    shape: str, direction: list[float], module: str, prefix: str, side: int = 1
+) -> None:
+    """The checks a kick and the topple search's kick share: shape, direction, side,
+    module."""
     require(
         shape in PULSE_SHAPES,
         f"{prefix}shape: unknown '{shape}' (choose from {', '.join(PULSE_SHAPES)})",
@@ -64,6 +67,10 @@ def check_pulse(shape: str, direction: list[float], module: str, prefix: str) ->
     )
     if direction:
         require(any(v != 0 for v in direction), f"{prefix}direction: must not be zero")
+    require(
+        side in (1, -1),
+        f"{prefix}side: must be 1 (along the direction) or -1 (against it), got {side!r}",
+    )
     require(
         module == "top" or module in MODULES,
         f"{prefix}module: unknown '{module}' (choose top or L01..L12)",
@@ -598,6 +605,9 @@ class KickConfig:
     magnitude: float = 0.0  # N, the pulse's peak force
     shape: str = "half_sine"  # "half_sine" or "constant"
     direction: list[float] = dc.field(default_factory=list)  # [] means lateral
+    # +1: along `direction` (or the loop normal at the kick, oriented by the modules'
+    # order L01..L12); -1: against it, the same kick from the other side.
+    side: int = 1
     module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
 
     def validate(self, prefix: str = "kicks[0].") -> None:
@@ -609,7 +619,7 @@ class KickConfig:
             f"{prefix}magnitude: must be >= 0 N (set the sign "
             f"with direction), got {self.magnitude}",
         )
-        check_pulse(self.shape, self.direction, self.module, prefix)
+        check_pulse(self.shape, self.direction, self.module, prefix, self.side)
 
 
 @dc.dataclass
@@ -880,6 +890,9 @@ class ToppleConfig:
     duration: float = 0.05  # s, length of the pulse
     shape: str = "half_sine"  # "half_sine" or "constant"
     direction: list[float] = dc.field(default_factory=list)  # [] = loop normal at the kick
+    # +1: along `direction` (or the loop normal); -1: against it, from the other side
+    # (docs/topple.md: a threshold can depend on the side the loop leans to at the kick).
+    side: int = 1
     module: str = "top"  # "top" (highest module at the kick's start) or "L01".."L12"
     # s after the kick's start within which the tilt must pass tilt_deg (docs/topple.md:
     # why the horizon is finite).
@@ -911,7 +924,7 @@ class ToppleConfig:
         )
         require(self.kick_time > 0, f"{prefix}kick_time: must be > 0 s, got {self.kick_time}")
         require(self.duration > 0, f"{prefix}duration: must be > 0 s, got {self.duration}")
-        check_pulse(self.shape, self.direction, self.module, prefix)
+        check_pulse(self.shape, self.direction, self.module, prefix, self.side)
         require(
             self.horizon >= self.duration,
             f"{prefix}horizon: must be >= the pulse "

@@ -3,7 +3,8 @@ simulation.
 
 A kick is a force pulse (`topple.duration` s, `topple.shape`) on one module
 (`topple.module`, by default the module at the top of the loop when the kick starts),
-along `topple.direction` (by default the loop normal then: sideways). The loop counts
+along `topple.direction` (by default the loop normal then: sideways; `topple.side` -1
+pushes the other way). The loop counts
 as toppled when the tilt of its plane from upright (the `tilt_deg` of the time series:
 the angle between the loop plane and the ground normal) exceeds `topple.tilt_deg` within
 `topple.horizon` s of the kick's start.
@@ -112,6 +113,7 @@ def kick_scenario(config: ScenarioConfig, topple: ToppleConfig, magnitude: float
             magnitude=float(magnitude),
             shape=topple.shape,
             direction=list(topple.direction),
+            side=topple.side,
             module=topple.module,
         )
     ]

@@ -42,9 +42,10 @@ class KickSource(LeafSystem):
     ExternallyAppliedSpatialForce, into the plant) and `kick_force` (6: the kicks'
     total force in world, N, and where the last active one acts, m). The module and
     direction of a kick are fixed when it starts ("top" means the module highest above
-    the ground then; no direction means the loop normal then), sampled every `period`
-    seconds; that choice is discrete state. The kicks' peak magnitudes (N) are a numeric
-    parameter of the Context (`set_magnitudes`), so a cloned context carries them.
+    the ground then; no direction means the loop normal then; `side` -1 reverses it),
+    sampled every `period` seconds; that choice is discrete state. The kicks' peak
+    magnitudes (N) are a numeric parameter of the Context (`set_magnitudes`), so a
+    cloned context carries them.
     """
 
     def __init__(self, plant, instance, kicks: list[KickConfig], n_ground_W, period: float):
@@ -113,7 +114,8 @@ class KickSource(LeafSystem):
                 else MODULE_NAMES.index(kick.module)
             )
             direction = np.asarray(kick.direction, float) if kick.direction else loop_normal(p)
-            new = np.concatenate([[1.0, module], direction / np.linalg.norm(direction)])
+            direction = kick.side * direction / np.linalg.norm(direction)
+            new = np.concatenate([[1.0, module], direction])
             discrete_state.get_mutable_vector(self._state[k]).SetFromVector(new)
 
     def _active(self, context):
