@@ -7,20 +7,28 @@ plane 60 deg from upright within 1.5 s of the kick), from the upright hexagon at
 3.2 rad/s, as bench_steering.py asks it of the curvature law. Controlled: the predictive
 bend of scenarios/balance_predictive.yaml (lateral shift, |bend| <= 60 deg, 13 held
 bends over 1.2 s every 0.15 s; IMU on L01, 0.5 deg, 0.02 rad/s, 200 Hz; 12-bit
-encoders), in the VARIANTS: held bends, two-segment candidates (TWO_SEGMENT: each held
-bend also switching after 0.3 s to 0 or +-half the bend limit), and the same switches
-only while the lean is large (SCHEDULED). The passive threshold has no IMU, so it is
-searched once. Every probe of a search starts from the same pre-kick state (a cloned
-Context: the planner's decisions repeat), so a controlled threshold is exact for that
-run up to the kick; the IMU's noise makes that state, so each seed is its own question.
-About 10 min of CPU for a held search, 25 with two segments. On the sweep runner
-(WORKERS processes) into out/bench_steering_predictive_kick/cases.jsonl, which a full
-run empties first unless COBRA_BENCH_RESUME=1 (then only the cases not in it run).
+encoders), in the VARIANTS: held bends, and two-segment candidates (TWO_SEGMENT: each
+held bend also switching after 0.3 s to 0 or +-half the bend limit) tried only while
+the lean is 5 deg or more (SCHEDULED), so that the state at the kick is the held
+bends'. (The unscheduled two-segment variant, whose switches before the kick change
+that state, was measured from side +1 only, in the record of commit 1614978.) Every
+search is run from both SIDES (topple.side: along the loop normal at the kick and
+against it), the passive one too: a loop leaning at the kick has less room on one side,
+so a threshold of one side measures the lean the IMU's noise drew as much as the
+controller. A seed's threshold is its weaker side's; the ratio is that over the
+passive loop's weaker side's (and each side's over the passive same side's, beside).
+Every probe of a search starts from the same pre-kick state (a cloned Context: the
+planner's decisions repeat), so a controlled threshold is exact for that run up to the
+kick; the IMU's noise makes that state, so each seed is its own question. About 10 min
+of CPU for a held search, 25-30 with the switches. On the sweep runner (WORKERS
+processes) into out/bench_steering_predictive_kick/cases.jsonl, which a full run
+empties first unless COBRA_BENCH_RESUME=1 (then only the cases not in it run; a side +1
+case of the one-sided bench keeps its id).
 
 Quick mode: the kick at 0.2 s, a 0.2 s horizon, rel_tol 0.5, the planner with 3
 candidates over 0.3 s; it asserts that both searches bracket a threshold and that the
 planner decided during the controlled probes, also with two segments (switching at
-0.15 s).
+0.15 s), and that the passive search from side -1 brackets one too.
 """
 
 from __future__ import annotations
@@ -38,6 +46,7 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_kick" / "cases.jsonl"
 SEEDS = (1, 2, 3)
+SIDES = (1, -1)  # topple.side: the kick along the loop normal, and against it
 WORKERS = 2
 START = ["initial.spin_rate=3.2"]
 # scenarios/balance_predictive.yaml's controller, for a scenario with no steering: group
@@ -65,7 +74,6 @@ SCHEDULED = [*TWO_SEGMENT, "steering.predictive.switch_above_deg=5"]
 # The controlled searches: the overrides after START + PREDICTIVE
 VARIANTS = {
     "predictive": [],
-    "predictive_two_segment": TWO_SEGMENT,
     "predictive_scheduled": SCHEDULED,
 }
 QUICK = [
@@ -107,25 +115,48 @@ def run_kick_case(case: dict) -> dict:
     return sweeps.run_case(case, fn=_case_threshold)
 
 
-def kick_case(variant: str, seed: int | None) -> dict:
+def kick_case(variant: str, seed: int | None, side: int = 1) -> dict:
     """The case of one threshold search: passive (`seed` None) or a VARIANTS entry at
-    IMU seed `seed`; its id hashes its overrides, so a resumed run finds it."""
+    IMU seed `seed`, kicked from `side` (topple.side). Its id hashes its overrides (side
+    -1 among them) and its variant and seed, so a resumed run finds it, also a case the
+    one-sided bench ran."""
     if seed is None:
         overrides = list(START)
     else:
         overrides = START + PREDICTIVE + VARIANTS[variant] + [f"steering.imu.seed={seed}"]
-    params = {"variant": variant, "seed": seed}
-    cid = sweeps.case_id("kick", {"overrides": overrides}, params)
-    return {"id": cid, "kind": "kick", "params": params, "overrides": overrides}
+    if side != 1:
+        overrides.append(f"topple.side={side}")
+    named = {"variant": variant, "seed": seed}
+    cid = sweeps.case_id("kick", {"overrides": overrides}, named)
+    return {"id": cid, "kind": "kick", "params": {**named, "side": side}, "overrides": overrides}
 
 
-def ratios(passive: float, records: list[dict]) -> dict:
-    """Each seed's controlled threshold over the passive one, and their spread."""
-    per_seed = {}
-    for r in records:
-        c = (r.get("result") or {}).get("threshold_N", math.nan)
-        ok = passive > 0 and math.isfinite(passive) and math.isfinite(c)
-        per_seed[f"seed_{r['params']['seed']}"] = c / passive if ok else math.nan
+def side_key(side: int) -> str:
+    return f"side_{side:+d}"
+
+
+def both_sides(results: dict[int, dict]) -> dict:
+    """The searches from each side (results by side) and the weaker side's threshold:
+    the smaller (NaN if a side has none)."""
+    values = {side: (r or {}).get("threshold_N", math.nan) for side, r in results.items()}
+    weaker = min(values, key=lambda side: values[side])
+    finite = all(math.isfinite(v) for v in values.values())
+    return {
+        **{side_key(side): r for side, r in results.items()},
+        "threshold_N": values[weaker] if finite else math.nan,
+        "weaker_side": weaker if finite else None,
+    }
+
+
+def ratios(passive: float, thresholds: dict[str, float]) -> dict:
+    """Each seed's controlled threshold (N, by "seed_N") over the passive one, and their
+    spread."""
+    per_seed = {
+        key: c / passive
+        if passive > 0 and math.isfinite(passive) and math.isfinite(c)
+        else math.nan
+        for key, c in thresholds.items()
+    }
     values = [v for v in per_seed.values() if math.isfinite(v)]
     spread = (
         {"min": min(values), "median": statistics.median(values), "max": max(values)}
@@ -150,7 +181,8 @@ def run_quick() -> dict:
         "passive": threshold(START + QUICK),
         "predictive": threshold(START + PREDICTIVE + QUICK),
     }
-    for key in ("passive", "predictive"):
+    out["passive_side_-1"] = threshold(START + QUICK + ["topple.side=-1"])
+    for key in ("passive", "predictive", "passive_side_-1"):
         assert out[key]["status"] == "ok", out[key]
     out["decisions_in_a_probe"] = planner_decides(START + PREDICTIVE + QUICK)
     assert out["decisions_in_a_probe"] >= 1, out
@@ -166,17 +198,19 @@ def run(quick: bool = False) -> dict:
         return run_quick()
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
-    # The two-segment searches first: the longest.
-    order = ["predictive_two_segment", "predictive_scheduled", "predictive"]
-    controlled = [kick_case(v, s) for v in order for s in SEEDS]
-    passive_case = kick_case("passive", None)
-    records = sweeps.run_sweep(
-        [*controlled, passive_case], CASES, workers=WORKERS, fn=run_kick_case
-    )
+    # The scheduled searches first: the longest.
+    order = ["predictive_scheduled", "predictive"]
+    controlled = [kick_case(v, s, side) for v in order for s in SEEDS for side in SIDES]
+    passive_cases = [kick_case("passive", None, side) for side in SIDES]
+    cases = [*controlled, *passive_cases]
+    records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
     by_id = {r["id"]: r for r in records}
-    for c in [*controlled, passive_case]:  # a case that never finished (its workers died)
-        by_id.setdefault(c["id"], {"params": c["params"], "error": "not run"})
-    passive = (by_id[passive_case["id"]].get("result") or {}).get("threshold_N", math.nan)
+
+    def result(case: dict) -> dict:  # a case that never finished (its workers died): not run
+        r = by_id.get(case["id"], {"error": "not run"})
+        return r.get("result") or {"error": r.get("error")}
+
+    passive = both_sides({c["params"]["side"]: result(c) for c in passive_cases})
     out = {
         "settings": {
             "scenario": "scenarios/topple_paper.yaml",
@@ -184,20 +218,36 @@ def run(quick: bool = False) -> dict:
             "controlled_overrides": PREDICTIVE,
             "variants": VARIANTS,
             "imu_seeds": list(SEEDS),
+            "sides": list(SIDES),
             "workers": WORKERS,
         },
-        "passive": by_id[passive_case["id"]].get("result")
-        or {"error": by_id[passive_case["id"]].get("error")},
+        "passive": passive,
     }
     met = False
     for variant in VARIANTS:
-        mine = [by_id[c["id"]] for c in controlled if c["params"]["variant"] == variant]
+        per_seed = {}
+        for seed in SEEDS:
+            mine = [c for c in controlled if c["params"]["variant"] == variant]
+            per_seed[f"seed_{seed}"] = both_sides(
+                {c["params"]["side"]: result(c) for c in mine if c["params"]["seed"] == seed}
+            )
         out[variant] = {
-            "per_seed": {
-                f"seed_{r['params']['seed']}": r.get("result") or {"error": r.get("error")}
-                for r in mine
+            "per_seed": per_seed,
+            # the weaker side's threshold over the passive loop's weaker side's
+            "ratio": ratios(
+                passive["threshold_N"], {k: v["threshold_N"] for k, v in per_seed.items()}
+            ),
+            # one side's over the passive loop's same side, for each side
+            **{
+                f"ratio_{side_key(side)}": ratios(
+                    passive[side_key(side)].get("threshold_N", math.nan),
+                    {
+                        k: v[side_key(side)].get("threshold_N", math.nan)
+                        for k, v in per_seed.items()
+                    },
+                )
+                for side in SIDES
             },
-            "ratio": ratios(passive, mine),
         }
         met = met or out[variant]["ratio"].get("min", 0.0) >= 3.0
     out["target_met_on_every_seed"] = met
