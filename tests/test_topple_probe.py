@@ -394,6 +394,25 @@ def test_the_probes_start_from_the_state_the_whole_run_reaches(rolling):
     assert fresh.mean_spin_before_kick == pytest.approx(np.mean(spins), rel=1e-12)
 
 
+def test_the_upright_loop_rolling_down_the_fall_line_tilts_alike_from_either_side():
+    """Mirror symmetry: the upright loop rolling down the fall line is its own mirror
+    image in its plane (the slope, gravity, the modules, their joints and the spin, an
+    axial vector normal to the mirror, are unchanged by it), and the mirror turns a kick
+    along the loop normal into the same kick against it. So the tilt after the kick from
+    side -1 is minus that from side +1 at every check, to round-off (7e-13 deg seen);
+    and the kick tilts it (27.6 deg within 0.6 s of a 100 N kick)."""
+    config, topple = _load(["initial.spin_rate=3.2", "topple.kick_time=0.5", "topple.horizon=0.6"])
+    traces = {}
+    for side in (1, -1):
+        probe = KickProbe(config, dataclasses.replace(topple, side=side))
+        assert not probe.probe(100.0).toppled
+        traces[side] = np.array([(t, tilt) for t, tilt, _ in probe.watch.samples])
+    plus, minus = traces[1], traces[-1]
+    assert len(plus) > 250 and np.array_equal(plus[:, 0], minus[:, 0])
+    assert np.abs(plus[:, 1] + minus[:, 1]).max() < 1e-6
+    assert plus[:, 1].min() < -20.0
+
+
 @pytest.mark.parametrize("force", [0.0, 150.0, 800.0])
 def test_a_probe_is_the_whole_run_with_that_kick(rolling, force):
     """A probe from the saved state and a whole run from t = 0 with the same kick
