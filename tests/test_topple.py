@@ -120,6 +120,31 @@ def test_topple_command_reports_bad_arguments_in_one_line(args, message, tmp_pat
 # ---------------------------------------------------------------- faster searches
 
 
+def test_the_topple_command_kicks_from_both_sides_and_the_upright_loop_is_its_own_mirror(
+    tmp_path, capsys
+):
+    """`--grid "side=1,-1"`: a row per side, each naming its kick_side. The upright loop
+    rolling down the fall line is its own mirror image in its plane (the mirror turns the
+    kick along its normal into the kick against it), so both sides are one threshold:
+    every probe the same, to round-off (the search's bracket is exact: 1e-9 N)."""
+    import pandas as pd
+
+    from cobra_drake.cli.main import main
+
+    argv = ["topple", str(SCENARIOS / "topple_paper.yaml"), "--out", str(tmp_path)]
+    overrides = ["initial.spin_rate=3.2", "topple.kick_time=0.5", "topple.horizon=0.6"]
+    sets = [a for o in overrides + ["topple.rel_tol=0.1"] for a in ("--set", o)]
+    assert main(argv + sets + ["--grid", "side=1,-1"]) == 0
+    capsys.readouterr()
+    table = pd.read_csv(tmp_path / "thresholds.csv").set_index("kick_side")
+    assert sorted(table.index) == [-1, 1] and (table["side"] == table.index).all()
+    plus, minus = table.loc[1], table.loc[-1]
+    assert plus["status"] == "ok" and 20 < plus["threshold_force"] < 1000
+    for column in ("threshold_force", "force_below", "tilt_below_deg", "n_simulations"):
+        assert minus[column] == pytest.approx(plus[column], abs=1e-9), column
+    assert abs(plus["tilt_at_kick_deg"]) < 1e-9
+
+
 @pytest.mark.parametrize("rel_tol", [0.2, 0.02])
 @pytest.mark.parametrize("true", [0.37, 37.3, 4321.0])
 @pytest.mark.parametrize("off", [0.9, 1.1, 40.0])

@@ -59,6 +59,7 @@ TOPPLE_ALIASES = {
     "kick_time": "topple.kick_time",
     "shape": "topple.shape",
     "module": "topple.module",
+    "side": "topple.side",
 }
 
 
