@@ -1,5 +1,6 @@
-"""The kick threshold with the predictive bend on, beside the passive one, on IMU seeds
-SEEDS (issue 14's target: at least 3x; docs/steering-predictive.md, "The kick").
+"""The kick threshold with the predictive bend on, beside the passive one, on each
+variant's IMU SEEDS (issue 14's target: at least 3x; docs/steering-predictive.md, "The
+kick").
 
 The topple study's question (scenarios/topple_paper.yaml: 10 deg, point contact, SAP
 1 ms; a 50 ms half-sine sideways kick at the top module after 1 s; toppled = the loop
@@ -45,7 +46,8 @@ from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_kick" / "cases.jsonl"
-SEEDS = (1, 2, 3)
+# IMU seeds by variant: the held bends' searches cost a third of the switches'.
+SEEDS = {"predictive": (1, 2, 3, 4, 5), "predictive_scheduled": (1, 2, 3)}
 SIDES = (1, -1)  # topple.side: the kick along the loop normal, and against it
 WORKERS = 2
 START = ["initial.spin_rate=3.2"]
@@ -200,7 +202,7 @@ def run(quick: bool = False) -> dict:
         CASES.unlink(missing_ok=True)
     # The scheduled searches first: the longest.
     order = ["predictive_scheduled", "predictive"]
-    controlled = [kick_case(v, s, side) for v in order for s in SEEDS for side in SIDES]
+    controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
     cases = [*controlled, *passive_cases]
     records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
@@ -217,7 +219,7 @@ def run(quick: bool = False) -> dict:
             "overrides": START,
             "controlled_overrides": PREDICTIVE,
             "variants": VARIANTS,
-            "imu_seeds": list(SEEDS),
+            "imu_seeds": {v: list(seeds) for v, seeds in SEEDS.items()},
             "sides": list(SIDES),
             "workers": WORKERS,
         },
@@ -226,7 +228,7 @@ def run(quick: bool = False) -> dict:
     met = False
     for variant in VARIANTS:
         per_seed = {}
-        for seed in SEEDS:
+        for seed in SEEDS[variant]:
             mine = [c for c in controlled if c["params"]["variant"] == variant]
             per_seed[f"seed_{seed}"] = both_sides(
                 {c["params"]["side"]: result(c) for c in mine if c["params"]["seed"] == seed}
