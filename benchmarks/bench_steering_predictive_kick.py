@@ -18,6 +18,8 @@ against it), the passive one too: a loop leaning at the kick has less room on on
 so a threshold of one side measures the lean the IMU's noise drew as much as the
 controller. A seed's threshold is its weaker side's; the ratio is that over the
 passive loop's weaker side's (and each side's over the passive same side's, beside).
+Each seed's state at the kick (the tilt there and its rate over the 0.1 s before: which
+way the loop is going) is recorded from its own run up to the kick (`state_at_kick`).
 Every probe of a search starts from the same pre-kick state (a cloned Context: the
 planner's decisions repeat), so a controlled threshold is exact for that run up to the
 kick; the IMU's noise makes that state, so each seed is its own question. About 10 min
@@ -29,7 +31,9 @@ case of the one-sided bench keeps its id).
 Quick mode: the kick at 0.2 s, a 0.2 s horizon, rel_tol 0.5, the planner with 3
 candidates over 0.3 s; it asserts that both searches bracket a threshold and that the
 planner decided during the controlled probes, also with two segments (switching at
-0.15 s), and that the passive search from side -1 brackets one too.
+0.15 s), that the passive search from side -1 brackets one too, and that the run up
+to the kick on its own (`state_at_kick`: the tilt there and its rate before, for
+the record) reaches the search's state.
 """
 
 from __future__ import annotations
@@ -39,6 +43,8 @@ import os
 import statistics
 import time
 from pathlib import Path
+
+import numpy as np
 
 from cobra_drake.studies import sweeps
 from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
@@ -108,13 +114,35 @@ def threshold(overrides: list[str]) -> dict:
     }
 
 
-def _case_threshold(case: dict) -> dict:
-    return threshold(case["overrides"])
+def state_at_kick(overrides: list[str]) -> dict:
+    """The loop's tilt at the kick (deg) and its rate (deg/s, a line fitted to the watch's
+    samples over the 0.1 s before), and the tilt every 0.1 s up to it: the run up to the
+    kick of the search with `overrides` (the same for both sides)."""
+    config, topple = load_topple(SCENARIO, overrides)
+    cpu = time.process_time()
+    runner = KickProbe(config, topple)
+    samples = np.array([(t, tilt) for t, tilt, _ in runner.watch.samples])
+    last = samples[samples[:, 0] >= topple.kick_time - 0.1]
+    return {
+        "tilt_at_kick_deg": runner.tilt_at_kick,
+        "tilt_rate_before_kick_deg_s": float(np.polyfit(last[:, 0], last[:, 1], 1)[0]),
+        "tilt_every_0.1s_deg": [
+            float(np.interp(t, samples[:, 0], samples[:, 1]))
+            for t in np.arange(1, round(topple.kick_time / 0.1)) * 0.1
+        ],
+        "cpu_s": time.process_time() - cpu,
+    }
+
+
+def _case_result(case: dict) -> dict:
+    fn = state_at_kick if case["kind"] == "state_at_kick" else threshold
+    return fn(case["overrides"])
 
 
 def run_kick_case(case: dict) -> dict:
-    """One case's record (sweeps.run_case) with `threshold` of its overrides as the result."""
-    return sweeps.run_case(case, fn=_case_threshold)
+    """One case's record (sweeps.run_case): `threshold` of its overrides as the result, or
+    `state_at_kick` for a case of that kind."""
+    return sweeps.run_case(case, fn=_case_result)
 
 
 def kick_case(variant: str, seed: int | None, side: int = 1) -> dict:
@@ -131,6 +159,14 @@ def kick_case(variant: str, seed: int | None, side: int = 1) -> dict:
     named = {"variant": variant, "seed": seed}
     cid = sweeps.case_id("kick", {"overrides": overrides}, named)
     return {"id": cid, "kind": "kick", "params": {**named, "side": side}, "overrides": overrides}
+
+
+def state_case(seed: int) -> dict:
+    """The case of the run up to the kick of IMU seed `seed` (`state_at_kick`)."""
+    overrides = START + PREDICTIVE + [f"steering.imu.seed={seed}"]
+    params = {"seed": seed}
+    cid = sweeps.case_id("state_at_kick", {"overrides": overrides}, params)
+    return {"id": cid, "kind": "state_at_kick", "params": params, "overrides": overrides}
 
 
 def side_key(side: int) -> str:
@@ -186,6 +222,10 @@ def run_quick() -> dict:
     out["passive_side_-1"] = threshold(START + QUICK + ["topple.side=-1"])
     for key in ("passive", "predictive", "passive_side_-1"):
         assert out[key]["status"] == "ok", out[key]
+    # the run up to the kick again, on its own: the search's state, to the digit
+    out["state_at_kick"] = state_at_kick(START + PREDICTIVE + QUICK)
+    assert out["state_at_kick"]["tilt_at_kick_deg"] == out["predictive"]["tilt_at_kick_deg"]
+    assert math.isfinite(out["state_at_kick"]["tilt_rate_before_kick_deg_s"]), out
     out["decisions_in_a_probe"] = planner_decides(START + PREDICTIVE + QUICK)
     assert out["decisions_in_a_probe"] >= 1, out
     # the two-segment plans, switching inside quick mode's 0.3 s horizon
@@ -204,7 +244,9 @@ def run(quick: bool = False) -> dict:
     order = ["predictive_scheduled", "predictive"]
     controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
-    cases = [*controlled, *passive_cases]
+    # the state at the kick, the same for every variant (no switches below 5 deg)
+    states = [state_case(s) for s in SEEDS["predictive"]]
+    cases = [*controlled, *passive_cases, *states]
     records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
     by_id = {r["id"]: r for r in records}
 
@@ -224,6 +266,7 @@ def run(quick: bool = False) -> dict:
             "workers": WORKERS,
         },
         "passive": passive,
+        "state_at_kick": {f"seed_{c['params']['seed']}": result(c) for c in states},
     }
     met = False
     for variant in VARIANTS:
