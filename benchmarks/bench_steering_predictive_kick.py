@@ -20,6 +20,8 @@ controller. A seed's threshold is its weaker side's; the ratio is that over the
 passive loop's weaker side's (and each side's over the passive same side's, beside).
 Each seed's state at the kick (the tilt there and its rate over the 0.1 s before: which
 way the loop is going) is recorded from its own run up to the kick (`state_at_kick`).
+A DIAGNOSTICS variant (held bends with exact attitude and gyro) is recorded beside,
+not counted for the target: what the weave the IMU's noise leaves before the kick costs.
 Every probe of a search starts from the same pre-kick state (a cloned Context: the
 planner's decisions repeat), so a controlled threshold is exact for that run up to the
 kick; the IMU's noise makes that state, so each seed is its own question. About 10 min
@@ -53,7 +55,11 @@ REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_kick" / "cases.jsonl"
 # IMU seeds by variant: the held bends' searches cost a third of the switches'.
-SEEDS = {"predictive": (1, 2, 3, 4, 5), "predictive_scheduled": (1, 2, 3)}
+SEEDS = {
+    "predictive": (1, 2, 3, 4, 5),
+    "predictive_scheduled": (1, 2, 3),
+    "predictive_exact_sensors": (1,),
+}
 SIDES = (1, -1)  # topple.side: the kick along the loop normal, and against it
 WORKERS = 2
 START = ["initial.spin_rate=3.2"]
@@ -83,7 +89,15 @@ SCHEDULED = [*TWO_SEGMENT, "steering.predictive.switch_above_deg=5"]
 VARIANTS = {
     "predictive": [],
     "predictive_scheduled": SCHEDULED,
+    # A diagnostic, not the target's settings: the held bends with exact attitude and
+    # gyro (no IMU noise, the seed then draws nothing; 12-bit encoders still), to see
+    # what the weave the noise leaves before the kick costs.
+    "predictive_exact_sensors": [
+        "steering.imu.orientation_noise_deg=0",
+        "steering.imu.rate_noise=0",
+    ],
 }
+DIAGNOSTICS = ("predictive_exact_sensors",)  # not counted for the target
 QUICK = [
     "topple.kick_time=0.2",
     "topple.horizon=0.2",
@@ -161,12 +175,18 @@ def kick_case(variant: str, seed: int | None, side: int = 1) -> dict:
     return {"id": cid, "kind": "kick", "params": {**named, "side": side}, "overrides": overrides}
 
 
-def state_case(seed: int) -> dict:
-    """The case of the run up to the kick of IMU seed `seed` (`state_at_kick`)."""
-    overrides = START + PREDICTIVE + [f"steering.imu.seed={seed}"]
-    params = {"seed": seed}
-    cid = sweeps.case_id("state_at_kick", {"overrides": overrides}, params)
-    return {"id": cid, "kind": "state_at_kick", "params": params, "overrides": overrides}
+def state_case(seed: int, variant: str = "predictive") -> dict:
+    """The case of the run up to the kick of a VARIANTS entry at IMU seed `seed`
+    (`state_at_kick`); its id hashes its overrides and seed."""
+    overrides = START + PREDICTIVE + VARIANTS[variant] + [f"steering.imu.seed={seed}"]
+    named = {"seed": seed}
+    cid = sweeps.case_id("state_at_kick", {"overrides": overrides}, named)
+    return {
+        "id": cid,
+        "kind": "state_at_kick",
+        "params": {**named, "variant": variant},
+        "overrides": overrides,
+    }
 
 
 def side_key(side: int) -> str:
@@ -241,11 +261,14 @@ def run(quick: bool = False) -> dict:
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
     # The scheduled searches first: the longest.
-    order = ["predictive_scheduled", "predictive"]
+    order = ["predictive_scheduled", "predictive", "predictive_exact_sensors"]
     controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
-    # the state at the kick, the same for every variant (no switches below 5 deg)
-    states = [state_case(s) for s in SEEDS["predictive"]]
+    # the state at the kick, the held bends' also the scheduled ones' (no switches
+    # below 5 deg); the diagnostic's own
+    states = [state_case(s) for s in SEEDS["predictive"]] + [
+        state_case(s, v) for v in DIAGNOSTICS for s in SEEDS[v]
+    ]
     cases = [*controlled, *passive_cases, *states]
     records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
     by_id = {r["id"]: r for r in records}
@@ -261,12 +284,17 @@ def run(quick: bool = False) -> dict:
             "overrides": START,
             "controlled_overrides": PREDICTIVE,
             "variants": VARIANTS,
+            "diagnostics": list(DIAGNOSTICS),
             "imu_seeds": {v: list(seeds) for v, seeds in SEEDS.items()},
             "sides": list(SIDES),
             "workers": WORKERS,
         },
         "passive": passive,
-        "state_at_kick": {f"seed_{c['params']['seed']}": result(c) for c in states},
+        "state_at_kick": {
+            f"seed_{c['params']['seed']}": result(c)
+            for c in states
+            if c["params"]["variant"] == "predictive"
+        },
     }
     met = False
     for variant in VARIANTS:
@@ -294,6 +322,13 @@ def run(quick: bool = False) -> dict:
                 for side in SIDES
             },
         }
-        met = met or out[variant]["ratio"].get("min", 0.0) >= 3.0
+        if variant in DIAGNOSTICS:
+            out[variant]["state_at_kick"] = {
+                f"seed_{c['params']['seed']}": result(c)
+                for c in states
+                if c["params"]["variant"] == variant
+            }
+        else:
+            met = met or out[variant]["ratio"].get("min", 0.0) >= 3.0
     out["target_met_on_every_seed"] = met
     return out
