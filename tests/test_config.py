@@ -60,6 +60,7 @@ def test_resolved_config_round_trips():
         (["integrator.scheme=euler"], "integrator.scheme: unknown 'euler'"),
         (["posture.shape=explicit"], "posture.joint_positions_deg: expected 11 values"),
         (["kicks=[{magnitude: -3}]"], r"kicks\[0\].magnitude: must be >= 0"),
+        (["kicks=[{magnitude: 3, side: 0}]"], r"kicks\[0\].side: must be 1 .* or -1"),
         (["output.log_period=0"], "output.log_period: must be > 0"),
         (["steering.waypoint_lookahead=0"], "steering.waypoint_lookahead: must be > 0 m"),
         (["steering.waypoint_path=arc"], "steering.waypoint_path: unknown .arc."),
