@@ -42,3 +42,14 @@ def test_notebook_runs(path, tmp_path, monkeypatch):
     nbformat.write(nb, EXECUTED / path.name)
     # Everything it wrote went to its OUT folder, nothing into the repository tree.
     assert sorted(p.name for p in (REPO_ROOT / "notebooks").iterdir()) == before
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_every_cell_has_a_unique_id(path):
+    """nbformat 4.5 wants an id on every cell (a missing one is a warning now and an
+    error in nbformat's future); a cell added by hand is where one goes missing."""
+    import json
+
+    cells = json.loads(path.read_text())["cells"]
+    ids = [cell.get("id") for cell in cells]
+    assert None not in ids and len(set(ids)) == len(ids), ids
