@@ -117,9 +117,6 @@ def test_topple_command_reports_bad_arguments_in_one_line(args, message, tmp_pat
     assert code == 2 and len(err.splitlines()) == 1 and message in err
 
 
-# ---------------------------------------------------------------- faster searches
-
-
 def test_the_topple_command_kicks_from_both_sides_and_the_upright_loop_is_its_own_mirror(
     tmp_path, capsys
 ):
@@ -143,6 +140,9 @@ def test_the_topple_command_kicks_from_both_sides_and_the_upright_loop_is_its_ow
     for column in ("threshold_force", "force_below", "tilt_below_deg", "n_simulations"):
         assert minus[column] == pytest.approx(plus[column], abs=1e-9), column
     assert abs(plus["tilt_at_kick_deg"]) < 1e-9
+
+
+# ---------------------------------------------------------------- faster searches
 
 
 @pytest.mark.parametrize("rel_tol", [0.2, 0.02])
