@@ -159,15 +159,17 @@ def run_kick_case(case: dict) -> dict:
     return sweeps.run_case(case, fn=_case_result)
 
 
+def controlled_overrides(variant: str, seed: int) -> list[str]:
+    """The overrides of a VARIANTS entry at IMU seed `seed`."""
+    return START + PREDICTIVE + VARIANTS[variant] + [f"steering.imu.seed={seed}"]
+
+
 def kick_case(variant: str, seed: int | None, side: int = 1) -> dict:
     """The case of one threshold search: passive (`seed` None) or a VARIANTS entry at
     IMU seed `seed`, kicked from `side` (topple.side). Its id hashes its overrides (side
     -1 among them) and its variant and seed, so a resumed run finds it, also a case the
     one-sided bench ran."""
-    if seed is None:
-        overrides = list(START)
-    else:
-        overrides = START + PREDICTIVE + VARIANTS[variant] + [f"steering.imu.seed={seed}"]
+    overrides = list(START) if seed is None else controlled_overrides(variant, seed)
     if side != 1:
         overrides.append(f"topple.side={side}")
     named = {"variant": variant, "seed": seed}
@@ -178,7 +180,7 @@ def kick_case(variant: str, seed: int | None, side: int = 1) -> dict:
 def state_case(seed: int, variant: str = "predictive") -> dict:
     """The case of the run up to the kick of a VARIANTS entry at IMU seed `seed`
     (`state_at_kick`); its id hashes its overrides and seed."""
-    overrides = START + PREDICTIVE + VARIANTS[variant] + [f"steering.imu.seed={seed}"]
+    overrides = controlled_overrides(variant, seed)
     named = {"seed": seed}
     cid = sweeps.case_id("state_at_kick", {"overrides": overrides}, named)
     return {
@@ -277,6 +279,13 @@ def run(quick: bool = False) -> dict:
         r = by_id.get(case["id"], {"error": "not run"})
         return r.get("result") or {"error": r.get("error")}
 
+    def states_of(variant: str) -> dict:
+        return {
+            f"seed_{c['params']['seed']}": result(c)
+            for c in states
+            if c["params"]["variant"] == variant
+        }
+
     passive = both_sides({c["params"]["side"]: result(c) for c in passive_cases})
     out = {
         "settings": {
@@ -290,17 +299,13 @@ def run(quick: bool = False) -> dict:
             "workers": WORKERS,
         },
         "passive": passive,
-        "state_at_kick": {
-            f"seed_{c['params']['seed']}": result(c)
-            for c in states
-            if c["params"]["variant"] == "predictive"
-        },
+        "state_at_kick": states_of("predictive"),
     }
     met = False
     for variant in VARIANTS:
         per_seed = {}
+        mine = [c for c in controlled if c["params"]["variant"] == variant]
         for seed in SEEDS[variant]:
-            mine = [c for c in controlled if c["params"]["variant"] == variant]
             per_seed[f"seed_{seed}"] = both_sides(
                 {c["params"]["side"]: result(c) for c in mine if c["params"]["seed"] == seed}
             )
@@ -323,11 +328,7 @@ def run(quick: bool = False) -> dict:
             },
         }
         if variant in DIAGNOSTICS:
-            out[variant]["state_at_kick"] = {
-                f"seed_{c['params']['seed']}": result(c)
-                for c in states
-                if c["params"]["variant"] == variant
-            }
+            out[variant]["state_at_kick"] = states_of(variant)
         else:
             met = met or out[variant]["ratio"].get("min", 0.0) >= 3.0
     out["target_met_on_every_seed"] = met

@@ -52,9 +52,7 @@ def check_gain_rate(gain: float, rate: float, prefix: str = "observer.") -> None
         )
 
 
-def check_pulse(
-    shape: str, direction: list[float], module: str, prefix: str, side: int = 1
-) -> None:
+def check_pulse(shape: str, direction: list[float], module: str, prefix: str, side: int) -> None:
     """The checks a kick and the topple search's kick share: shape, direction, side,
     module."""
     require(
