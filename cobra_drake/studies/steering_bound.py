@@ -161,6 +161,11 @@ class BendOracle:
         self.R_WG = self.station.X_WG.rotation().matrix()
         self.rollout_sim_s = 0.0
 
+    def fork(self, run: Run) -> Run:
+        """A rollout's run: a fork of `run` (a subclass may change what the rollouts
+        know, e.g. studies/kick_bound.py's blind oracle takes the kick out of them)."""
+        return run.fork()
+
     def set_bend(self, run: Run, bend: float) -> None:
         """Commands the open-loop bend (rad) in `run`'s Context."""
         context = self.controller.GetMyMutableContextFromRoot(run.root)
@@ -215,7 +220,7 @@ class BendOracle:
         o = self.settings
         segment = o.horizon / o.segments
         for bend in self.bends:
-            fork = run.fork()
+            fork = self.fork(run)
             self.set_bend(fork, bend)
             first = not prefix
             s, lean, st = self._segment(fork, bend, segment, o.decision_period if first else None)
@@ -237,13 +242,18 @@ class BendOracle:
         """Sets the best candidate's first bend on the run, advances it by one decision
         period (in the rollouts' sample steps) and records whether it reached the best
         rollout's state bit for bit. Returns the true lean (deg) then."""
+        return self.commit_samples(decision)[-1]
+
+    def commit_samples(self, decision: Decision) -> list[float]:
+        """`commit`, returning the true lean (deg) at every sample of the period
+        (decision.t + k x sample_period, k = 1, 2, ...; FALLEN_LEAN_DEG once fallen)."""
         best = decision.candidates[decision.best]
         self.set_bend(self.run, best.bends[0])
         period = self.settings.decision_period
         _, leans, state = self._segment(self.run, best.bends[0], period, period)
         if best.state_at_commit is not None and state is not None:
             decision.replayed = bool(np.array_equal(state, best.state_at_commit))
-        return leans[-1]
+        return leans
 
 
 def run_oracle(
