@@ -18,7 +18,9 @@ lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples
   sides; the decisions after the kick see the state it left, exactly;
 - blind_P0.05: the same deciding every 0.05 s (three times as often);
 - clairvoyant: the rollouts carry the kick, so the bends before it may prepare: no bend
-  sequence of the family, deciding as often with these candidates, does better.
+  sequence of the family, deciding as often with these candidates, does better;
+- clairvoyant_H1.5 and clairvoyant_two_segment: richer clairvoyant searches (a 1.5 s
+  horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences).
 The ratio is each case's threshold over the passive one's. About 10-40 min of CPU a
 search; on the sweep runner (WORKERS processes) into
 out/bench_steering_bound_kick/cases.jsonl, which a full run empties first unless
@@ -59,6 +61,8 @@ U_MAX = 60.0
 # The predictive bend's candidates (PredictiveConfig.bend_fractions) as bends in deg
 GRADED = (0.0, 1 / 16, 1 / 8, 1 / 4, 1 / 2, 3 / 4, 1.0)
 BENDS = tuple(sorted({s * f * U_MAX + 0.0 for f in GRADED for s in (-1.0, 1.0)}))
+# the steering bound's coarse 5: 0, +-1/4 and +-1 of the limit
+COARSE_5 = (-U_MAX, -U_MAX / 4, 0.0, U_MAX / 4, U_MAX)
 SEARCH = OracleSettings(bends_deg=BENDS, horizon=1.2, decision_period=0.15, sample_period=0.05)
 # (case, oracle settings, foresee, side, seed N for the bracket): seeds from the
 # predictive bend's searches (140 N passive, 255 N with exact sensors).
@@ -70,6 +74,10 @@ CASES = [
     ("blind", SEARCH, False, 1, 255.0),
     ("blind", SEARCH, False, -1, 255.0),
     ("passive", dc.replace(SEARCH, bends_deg=(0.0,)), False, 1, 140.0),
+    # richer clairvoyant searches: a horizon to the end of the topple window from the
+    # kick on, and two segments of 0.6 s (the coarse 5 bends in each)
+    ("clairvoyant_H1.5", dc.replace(SEARCH, horizon=1.5), True, 1, 255.0),
+    ("clairvoyant_two_segment", dc.replace(SEARCH, bends_deg=COARSE_5, segments=2), True, 1, 255.0),
 ]
 QUICK = ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.1"]
 QUICK_SEARCH = OracleSettings(
