@@ -20,7 +20,8 @@ lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples
 - clairvoyant: the rollouts carry the kick, so the bends before it may prepare: no bend
   sequence of the family, deciding as often with these candidates, does better;
 - clairvoyant_H1.5 and clairvoyant_two_segment: richer clairvoyant searches (a 1.5 s
-  horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences).
+  horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences);
+- blind_u85: more authority, the lateral shift up to 85 deg (the joints' limit is 90).
 The ratio is each case's threshold over the passive one's. About 10-40 min of CPU a
 search; on the sweep runner (WORKERS processes) into
 out/bench_steering_bound_kick/cases.jsonl, which a full run empties first unless
@@ -60,7 +61,14 @@ OPEN_LOOP = [
 U_MAX = 60.0
 # The predictive bend's candidates (PredictiveConfig.bend_fractions) as bends in deg
 GRADED = (0.0, 1 / 16, 1 / 8, 1 / 4, 1 / 2, 3 / 4, 1.0)
-BENDS = tuple(sorted({s * f * U_MAX + 0.0 for f in GRADED for s in (-1.0, 1.0)}))
+
+
+def bends(u_max: float) -> tuple[float, ...]:
+    """The graded fractions of `u_max` (deg), both signs."""
+    return tuple(sorted({s * f * u_max + 0.0 for f in GRADED for s in (-1.0, 1.0)}))
+
+
+BENDS = bends(U_MAX)
 # the steering bound's coarse 5: 0, +-1/4 and +-1 of the limit
 COARSE_5 = (-U_MAX, -U_MAX / 4, 0.0, U_MAX / 4, U_MAX)
 SEARCH = OracleSettings(bends_deg=BENDS, horizon=1.2, decision_period=0.15, sample_period=0.05)
@@ -78,6 +86,16 @@ CASES = [
     # kick on, and two segments of 0.6 s (the coarse 5 bends in each)
     ("clairvoyant_H1.5", dc.replace(SEARCH, horizon=1.5), True, 1, 255.0),
     ("clairvoyant_two_segment", dc.replace(SEARCH, bends_deg=COARSE_5, segments=2), True, 1, 255.0),
+    # more authority: the lateral shift up to 85 deg (the joints' limit is 90), the
+    # same graded fractions of it
+    (
+        "blind_u85",
+        dc.replace(SEARCH, bends_deg=bends(85.0)),
+        False,
+        1,
+        255.0,
+        ["steering.u_max_deg=85"],
+    ),
 ]
 QUICK = ["topple.kick_time=0.2", "topple.horizon=0.3", "topple.rel_tol=0.1"]
 QUICK_SEARCH = OracleSettings(
@@ -114,8 +132,17 @@ def oracle_threshold(
     }
 
 
-def case_of(name: str, settings: OracleSettings, foresee: bool, side: int, seed: float) -> dict:
-    overrides = [f"topple.side={side}"]
+def case_of(
+    name: str,
+    settings: OracleSettings,
+    foresee: bool,
+    side: int,
+    seed: float,
+    overrides: tuple[str, ...] = (),
+) -> dict:
+    """A CASES entry's case: its id hashes the overrides (the side's, then `overrides`
+    after OPEN_LOOP), the oracle's settings and the params."""
+    overrides = [f"topple.side={side}", *overrides]
     params = {"case": name, "side": side, "foresee": foresee, "seed_N": seed}
     spec = {"overrides": overrides, "settings": dc.asdict(settings)}
     return {
