@@ -12,8 +12,8 @@ the closed postures' table, the PID, the gearmotor, the effort limit), asked of
 cobra_drake/studies/kick_bound.py's oracles with the predictive bend's search (13 held
 lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples every
 0.05 s), in the CASES:
-- passive: the single candidate 0 (the posture held): the topple study's passive
-  threshold by the oracle's path, a check of that path (140 N from the KickProbe);
+- passive: the single candidate 0 (the posture held): the passive loop by the oracle's
+  path, beside the topple study's own search (KickProbe, no steering: 140 N);
 - blind: the rollouts carry no kick (no controller knows it is coming), from both
   sides; the decisions after the kick see the state it left, exactly;
 - blind_P0.05: the same deciding every 0.05 s (three times as often);
@@ -22,15 +22,17 @@ lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples
 - clairvoyant_H1.5 and clairvoyant_two_segment: richer clairvoyant searches (a 1.5 s
   horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences);
 - blind_u85: more authority, the lateral shift up to 85 deg (the joints' limit is 90).
-The ratio is each case's threshold over the passive one's. About 10-40 min of CPU a
+The ratio is each case's threshold over the topple study's passive one (also over the
+oracle path's passive, beside). About 10-40 min of CPU a
 search; on the sweep runner (WORKERS processes) into
 out/bench_steering_bound_kick/cases.jsonl, which a full run empties first unless
 COBRA_BENCH_RESUME=1 (then only the cases not in it run).
 
 Quick mode: the kick at 0.2 s, a 0.3 s horizon, rel_tol 0.1, the blind oracle with 3
-bends over 0.3 s every 0.1 s; it asserts that the passive oracle's threshold is the
-KickProbe's, that both searches bracket a threshold and that every checked commit
-replayed its rollout (the clairvoyant oracle: tests/test_kick_bound.py).
+bends over 0.3 s every 0.1 s; it asserts that both searches bracket a threshold, that
+every checked commit replayed its rollout, and that the topple study's prober kicked at
+each of the passive oracle's magnitudes topples where it did (the clairvoyant oracle:
+tests/test_kick_bound.py).
 """
 
 from __future__ import annotations
@@ -43,7 +45,7 @@ from pathlib import Path
 from cobra_drake.studies import sweeps
 from cobra_drake.studies.kick_bound import find_oracle_threshold
 from cobra_drake.studies.steering_bound import OracleSettings
-from cobra_drake.studies.topple import find_threshold, load_topple
+from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 SCENARIO = REPO_ROOT / "scenarios" / "topple_paper.yaml"
@@ -166,16 +168,29 @@ def run_oracle_case(case: dict) -> dict:
     return sweeps.run_case(case, fn=_case_result)
 
 
+def passive_kick_probe(overrides: list[str]) -> tuple[dict, KickProbe]:
+    """The topple study's passive threshold (KickProbe, no steering) with `overrides`, and
+    the prober (its saved state at the kick, for more probes)."""
+    config, topple = load_topple(SCENARIO, START + overrides)
+    r = find_threshold(config, topple)
+    probes = [(p.magnitude, p.toppled, p.max_tilt_deg) for p in r.probes]
+    return {"threshold_N": r.threshold, "below_N": r.below, "probes": probes}, KickProbe(
+        config, topple
+    )
+
+
 def run_quick() -> dict:
-    config, topple = load_topple(SCENARIO, START + QUICK)
-    probe = find_threshold(config, topple)
-    out = {"passive_kick_probe": {"threshold_N": probe.threshold, "below_N": probe.below}}
+    out = {}
+    out["passive_kick_probe"], prober = passive_kick_probe(QUICK)
     for name, bends in [("passive", (0.0,)), ("blind", QUICK_SEARCH.bends_deg)]:
         settings = dc.replace(QUICK_SEARCH, bends_deg=bends)
         out[name] = oracle_threshold(QUICK, settings, False, None)
         assert out[name]["status"] == "ok", out[name]
         assert out[name]["replayed"], out[name]
-    assert out["passive"]["threshold_N"] == probe.threshold, out
+    # the oracle's path with the candidate 0 is the passive loop: the topple study's
+    # prober kicked at each of its magnitudes topples where it did
+    for p in out["passive"]["probes"]:
+        assert prober.probe(p["magnitude_N"]).toppled == p["toppled"], p
     return out
 
 
@@ -199,11 +214,15 @@ def run(quick: bool = False) -> dict:
         r = by_id.get(case["id"], {"error": "not run"})
         key = f"{case['params']['case']}_side_{case['params']['side']:+d}"
         out[key] = r.get("result") or {"error": r.get("error")}
-    passive = out["passive_side_+1"].get("threshold_N", math.nan)
-    out["ratio"] = {
-        k: v.get("threshold_N", math.nan) / passive
-        for k, v in out.items()
-        if k not in ("settings", "passive_side_+1") and isinstance(v, dict)
-    }
+    searched = [k for k in out if k not in ("settings", "passive_side_+1")]
+    # The target's passive threshold is the topple study's (140 N, as the other kick
+    # benches'); the oracle's own passive search beside it. Near 135-140 N the outcome is
+    # not monotone in the force, so the two searches' brackets may differ.
+    out["passive_kick_probe"], _ = passive_kick_probe([])
+    for key, passive in [
+        ("ratio", out["passive_kick_probe"]["threshold_N"]),
+        ("ratio_over_the_oracle_passive", out["passive_side_+1"].get("threshold_N", math.nan)),
+    ]:
+        out[key] = {k: out[k].get("threshold_N", math.nan) / passive for k in searched}
     out["target_3x_met"] = {k: r >= 3.0 for k, r in out["ratio"].items()}
     return out
