@@ -22,6 +22,9 @@ Each seed's state at the kick (the tilt there and its rate over the 0.1 s before
 way the loop is going) is recorded from its own run up to the kick (`state_at_kick`).
 A DIAGNOSTICS variant (held bends with exact attitude and gyro) is recorded beside,
 not counted for the target: what the weave the IMU's noise leaves before the kick costs.
+The held bends with the lateral shift up to 85 deg (`predictive_u85`, IMU seeds 1-3,
+its own state at the kick) ask whether more bend buys the threshold the oracle found
+with it (bench_steering_bound_kick.py: 3.9x at 85 deg, 2.3x at 60).
 Every probe of a search starts from the same pre-kick state (a cloned Context: the
 planner's decisions repeat), so a controlled threshold is exact for that run up to the
 kick; the IMU's noise makes that state, so each seed is its own question. About 10 min
@@ -59,6 +62,7 @@ SEEDS = {
     "predictive": (1, 2, 3, 4, 5),
     "predictive_scheduled": (1, 2, 3),
     "predictive_exact_sensors": (1,),
+    "predictive_u85": (1, 2, 3),
 }
 SIDES = (1, -1)  # topple.side: the kick along the loop normal, and against it
 WORKERS = 2
@@ -96,8 +100,14 @@ VARIANTS = {
         "steering.imu.orientation_noise_deg=0",
         "steering.imu.rate_noise=0",
     ],
+    # More authority: the lateral shift up to 85 deg (the joints' limit is 90), the same
+    # fractions of it; the oracle (bench_steering_bound_kick.py) held 3.9x with it, 2.3x
+    # at 60 deg.
+    "predictive_u85": ["steering.u_max_deg=85"],
 }
 DIAGNOSTICS = ("predictive_exact_sensors",)  # not counted for the target
+# Variants whose state at the kick is their own (the others' is the held bends')
+OWN_STATES = (*DIAGNOSTICS, "predictive_u85")
 QUICK = [
     "topple.kick_time=0.2",
     "topple.horizon=0.2",
@@ -262,14 +272,14 @@ def run(quick: bool = False) -> dict:
         return run_quick()
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
-    # The scheduled searches first: the longest.
-    order = ["predictive_scheduled", "predictive", "predictive_exact_sensors"]
+    # The 85 deg searches first (the newest), then the scheduled ones (the longest).
+    order = ["predictive_u85", "predictive_scheduled", "predictive", "predictive_exact_sensors"]
     controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
     # the state at the kick, the held bends' also the scheduled ones' (no switches
     # below 5 deg); the diagnostic's own
     states = [state_case(s) for s in SEEDS["predictive"]] + [
-        state_case(s, v) for v in DIAGNOSTICS for s in SEEDS[v]
+        state_case(s, v) for v in OWN_STATES for s in SEEDS[v]
     ]
     cases = [*controlled, *passive_cases, *states]
     records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
@@ -327,9 +337,9 @@ def run(quick: bool = False) -> dict:
                 for side in SIDES
             },
         }
-        if variant in DIAGNOSTICS:
+        if variant in OWN_STATES:
             out[variant]["state_at_kick"] = states_of(variant)
-        else:
+        if variant not in DIAGNOSTICS:
             met = met or out[variant]["ratio"].get("min", 0.0) >= 3.0
     out["target_met_on_every_seed"] = met
     return out
