@@ -17,8 +17,9 @@ lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples
 - blind: the rollouts carry no kick (no controller knows it is coming), from both
   sides; the decisions after the kick see the state it left, exactly;
 - blind_P0.05: the same deciding every 0.05 s (three times as often);
-- clairvoyant: the rollouts carry the kick, so the bends before it may prepare: no bend
-  sequence of the family, deciding as often with these candidates, does better;
+- clairvoyant: the rollouts carry the kick, so the bends before it may prepare: what
+  foreknowledge, which no controller has, is worth to this search (a heuristic: it may
+  do worse than blind);
 - clairvoyant_H1.5 and clairvoyant_two_segment: richer clairvoyant searches (a 1.5 s
   horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences);
 - blind_u85: more authority, the lateral shift up to 85 deg (the joints' limit is 90).

@@ -12,8 +12,10 @@ and commits the best. Two oracles differ in what their rollouts know of the kick
   the kick left. Before the kick the committed run does not depend on the magnitude, so
   it is simulated once and forked for every probe.
 - clairvoyant (`foresee` True): the rollouts carry the kick too, so the bends before it
-  may prepare for it. No bend sequence of the family, deciding as often with these
-  candidates, does better against that kick. Every probe runs from t = 0.
+  may prepare for it: what foreknowledge is worth to this search, which no controller
+  has. The search is a receding-horizon heuristic, not an optimum: with a horizon that
+  sees the kick but not the recovery it may do worse than the blind one. Every probe
+  runs from t = 0.
 
 With the single candidate 0 (`bends_deg=(0,)`) either oracle holds the posture: the
 passive loop. A probe topples when the committed run's true lean passes
@@ -55,10 +57,6 @@ class KickOracle(BendOracle):
     def set_magnitude(self, run: Run, magnitude: float) -> None:
         """Sets the kick's peak magnitude (N) in `run`'s Context."""
         self.kicks.set_magnitudes(self.kicks.GetMyMutableContextFromRoot(run.root), [magnitude])
-
-    def magnitude(self, run: Run) -> float:
-        """The kick's peak magnitude (N) in `run`'s Context."""
-        return float(self.kicks.magnitudes(self.kicks.GetMyContextFromRoot(run.root))[0])
 
     def fork(self, run: Run) -> Run:
         other = run.fork()
@@ -104,7 +102,7 @@ class OracleThreshold:
     replayed: bool  # every checked commit, before the kick and in every probe
 
 
-def check_kick_oracle(config: ScenarioConfig, topple: ToppleConfig) -> None:
+def check_kick_oracle(topple: ToppleConfig) -> None:
     """Raises ConfigError (one line) unless the topple question fits the oracle."""
     if topple.kick_time <= 0:
         raise ConfigError(f"the kick oracle needs topple.kick_time > 0 (got {topple.kick_time})")
@@ -117,9 +115,9 @@ def check_kick_oracle(config: ScenarioConfig, topple: ToppleConfig) -> None:
 
 class KickOracleSearch:
     """Probes of one kick under the oracle (`probe(magnitude)`), every one from the same
-    start: the run at the last decision
-    a period or more before the kick (blind) or at t = 0 (clairvoyant).
-    `config` is an open-loop steering scenario with a `topple:` group (`topple`)."""
+    start: the run at the last decision a period or more before the kick (blind) or at
+    t = 0 (clairvoyant). `config` is an open-loop steering scenario (the oracle's
+    check_settings) with a `topple:` group (`topple`)."""
 
     def __init__(
         self,
@@ -128,7 +126,7 @@ class KickOracleSearch:
         settings: OracleSettings,
         foresee: bool,
     ):
-        check_kick_oracle(config, topple)
+        check_kick_oracle(topple)
         self.topple, self.foresee = topple, foresee
         # The oracle's "fallen" is the topple angle: a rollout past it is lost.
         self.settings = dc.replace(settings, fallen_deg=topple.tilt_deg)
