@@ -1,6 +1,6 @@
 """The kick threshold with the ORACLE balancing the loop (issue 14's kick target, at least
 3x passive; docs/steering-bound.md, "The kick"): what the lateral shift at |bend| <= 60
-deg can do against the kick with the TRUE state and the TRUE plant, beside what the
+deg (and 85) can do against the kick with the TRUE state and the TRUE plant, beside what the
 predictive bend did on the robot's sensors (bench_steering_predictive_kick.py: 1.25-2.75x
 on IMU seeds 1-5 from the weaker side, 1.82x with exact sensors).
 
@@ -24,8 +24,8 @@ lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples
   horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences);
 - blind_u85: more authority, the lateral shift up to 85 deg (the joints' limit is 90).
 The ratio is each case's threshold over the topple study's passive one (also over the
-oracle path's passive, beside). About 10-40 min of CPU a
-search; on the sweep runner (WORKERS processes) into
+oracle path's passive, beside). 1-27 min of CPU a search (measured: the passive 52 s,
+a blind 575-579 s, deciding every 0.05 s 1612 s); on the sweep runner (WORKERS processes) into
 out/bench_steering_bound_kick/cases.jsonl, which a full run empties first unless
 COBRA_BENCH_RESUME=1 (then only the cases not in it run).
 
@@ -75,8 +75,6 @@ BENDS = bends(U_MAX)
 # the steering bound's coarse 5: 0, +-1/4 and +-1 of the limit
 COARSE_5 = (-U_MAX, -U_MAX / 4, 0.0, U_MAX / 4, U_MAX)
 SEARCH = OracleSettings(bends_deg=BENDS, horizon=1.2, decision_period=0.15, sample_period=0.05)
-# (case, oracle settings, foresee, side, seed N for the bracket): seeds from the
-# predictive bend's searches (140 N passive, 255 N with exact sensors).
 # (case, oracle settings, foresee, side, seed N for the bracket): seeds from the
 # predictive bend's searches (140 N passive, 255 N with exact sensors). The longest first.
 CASES = [
