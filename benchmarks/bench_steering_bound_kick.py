@@ -167,20 +167,16 @@ def run_oracle_case(case: dict) -> dict:
     return sweeps.run_case(case, fn=_case_result)
 
 
-def passive_kick_probe(overrides: list[str]) -> tuple[dict, KickProbe]:
-    """The topple study's passive threshold (KickProbe, no steering) with `overrides`, and
-    the prober (its saved state at the kick, for more probes)."""
+def passive_kick_probe(overrides: list[str]) -> dict:
+    """The topple study's passive threshold (KickProbe, no steering) with `overrides`."""
     config, topple = load_topple(SCENARIO, START + overrides)
     r = find_threshold(config, topple)
     probes = [(p.magnitude, p.toppled, p.max_tilt_deg) for p in r.probes]
-    return {"threshold_N": r.threshold, "below_N": r.below, "probes": probes}, KickProbe(
-        config, topple
-    )
+    return {"threshold_N": r.threshold, "below_N": r.below, "probes": probes}
 
 
 def run_quick() -> dict:
-    out = {}
-    out["passive_kick_probe"], prober = passive_kick_probe(QUICK)
+    out = {"passive_kick_probe": passive_kick_probe(QUICK)}
     for name, bends in [("passive", (0.0,)), ("blind", QUICK_SEARCH.bends_deg)]:
         settings = dc.replace(QUICK_SEARCH, bends_deg=bends)
         out[name] = oracle_threshold(QUICK, settings, False, None)
@@ -188,6 +184,7 @@ def run_quick() -> dict:
         assert out[name]["replayed"], out[name]
     # the oracle's path with the candidate 0 is the passive loop: the topple study's
     # prober kicked at each of its magnitudes topples where it did
+    prober = KickProbe(*load_topple(SCENARIO, START + QUICK))
     for p in out["passive"]["probes"]:
         assert prober.probe(p["magnitude_N"]).toppled == p["toppled"], p
     return out
@@ -217,7 +214,7 @@ def run(quick: bool = False) -> dict:
     # The target's passive threshold is the topple study's (140 N, as the other kick
     # benches'); the oracle's own passive search beside it. Near 135-140 N the outcome is
     # not monotone in the force, so the two searches' brackets may differ.
-    out["passive_kick_probe"], _ = passive_kick_probe([])
+    out["passive_kick_probe"] = passive_kick_probe([])
     for key, passive in [
         ("ratio", out["passive_kick_probe"]["threshold_N"]),
         ("ratio_over_the_oracle_passive", out["passive_side_+1"].get("threshold_N", math.nan)),

@@ -135,7 +135,6 @@ class KickOracleSearch:
         self.start = Run(self.config, record=False)
         oracle = KickOracle(self.start, self.settings, foresee)
         self.gauge = LoopGauge(self.start.station)
-        self.decisions_before: list[tuple[float, float]] = []  # (s, the bend in deg)
         self.replayed_before = True
         period = self.settings.decision_period
         if not foresee:
@@ -144,8 +143,6 @@ class KickOracleSearch:
             # magnitude, since no rollout carries the kick.
             while self.start.time + period < topple.kick_time - _EPS:
                 decision = oracle.decide()
-                best = decision.candidates[decision.best]
-                self.decisions_before.append((decision.t, math.degrees(best.bends[0])))
                 oracle.commit(decision)
                 self.replayed_before = self.replayed_before and decision.replayed is not False
                 self._raise_if_diverged(self.start, "the run up to the kick")
