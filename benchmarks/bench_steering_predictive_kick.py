@@ -24,7 +24,8 @@ A DIAGNOSTICS variant (held bends with exact attitude and gyro) is recorded besi
 not counted for the target: what the weave the IMU's noise leaves before the kick costs.
 The held bends with the lateral shift up to 85 deg (`predictive_u85`, IMU seeds 1-3,
 its own state at the kick) ask whether more bend buys the threshold the oracle found
-with it (bench_steering_bound_kick.py: 3.9x at 85 deg, 2.3x at 60).
+with it (bench_steering_bound_kick.py: 3.9x at 85 deg, 2.3x at 60); the same with exact
+attitude and gyro (a second diagnostic) splits the noise's share of the gap.
 Every probe of a search starts from the same pre-kick state (a cloned Context: the
 planner's decisions repeat), so a controlled threshold is exact for that run up to the
 kick; the IMU's noise makes that state, so each seed is its own question. About 10 min
@@ -63,6 +64,7 @@ SEEDS = {
     "predictive_scheduled": (1, 2, 3),
     "predictive_exact_sensors": (1,),
     "predictive_u85": (1, 2, 3),
+    "predictive_u85_exact_sensors": (1,),
 }
 SIDES = (1, -1)  # topple.side: the kick along the loop normal, and against it
 WORKERS = 2
@@ -104,8 +106,16 @@ VARIANTS = {
     # fractions of it; the oracle (bench_steering_bound_kick.py) held 3.9x with it, 2.3x
     # at 60 deg.
     "predictive_u85": ["steering.u_max_deg=85"],
+    # A diagnostic: the 85 deg bend with exact attitude and gyro, to split the IMU
+    # noise's share of its gap to the oracle's 85 deg threshold from that of its model
+    # rebuilt from the sensors and its 10 ms to the command.
+    "predictive_u85_exact_sensors": [
+        "steering.u_max_deg=85",
+        "steering.imu.orientation_noise_deg=0",
+        "steering.imu.rate_noise=0",
+    ],
 }
-DIAGNOSTICS = ("predictive_exact_sensors",)  # not counted for the target
+DIAGNOSTICS = ("predictive_exact_sensors", "predictive_u85_exact_sensors")  # not the target
 # Variants whose state at the kick is their own (the others' is the held bends')
 OWN_STATES = (*DIAGNOSTICS, "predictive_u85")
 QUICK = [
@@ -273,7 +283,13 @@ def run(quick: bool = False) -> dict:
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
     # The 85 deg searches first (the newest), then the scheduled ones (the longest).
-    order = ["predictive_u85", "predictive_scheduled", "predictive", "predictive_exact_sensors"]
+    order = [
+        "predictive_u85_exact_sensors",
+        "predictive_u85",
+        "predictive_scheduled",
+        "predictive",
+        "predictive_exact_sensors",
+    ]
     controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
     # the state at the kick, the held bends' also the scheduled ones' (no switches
