@@ -140,6 +140,10 @@ def test_two_segment_tree_shares_its_first_part():
         ([], {"decision_period": 0.125}, "multiple of steering.period"),
         ([], {"horizon": 0.63}, "multiple of sample_period"),
         ([], {"amplitudes": 0}, "amplitudes must be >= 1"),
+        ([], {"lean_from": "up"}, "lean_from must be slope or vertical"),
+        ([], {"turn_gain": -1.0}, "turn_gain must be >= 0"),
+        ([], {"turn_per_lean": 0.0}, "turn_per_lean nonzero"),
+        ([], {"turn_lean_max_deg": 0.0}, "turn_lean_max_deg in (0, fallen_deg)"),
     ],
 )
 def test_a_bad_setting_is_a_one_line_error(overrides, settings, message):
@@ -150,3 +154,55 @@ def test_a_bad_setting_is_a_one_line_error(overrides, settings, message):
     with pytest.raises(ConfigError) as e:
         check_settings(OracleSettings(**settings), c)
     assert message in str(e.value) and "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("preview", [True, False])
+def test_a_lean_reference_score_is_the_vertical_lean_off_the_turn_lean(preview):
+    """Heading by a lean reference: each candidate's score, recomputed from the plain
+    open-loop run's table, is dt x sum of (lean from the vertical - the turn's lean)^2 +
+    heading_weight x error^2 + the effort term. The lean from the vertical comes from the
+    slope geometry alone: a loop at lean phi (from the slope's normal) and heading h on a
+    slope of theta has its normal's vertical component cos(phi) sin(theta) sin(h) +
+    sin(phi) cos(theta). The turn's lean is -gain x error / turn_per_lean within +-max;
+    the error is against the command at each sample (preview) or at the decision."""
+    step = "steering.heading_steps=[{at: 0, heading_deg: 0}, {at: 0.25, heading_deg: 5}]"
+    settings = OracleSettings(
+        bends_deg=(-30.0, 30.0),
+        horizon=0.5,
+        decision_period=0.1,
+        heading_weight=0.01,
+        lean_from="vertical",
+        turn_gain=1.5,
+        turn_lean_max_deg=1.0,
+        preview_command=preview,
+    )
+    run = Run(config(1.0, step), record=False)
+    decision = BendOracle(run, settings).decide()
+    dt, theta = settings.sample_period, math.radians(10.0)
+    times = dt * np.arange(1, 11)
+    command = np.where(times >= 0.25, 5.0, 0.0) if preview else np.zeros_like(times)
+    expected, clipped = [], 0
+    for bend in settings.bends_deg:
+        df, _ = open_loop_run(bend, settings.horizon)
+        phi = np.radians(lean_at(df, times))
+        rows = [int(np.argmin(np.abs(df["t"].to_numpy() - s))) for s in times]
+        h = np.radians(df["heading_deg"].to_numpy()[rows])
+        vertical = np.degrees(
+            np.arcsin(np.cos(phi) * np.sin(theta) * np.sin(h) + np.sin(phi) * np.cos(theta))
+        )
+        error = np.degrees(h) - command
+        want = -settings.turn_gain * error / settings.turn_per_lean
+        ref = np.clip(want, -1.0, 1.0)
+        clipped += int(np.sum(np.abs(want) > 1.0))
+        expected.append(
+            dt
+            * float(
+                ((vertical - ref) ** 2).sum()
+                + settings.heading_weight * (error**2).sum()
+                + 10 * settings.effort_weight * bend**2
+            )
+        )
+    assert [c.score for c in decision.candidates] == pytest.approx(expected, rel=1e-9)
+    if preview:
+        assert clipped > 0  # the limit does bind after the step
+    assert decision.best == int(np.argmin(expected))

@@ -32,7 +32,7 @@ from cobra_drake.config import ScenarioConfig
 from cobra_drake.errors import ConfigError
 from cobra_drake.kinematics import loop_normal, tilt_deg
 from cobra_drake.run.runner import DIVERGED, INTERRUPTED, Run, RunResult
-from cobra_drake.station.predictive import FALLEN_LEAN_DEG, rollout_cost
+from cobra_drake.station.predictive import FALLEN_LEAN_DEG, rollout_cost, turn_lean
 from cobra_drake.studies.topple import LoopGauge
 from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
 
@@ -49,7 +49,16 @@ class OracleSettings:
     `sample_period`, at most one segment) the best is committed. Score, from samples every
     `sample_period` s: integral of lean^2 + `heading_weight` x heading error^2 (against
     `steering.heading_steps`) + `effort_weight` x bend^2 (deg^2 s). A rollout whose
-    |lean| passes `fallen_deg` counts FALLEN_LEAN_DEG from then on."""
+    |lean| (from the slope's normal) passes `fallen_deg` counts FALLEN_LEAN_DEG from then on.
+
+    Heading by a lean reference, as the predictive bend's cost (station/predictive.py,
+    `turn_lean`): the score's lean is measured from the slope's normal or, `lean_from`
+    "vertical", from the vertical; with `turn_gain` (1/s) > 0, from the lean that turns
+    the loop to its command at turn_gain x the heading error by turn rate =
+    `turn_per_lean` (deg/s per deg) x lean, within +-`turn_lean_max_deg`, at every sample
+    (its own error). The heading error is against the command at each sample's time
+    (`preview_command`: the oracle sees a step coming) or, False, against the command
+    at the decision's time, as the predictive bend has it."""
 
     amplitudes: int = 9
     bends_deg: tuple[float, ...] = ()
@@ -60,6 +69,11 @@ class OracleSettings:
     effort_weight: float = 0.001
     heading_weight: float = 0.0
     fallen_deg: float = 60.0
+    lean_from: str = "slope"
+    turn_gain: float = 0.0
+    turn_per_lean: float = -6.0
+    turn_lean_max_deg: float = 2.0
+    preview_command: bool = True
 
 
 @dataclass
@@ -124,6 +138,13 @@ def check_settings(settings: OracleSettings, config: ScenarioConfig) -> None:
         raise ConfigError(f"oracle bends_deg must lie within +-steering.u_max_deg ({s.u_max_deg})")
     if o.segments < 1:
         raise ConfigError(f"oracle segments must be >= 1 (got {o.segments})")
+    if o.lean_from not in ("slope", "vertical"):
+        raise ConfigError(f"oracle lean_from must be slope or vertical (got {o.lean_from!r})")
+    if o.turn_gain < 0 or o.turn_per_lean == 0 or not 0 < o.turn_lean_max_deg < o.fallen_deg:
+        raise ConfigError(
+            "oracle turn_gain must be >= 0 1/s, turn_per_lean nonzero, turn_lean_max_deg "
+            f"in (0, fallen_deg) (got {o.turn_gain}, {o.turn_per_lean}, {o.turn_lean_max_deg})"
+        )
     segment = o.horizon / o.segments
     if o.sample_period <= 0 or not _multiple(segment, o.sample_period):
         raise ConfigError(
@@ -159,6 +180,9 @@ class BendOracle:
         self.gauge = LoopGauge(self.station)
         self.n_ground = self.gauge.n_G
         self.R_WG = self.station.X_WG.rotation().matrix()
+        g = self.station.plant.gravity_field().gravity_vector()
+        # the direction the score's lean is measured from (settings.lean_from)
+        self.n_lean = self.n_ground if settings.lean_from == "slope" else -g / np.linalg.norm(g)
         self.rollout_sim_s = 0.0
 
     def fork(self, run: Run) -> Run:
@@ -173,8 +197,27 @@ class BendOracle:
 
     def lean_and_heading(self, run: Run) -> tuple[float, float]:
         """The true lean (deg, the time series' tilt_deg) and heading (rad) of `run`."""
+        return self.leans_and_heading(run)[::2]
+
+    def leans_and_heading(self, run: Run) -> tuple[float, float, float]:
+        """The true lean (deg, from the slope's normal), the score's lean (deg, from
+        `lean_from`) and the heading (rad) of `run`."""
         n = loop_normal(self.gauge.positions(self.station.plant.GetMyContextFromRoot(run.root)))
-        return float(tilt_deg(n, self.n_ground)), heading_of(n, self.R_WG)[0]
+        return (
+            float(tilt_deg(n, self.n_ground)),
+            float(tilt_deg(n, self.n_lean)),
+            heading_of(n, self.R_WG)[0],
+        )
+
+    def lean_ref(self, heading_error_deg: float) -> float:
+        """The lean the score asks for (deg) at a heading error (deg): upright with
+        turn_gain 0, else `turn_lean`'s."""
+        o = self.settings
+        if o.turn_gain == 0:
+            return 0.0
+        return float(
+            turn_lean(heading_error_deg, o.turn_gain, o.turn_per_lean, o.turn_lean_max_deg)
+        )
 
     def state(self, run: Run) -> np.ndarray:
         """The plant's [q; v] and the controller's command state, concatenated."""
@@ -187,12 +230,21 @@ class BendOracle:
         """The commanded heading (rad) at t: steering.heading_steps (or heading_deg)."""
         return self.controller.heading_command(t, 0.0, 0.0, 0)[0]
 
-    def _segment(self, run: Run, bend: float, length: float, commit_at: float | None):
+    def _segment(
+        self,
+        run: Run,
+        bend: float,
+        length: float,
+        commit_at: float | None,
+        decided_at: float | None = None,
+    ):
         """Advances `run` (already commanded `bend`) by `length` s in sample steps; returns
-        (score, lean samples, state at `commit_at` s or None)."""
+        (score, lean samples, state at `commit_at` s or None). The heading error is
+        against the command at each sample's time, or at `decided_at` s without
+        `preview_command`."""
         o = self.settings
         t0, steps = run.time, int(round(length / o.sample_period))
-        leans, errors, state, fallen = [], [], None, False
+        leans, scored, refs, errors, state, fallen = [], [], [], [], None, False
         for k in range(1, steps + 1):
             # On the 1 ns grid: 0.05 * 3 would land just past the events at 0.15 s and
             # read the state after their update (the logger's sample is before it).
@@ -201,40 +253,53 @@ class BendOracle:
                 status = run.advance(t)
                 if status == INTERRUPTED:
                     raise KeyboardInterrupt
-                lean, heading = self.lean_and_heading(run)
+                lean, lean_scored, heading = self.leans_and_heading(run)
                 fallen = status == DIVERGED or abs(lean) > o.fallen_deg
             if fallen:
-                lean, error = FALLEN_LEAN_DEG, 180.0
+                lean = lean_scored = FALLEN_LEAN_DEG
+                error = 180.0
             else:
-                error = math.degrees(wrap_angle(heading - self.heading_command(t)))
+                command_t = t if o.preview_command or decided_at is None else decided_at
+                error = math.degrees(wrap_angle(heading - self.heading_command(command_t)))
             leans.append(lean)
+            scored.append(lean_scored)
+            refs.append(self.lean_ref(error))
             errors.append(error)
             if commit_at is not None and abs(t - t0 - commit_at) < 1e-7:
                 state = None if fallen else self.state(run)
         score = rollout_cost(
-            leans, errors, math.degrees(bend), o.sample_period, o.heading_weight, o.effort_weight
+            scored,
+            errors,
+            math.degrees(bend),
+            o.sample_period,
+            o.heading_weight,
+            o.effort_weight,
+            lean_ref_deg=refs,
         )
         return score, leans, state
 
-    def _expand(self, run: Run, prefix: tuple, score: float, leans: list, state, out: list):
+    def _expand(
+        self, run: Run, prefix: tuple, score: float, leans: list, state, out: list, t: float
+    ):
         o = self.settings
         segment = o.horizon / o.segments
         for bend in self.bends:
             fork = self.fork(run)
             self.set_bend(fork, bend)
             first = not prefix
-            s, lean, st = self._segment(fork, bend, segment, o.decision_period if first else None)
+            at = o.decision_period if first else None
+            s, lean, st = self._segment(fork, bend, segment, at, t)
             self.rollout_sim_s += segment
             bends = (*prefix, bend)
             if len(bends) < o.segments:
-                self._expand(fork, bends, score + s, leans + lean, st if first else state, out)
+                self._expand(fork, bends, score + s, leans + lean, st if first else state, out, t)
             else:
                 out.append(Candidate(bends, score + s, leans + lean, st if first else state))
 
     def decide(self) -> Decision:
         """Scores every candidate from the run's current state; the best is the argmin."""
         candidates: list[Candidate] = []
-        self._expand(self.run, (), 0.0, [], None, candidates)
+        self._expand(self.run, (), 0.0, [], None, candidates, self.run.time)
         scores = [c.score for c in candidates]
         return Decision(self.run.time, candidates, int(np.argmin(scores)))
 
