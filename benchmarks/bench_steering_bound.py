@@ -143,7 +143,9 @@ def heading_metrics(df, step_at: float = 2.0, target: float = 30.0) -> dict:
     |error|, the largest |lean|."""
     t = df["t"].to_numpy()
     error = df["heading_deg"].to_numpy() - df["heading_command_deg"].to_numpy()
-    after = t >= step_at
+    # the log's sample at the step's instant still holds the old command (the logger
+    # reads before the controller's update), so the step counts from the next one
+    after = t > step_at + 1e-9
     within = np.flatnonzero(after & (np.abs(error) < 3.0))
     last = t >= t[-1] - 2.0
     lean = df["lean_deg"].to_numpy()
