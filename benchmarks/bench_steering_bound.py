@@ -186,7 +186,7 @@ def imitation_fit(df, decisions) -> dict:
     }
 
 
-def _oracle_invariants(result, config) -> dict:
+def oracle_invariants(result, config) -> dict:
     """The oracle's own invariants, checked: every best is the argmin of its scores,
     every commit replayed its best rollout's state, and (from the last decision's
     Context, re-forked) a rollout repeats bit for bit."""
@@ -239,7 +239,7 @@ def oracle_balance(label, family, fractions, horizon, period, segments, duration
         "effort_weight": settings.effort_weight,
         "candidates": len(candidates) ** segments,
         **balance_metrics(df, duration),
-        **_oracle_invariants(result, config),
+        **oracle_invariants(result, config),
         "imitation": imitation_fit(df, result.decisions),
         "cpu_s": result.cpu_s,
         "wall_s": time.perf_counter() - wall,
@@ -296,7 +296,7 @@ def oracle_heading(family, fractions, horizon: float, period: float, duration: f
         "heading_weight": 1.0,
         "effort_weight": settings.effort_weight,
         **heading_metrics(result.result.timeseries),
-        **_oracle_invariants(result, config),
+        **oracle_invariants(result, config),
         "cpu_s": result.cpu_s,
         "wall_s": time.perf_counter() - wall,
     }
@@ -312,7 +312,7 @@ def quick_invariants() -> dict:
     result = run_oracle(config, settings)
     df = result.result.timeseries
     return {
-        "oracle": _oracle_invariants(result, config),
+        "oracle": oracle_invariants(result, config),
         "replay": _replay_check(config, settings, 0.1),
         "max_closure_error_m": float(df["latch_error"].max()),
         "peak_commanded_torque": float(df["commanded_torque"].max()),
