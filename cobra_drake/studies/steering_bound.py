@@ -279,8 +279,17 @@ class BendOracle:
         return score, leans, state
 
     def _expand(
-        self, run: Run, prefix: tuple, score: float, leans: list, state, out: list, t: float
+        self,
+        run: Run,
+        prefix: tuple,
+        score: float,
+        leans: list,
+        state,
+        out: list,
+        decided_at: float,
     ):
+        """Appends to `out` every candidate sequence after `prefix` from `run`, decided at
+        `decided_at` s (the first segment's commit state kept)."""
         o = self.settings
         segment = o.horizon / o.segments
         for bend in self.bends:
@@ -288,11 +297,13 @@ class BendOracle:
             self.set_bend(fork, bend)
             first = not prefix
             at = o.decision_period if first else None
-            s, lean, st = self._segment(fork, bend, segment, at, t)
+            s, lean, st = self._segment(fork, bend, segment, at, decided_at)
             self.rollout_sim_s += segment
             bends = (*prefix, bend)
             if len(bends) < o.segments:
-                self._expand(fork, bends, score + s, leans + lean, st if first else state, out, t)
+                self._expand(
+                    fork, bends, score + s, leans + lean, st if first else state, out, decided_at
+                )
             else:
                 out.append(Candidate(bends, score + s, leans + lean, st if first else state))
 
