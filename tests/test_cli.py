@@ -130,6 +130,9 @@ def test_interrupted_run_keeps_its_logs(tmp_path):
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # Ctrl-C as in a terminal: a suite started in the background (`make test &`)
+        # passes SIGINT ignored to its children, and Python then keeps it ignored.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     assert "simulating" in proc.stdout.readline()
     time.sleep(4.0)  # well into the simulation
