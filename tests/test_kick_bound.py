@@ -11,7 +11,7 @@ import pytest
 from cobra_drake.errors import ConfigError
 from cobra_drake.studies.kick_bound import KickOracle, KickOracleSearch
 from cobra_drake.studies.steering_bound import OracleSettings
-from cobra_drake.studies.topple import load_topple
+from cobra_drake.studies.topple import KickProbe, load_topple
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "topple_paper.yaml"
 OVERRIDES = [
@@ -69,6 +69,25 @@ def test_the_committed_run_is_kicked_with_the_half_sine_s_impulse(question, fore
     # after the pulse the blind rollouts carry no kick and the run none either: every
     # commit there, and every commit of the clairvoyant oracle, replays its rollout
     assert p.replayed and still.replayed
+
+
+def test_the_oracle_judges_a_topple_as_the_topple_study_does(question):
+    """With the single candidate 0 the oracle holds the posture, so its committed run is
+    the topple study's run: each probe must be KickProbe's to the bit (the same
+    ToppleWatch checks, every 2 ms from the kick's start). At 200 N the loop passes 60
+    deg between the oracle's 0.05 s samples: judged at its samples alone it stood."""
+    config, topple = question
+    passive = dc.replace(SETTINGS, bends_deg=(0.0,))
+    search = KickOracleSearch(config, topple, passive, foresee=False)
+    study = KickProbe(config, topple)
+    for magnitude in (150.0, 200.0):
+        mine, theirs = search.probe(magnitude), study.probe(magnitude)
+        assert mine.probe.toppled == theirs.toppled
+        assert mine.probe.max_tilt_deg == theirs.max_tilt_deg
+        assert mine.probe.topple_time == pytest.approx(theirs.topple_time, abs=1e-12, nan_ok=True)
+    # the 200 N probe: toppled, between samples that stay below the angle
+    assert theirs.toppled
+    assert max(map(abs, mine.lean_after_kick_deg)) < topple.tilt_deg
 
 
 def test_the_kick_oracle_refuses_a_search_it_cannot_run(question):

@@ -488,6 +488,22 @@ def test_a_fresh_watch_ends_a_run_once_the_loop_is_past_the_criterion():
     assert watch.max_tilt == pytest.approx(12.0, abs=1e-6)
 
 
+def test_a_watch_of_one_run_ends_it_and_not_its_forks():
+    """`Run.watch`: the same loop past the criterion, watched by a run and not built
+    in: that run ends at its first check, a fork of it runs on (the oracle's rollouts
+    are forks of its watched run)."""
+    config, topple = _load(FREE + ["initial.lateral_tilt_deg=12"])
+    run = Run(config, record=False)
+    watch = ToppleWatch(topple)
+    watch.bind(run.station)
+    run.watch(watch)
+    fork = run.fork()
+    assert fork.advance(0.05) != TERMINATED and fork.time == pytest.approx(0.05)
+    assert watch.samples == []
+    assert run.advance(0.1) == TERMINATED
+    assert run.time < 2 * topple.check_period
+
+
 def test_a_kick_source_that_ignores_its_magnitude_is_caught(free):
     """The probe checks the impulse it measured against the configured one: a KickSource
     that keeps its config's magnitude (0 N) instead of the probe's 10 N (0.32 N s) is

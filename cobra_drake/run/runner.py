@@ -97,9 +97,9 @@ class Run:
         self.root = self.simulator.get_mutable_context()
         if _context is None:
             self.station.set_initial_state(self.root)
-        watchers = [a for a in self.station.addons if overrides(a, "monitor")]
-        if watchers:
-            self.simulator.set_monitor(lambda root: self._monitor(watchers, root))
+        self._watchers = [a for a in self.station.addons if overrides(a, "monitor")]
+        if self._watchers:
+            self.simulator.set_monitor(lambda root: self._monitor(self._watchers, root))
         self._stepped = [
             a for a in self.station.addons if a.step_period and overrides(a, "between_steps")
         ]
@@ -116,6 +116,13 @@ class Run:
     def time(self) -> float:
         """The simulated time, s."""
         return self.root.get_time()
+
+    def watch(self, addon: AddOn) -> None:
+        """Calls `addon.monitor(station, root)` after every step of this run, after the
+        station's own watchers: it may end the run (`advance` returns TERMINATED). Its
+        forks are not watched by it (a fork starts with the station's watchers only)."""
+        self._watchers.append(addon)
+        self.simulator.set_monitor(lambda root: self._monitor(self._watchers, root))
 
     def _monitor(self, watchers, root):
         for addon in watchers:

@@ -18,10 +18,14 @@ and commits the best. Two oracles differ in what their rollouts know of the kick
   runs from t = 0.
 
 With the single candidate 0 (`bends_deg=(0,)`) either oracle holds the posture: the
-passive loop. A probe topples when the committed run's true lean passes
-`topple.tilt_deg` at a sample (every `sample_period` s) within `topple.horizon` s of
-the kick's start; the threshold is bracketed and bisected as the topple study's
-(`bracket_and_bisect`, to `topple.rel_tol`).
+passive loop. A probe topples as the topple study's (KickProbe) does: when the
+committed run's true lean passes `topple.tilt_deg` at one of its ToppleWatch's checks
+(every `topple.check_period` s, 2 ms by default) within `topple.horizon` s of the
+kick's start. (The rollouts judge their own falls at their samples, every
+`sample_period` s, as the predictive bend's do; a committed run judged only there
+counted loops that passed 60 deg for up to 75 ms between samples as upright.) The
+threshold is bracketed and bisected as the topple study's (`bracket_and_bisect`, to
+`topple.rel_tol`).
 
 Units: N, s; angles in degrees.
 """
@@ -39,7 +43,13 @@ from cobra_drake.errors import ConfigError, SimulationDiverged
 from cobra_drake.run.runner import Run
 from cobra_drake.station.kicks import kick_source
 from cobra_drake.studies.steering_bound import BendOracle, OracleSettings
-from cobra_drake.studies.topple import LoopGauge, Probe, bracket_and_bisect, kick_scenario
+from cobra_drake.studies.topple import (
+    LoopGauge,
+    Probe,
+    ToppleWatch,
+    bracket_and_bisect,
+    kick_scenario,
+)
 from cobra_drake.systems.kick import impulse
 
 _EPS = 1e-9
@@ -175,16 +185,23 @@ class KickOracleSearch:
             raise SimulationDiverged(f"{what} diverged: {run.error}", run.time)
 
     def probe(self, magnitude: float) -> OracleProbe:
-        """The committed run kicked with peak `magnitude` (N) from the search's start."""
+        """The committed run kicked with peak `magnitude` (N) from the search's start,
+        watched by a ToppleWatch of the topple question (the topple study's criterion);
+        its forks, the rollouts, are not."""
         cpu = time.process_time()
         t_kick, t_end = self.topple.kick_time, self.topple.kick_time + self.topple.horizon
         o = self.settings
         run = self.start.fork()
+        watch = ToppleWatch(self.topple)
+        watch.bind(run.station)
+        # checked from the kick's start on, at KickProbe's times (its run stops half a
+        # plant step before the kick, so its first check is the step at the kick)
+        watch.reset(watch_from=t_kick, spin=False, first_check=t_kick)
+        run.watch(watch)
         oracle = KickOracle(run, o, self.foresee)
         oracle.set_magnitude(run, magnitude)
         times, bends, leans, replayed = [], [], [], True
-        toppled, topple_time, max_tilt = False, math.nan, 0.0
-        while run.time < t_end - _EPS and not toppled:
+        while run.time < t_end - _EPS and math.isnan(watch.topple_time):
             decision = oracle.decide()
             times.append(decision.t)
             bends.append(math.degrees(decision.candidates[decision.best].bends[0]))
@@ -194,16 +211,17 @@ class KickOracleSearch:
             self._raise_if_diverged(run, f"the oracle's run kicked at {magnitude:.4g} N")
             for k, lean in enumerate(samples, start=1):
                 t = round(decision.t + k * o.sample_period, 9)
-                if t > t_end + _EPS:
+                if t > t_end + _EPS or (t > run.time + _EPS):  # past the end, or the stop
                     break
-                if abs(lean) > self.topple.tilt_deg:  # the run stopped here: its true lean
-                    lean = oracle.lean_and_heading(run)[0]
-                    toppled, topple_time = True, t - t_kick  # < 0: before the kick
                 if t >= t_kick - _EPS:
                     leans.append(lean)
-                    max_tilt = max(max_tilt, abs(lean))
-                if toppled:
-                    break
+        # The watch's checks within the window are the criterion (the last commit may
+        # run past t_end by less than a decision period; what it shows there is not
+        # counted, as KickProbe stops at t_end).
+        window = [abs(tilt) for t, tilt, _ in watch.samples if t_kick - _EPS <= t <= t_end + _EPS]
+        max_tilt = max(window, default=0.0)
+        toppled = max_tilt > self.topple.tilt_deg
+        topple_time = watch.topple_time if toppled else math.nan
         applied = self._applied_impulse(run)
         expected = impulse(self.kick, magnitude)
         # The logged force, trapezoids at the log period: within 2 % of a half sine

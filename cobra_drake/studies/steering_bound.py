@@ -31,7 +31,7 @@ import numpy as np
 from cobra_drake.config import ScenarioConfig
 from cobra_drake.errors import ConfigError
 from cobra_drake.kinematics import loop_normal, tilt_deg
-from cobra_drake.run.runner import DIVERGED, INTERRUPTED, Run, RunResult
+from cobra_drake.run.runner import DIVERGED, INTERRUPTED, TERMINATED, Run, RunResult
 from cobra_drake.station.predictive import FALLEN_LEAN_DEG, rollout_cost, turn_lean
 from cobra_drake.studies.topple import LoopGauge
 from cobra_drake.systems.tumble_estimator import heading_of, wrap_angle
@@ -254,7 +254,8 @@ class BendOracle:
                 if status == INTERRUPTED:
                     raise KeyboardInterrupt
                 lean, lean_scored, heading = self.leans_and_heading(run)
-                fallen = status == DIVERGED or abs(lean) > o.fallen_deg
+                # TERMINATED: a watch of the run (Run.watch) saw it fall between samples
+                fallen = status in (DIVERGED, TERMINATED) or abs(lean) > o.fallen_deg
             if fallen:
                 lean = lean_scored = FALLEN_LEAN_DEG
                 error = 180.0

@@ -172,14 +172,22 @@ class ToppleWatch(AddOn):
         self.gauge = None
         self.reset(-math.inf)
 
-    def reset(self, watch_from: float, spin: bool = True, pulse_end: float = math.inf):
+    def reset(
+        self,
+        watch_from: float,
+        spin: bool = True,
+        pulse_end: float = math.inf,
+        first_check: float = -math.inf,
+    ):
         """Starts watching anew: the tilt counts from `watch_from` (s); `spin=False`
         samples the tilt alone (spin NaN: a probe needs no spin); the kick force is
-        integrated until it has been zero after `pulse_end` (s), when the kick is over."""
+        integrated until it has been zero after `pulse_end` (s), when the kick is over.
+        The checks start at the first step at or after `first_check` (s; default the
+        next step), then every check_period."""
         self.watch_from = watch_from
         self.spin = spin
         self.pulse_end = pulse_end
-        self.next_check = -math.inf
+        self.next_check = first_check
         self.max_tilt = 0.0
         self.topple_time = math.nan
         self.samples: list[tuple[float, float, float]] = []  # (t, tilt, spin)
@@ -187,6 +195,11 @@ class ToppleWatch(AddOn):
         self.last_force = 0.0
 
     def add_to(self, builder, station) -> None:
+        self.bind(station)
+
+    def bind(self, station) -> None:
+        """Reads `station`'s kick force and loop: as an add-on of it, or to watch one run
+        of it (`Run.watch`)."""
         self.kick_port = station.ports["kick_force"]
         self.gauge = LoopGauge(station)
 
