@@ -338,6 +338,23 @@ def test_the_predictive_bend_is_wired_only_to_the_robots_sensors():
     assert seen == set(allowed)
 
 
+def test_a_plant_state_source_feeds_the_planner_the_true_state():
+    """The diagnostic `state_source: plant` wires the plant's state, bit for bit, into
+    the planner in place of the rebuilt one (which is still logged, and differs)."""
+    run = Run(config(0.05, *FAST, "steering.predictive.state_source=plant"))
+    run.advance(0.05)
+    bend = run.station.diagram.GetSubsystemByName("predictive_bend")
+    x = bend.GetInputPort("plant_state").Eval(bend.GetMyContextFromRoot(run.root))
+    plant = run.station.plant
+    truth = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(run.root))
+    assert np.array_equal(x, truth)
+    rebuilt = run.station.ports["state_estimate"]
+    estimate = rebuilt.Eval(rebuilt.get_system().GetMyContextFromRoot(run.root))
+    assert np.abs(estimate - truth).max() > 1e-6
+    with pytest.raises(ConfigError, match="state_source: expected sensors or plant"):
+        config(0.05, "steering.predictive.state_source=truth")
+
+
 def test_its_bend_changes_when_the_imu_noise_is_raised_and_a_run_repeats():
     """If it read the truth, the IMU's noise would not reach its bend; the same sensors
     give the same bends (a decision is a function of the Context)."""

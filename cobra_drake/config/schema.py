@@ -1126,6 +1126,11 @@ class PredictiveConfig:
     # decision's best rollout predicted for now: rolling without slip at the lowest
     # point misses the bounce, the model's own prediction carries it; 0: sensors only.
     prediction_weight: float = 0.0
+    # Where the planner's state comes from: "sensors", rebuilt from the IMU and the
+    # encoders (the controller); "plant", the plant's TRUE state, a diagnostic that
+    # splits what the rebuilt state costs from the rest (not a controller the robot has,
+    # never counted for a target; docs/steering-predictive.md, "The kick")
+    state_source: str = "sensors"
 
     def validate(self, period: float, prefix: str = "steering.predictive.") -> None:
         finite_fields(self, prefix)
@@ -1228,6 +1233,10 @@ class PredictiveConfig:
         require(
             0 < self.fallen_deg <= 90,
             f"{prefix}fallen_deg: must be in (0, 90] deg, got {self.fallen_deg}",
+        )
+        require(
+            self.state_source in ("sensors", "plant"),
+            f"{prefix}state_source: expected sensors or plant, got {self.state_source!r}",
         )
         require(
             0 <= self.prediction_weight <= 1,

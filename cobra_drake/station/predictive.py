@@ -516,7 +516,8 @@ class BendPlanner:
 class PredictiveSteering(AddOn):
     """Adds "attitude_filter", "loop_state_estimator" and "predictive_bend" to a station
     with the steering add-on (before it in the list), whose tumbling controller then
-    takes its bend from "predictive_bend"; the loggers "predictive_plan_log" and
+    takes its bend from "predictive_bend" (its state from the estimator, or from the
+    plant with the diagnostic `state_source: plant`); the loggers "predictive_plan_log" and
     "state_estimate_log". Columns: plan_bend_deg, plan_cost, plan_fallen,
     plan_turn_integral (deg s), plan_turn_offset (deg/s), plan_turn_trim (deg),
     plan_command_rate (deg/s, the heading command's rate fed forward), plan_turn_lean
@@ -566,7 +567,13 @@ class PredictiveSteering(AddOn):
                 self.planner, plant.num_multibody_states(), len(TC.COMMAND_NAMES), p.decision_period
             ),
         )
-        builder.Connect(estimator.GetOutputPort("plant_state"), bend.GetInputPort("plant_state"))
+        # steering.predictive.state_source: the rebuilt state, or the true one (a
+        # diagnostic); the estimator is logged either way
+        source = {
+            "sensors": estimator.GetOutputPort("plant_state"),
+            "plant": plant.get_state_output_port(),
+        }[p.state_source]
+        builder.Connect(source, bend.GetInputPort("plant_state"))
         builder.Connect(ports["steering_command"], bend.GetInputPort("command"))
         controller = builder.GetMutableSubsystemByName("tumble_controller")
         builder.Connect(bend.GetOutputPort("bend_command"), controller.GetInputPort("bend_command"))
