@@ -24,8 +24,10 @@ A DIAGNOSTICS variant (held bends with exact attitude and gyro) is recorded besi
 not counted for the target: what the weave the IMU's noise leaves before the kick costs.
 The held bends with the lateral shift up to 85 deg (`predictive_u85`, IMU seeds 1-3,
 its own state at the kick) ask whether more bend buys the threshold the oracle found
-with it (bench_steering_bound_kick.py: 3.9x at 85 deg, 2.3x at 60); the same with exact
-attitude and gyro (a second diagnostic) splits the noise's share of the gap.
+with it (bench_steering_bound_kick.py); the same with exact attitude and gyro (a second
+diagnostic) splits the noise's share of the gap, and fed the plant's true state
+(`state_source: plant`; with the controller every 1 ms too) the rebuilt state's and the
+10 ms to the command's (two more).
 Every probe of a search starts from the same pre-kick state (a cloned Context: the
 planner's decisions repeat), so a controlled threshold is exact for that run up to the
 kick; the IMU's noise makes that state, so each seed is its own question. About 10 min
@@ -65,6 +67,8 @@ SEEDS = {
     "predictive_exact_sensors": (1,),
     "predictive_u85": (1, 2, 3),
     "predictive_u85_exact_sensors": (1,),
+    "predictive_u85_plant_state": (1,),
+    "predictive_u85_plant_state_1ms": (1,),
 }
 SIDES = (1, -1)  # topple.side: the kick along the loop normal, and against it
 WORKERS = 2
@@ -114,8 +118,30 @@ VARIANTS = {
         "steering.imu.orientation_noise_deg=0",
         "steering.imu.rate_noise=0",
     ],
+    # Diagnostics: the same with the planner fed the plant's TRUE state
+    # (steering.predictive.state_source: plant), and so with the controller every 1 ms
+    # (1 ms from the state to the command, as the oracle's bend takes effect at once):
+    # what the rebuilt state and the 10 ms to the command cost against the oracle.
+    "predictive_u85_plant_state": [
+        "steering.u_max_deg=85",
+        "steering.imu.orientation_noise_deg=0",
+        "steering.imu.rate_noise=0",
+        "steering.predictive.state_source=plant",
+    ],
+    "predictive_u85_plant_state_1ms": [
+        "steering.u_max_deg=85",
+        "steering.imu.orientation_noise_deg=0",
+        "steering.imu.rate_noise=0",
+        "steering.predictive.state_source=plant",
+        "steering.period=0.001",
+    ],
 }
-DIAGNOSTICS = ("predictive_exact_sensors", "predictive_u85_exact_sensors")  # not the target
+DIAGNOSTICS = (  # not the target
+    "predictive_exact_sensors",
+    "predictive_u85_exact_sensors",
+    "predictive_u85_plant_state",
+    "predictive_u85_plant_state_1ms",
+)
 # Variants whose state at the kick is their own (the others' is the held bends')
 OWN_STATES = (*DIAGNOSTICS, "predictive_u85")
 QUICK = [
@@ -284,6 +310,8 @@ def run(quick: bool = False) -> dict:
         CASES.unlink(missing_ok=True)
     # The 85 deg searches first (the newest), then the scheduled ones (the longest).
     order = [
+        "predictive_u85_plant_state_1ms",
+        "predictive_u85_plant_state",
         "predictive_u85_exact_sensors",
         "predictive_u85",
         "predictive_scheduled",

@@ -196,7 +196,8 @@ class KickOracleSearch:
         watch.bind(run.station)
         # checked from the kick's start on, at KickProbe's times (its run stops half a
         # plant step before the kick, so its first check is the step at the kick)
-        watch.reset(watch_from=t_kick, spin=False, first_check=t_kick)
+        pulse_end = t_kick + self.topple.duration
+        watch.reset(watch_from=t_kick, spin=False, pulse_end=pulse_end, first_check=t_kick)
         run.watch(watch)
         oracle = KickOracle(run, o, self.foresee)
         oracle.set_magnitude(run, magnitude)
