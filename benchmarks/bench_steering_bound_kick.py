@@ -6,8 +6,9 @@ on IMU seeds 1-5 from the weaker side, 1.82x with exact sensors).
 
 The topple study's question of scenarios/topple_paper.yaml (10 deg, point contact, SAP
 1 ms; a 50 ms half-sine sideways kick at the top module after 1 s; toppled = the loop
-plane 60 deg from upright within 1.5 s of the kick), from the upright hexagon at
-3.2 rad/s, the steering controller in open-loop mode (its rate limit and torque budget,
+plane 60 deg from upright within 1.5 s of the kick, checked every 2 ms on the committed
+run as the topple study's), from the upright hexagon at 3.2 rad/s, the steering
+controller in open-loop mode (its rate limit and torque budget,
 the closed postures' table, the PID, the gearmotor, the effort limit), asked of
 cobra_drake/studies/kick_bound.py's oracles with the predictive bend's search (13 held
 lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples every
@@ -24,8 +25,9 @@ lateral shifts, the graded fractions of 60 deg, over 1.2 s every 0.15 s; samples
   horizon; two 0.6 s segments of the coarse 5 bends, 25 sequences);
 - blind_u85: more authority, the lateral shift up to 85 deg (the joints' limit is 90).
 The ratio is each case's threshold over the topple study's passive one (also over the
-oracle path's passive, beside). 1-27 min of CPU a search (measured: the passive 52 s,
-a blind 575-579 s, deciding every 0.05 s 1612 s); on the sweep runner (WORKERS processes) into
+oracle path's passive, beside). 1-17 min of CPU a search (measured: the passive 35 s,
+a blind 335-376 s, deciding every 0.05 s 1030 s, the richer clairvoyant ones 948-994
+s); on the sweep runner (WORKERS processes) into
 out/bench_steering_bound_kick/cases.jsonl, which a full run empties first unless
 COBRA_BENCH_RESUME=1 (then only the cases not in it run).
 

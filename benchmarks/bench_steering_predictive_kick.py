@@ -107,8 +107,8 @@ VARIANTS = {
         "steering.imu.rate_noise=0",
     ],
     # More authority: the lateral shift up to 85 deg (the joints' limit is 90), the same
-    # fractions of it; the oracle (bench_steering_bound_kick.py) held 3.9x with it, 2.3x
-    # at 60 deg.
+    # fractions of it; the oracle (bench_steering_bound_kick.py) held 2.56x with it,
+    # 2.28x at 60 deg.
     "predictive_u85": ["steering.u_max_deg=85"],
     # A diagnostic: the 85 deg bend with exact attitude and gyro, to split the IMU
     # noise's share of its gap to the oracle's 85 deg threshold from that of its model
