@@ -43,11 +43,12 @@ def open_loop_run(bend_deg, duration):
     return run.collect().timeseries, plant_state(run)
 
 
-def lean_at(df, times):
+def column_at(df, times, column="lean_deg"):
+    """`column` of the table's rows at `times` (s), each a logged sample."""
     t = df["t"].to_numpy()
     rows = [int(np.argmin(np.abs(t - s))) for s in times]
     assert np.allclose(t[rows], times, atol=1e-9)
-    return df["lean_deg"].to_numpy()[rows]
+    return df[column].to_numpy()[rows]
 
 
 def test_a_rollout_from_a_cloned_context_is_the_run_continued_exactly():
@@ -103,7 +104,7 @@ def test_scores_are_the_tables_lean_and_the_best_is_their_argmin():
     expected = []
     for bend in settings.bends_deg:
         df, _ = open_loop_run(bend, settings.horizon)
-        lean = lean_at(df, times)
+        lean = column_at(df, times)
         expected.append(dt * float((lean**2).sum() + 10 * settings.effort_weight * bend**2))
     scores = [c.score for c in decision.candidates]
     assert scores == pytest.approx(expected, rel=1e-9)
@@ -184,9 +185,8 @@ def test_a_lean_reference_score_is_the_vertical_lean_off_the_turn_lean(preview):
     expected, clipped = [], 0
     for bend in settings.bends_deg:
         df, _ = open_loop_run(bend, settings.horizon)
-        phi = np.radians(lean_at(df, times))
-        rows = [int(np.argmin(np.abs(df["t"].to_numpy() - s))) for s in times]
-        h = np.radians(df["heading_deg"].to_numpy()[rows])
+        phi = np.radians(column_at(df, times))
+        h = np.radians(column_at(df, times, "heading_deg"))
         vertical = np.degrees(
             np.arcsin(np.cos(phi) * np.sin(theta) * np.sin(h) + np.sin(phi) * np.cos(theta))
         )
