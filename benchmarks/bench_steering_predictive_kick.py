@@ -95,6 +95,13 @@ TWO_SEGMENT = [
 # The same switches only at decisions where the lean is 5 deg or more: before the kick
 # (upright, noise about 0.5 deg) the plans are held bends, after it they may switch.
 SCHEDULED = [*TWO_SEGMENT, "steering.predictive.switch_above_deg=5"]
+# The 85 deg bend with exact attitude and gyro, and the planner fed the true state
+U85_EXACT = [
+    "steering.u_max_deg=85",
+    "steering.imu.orientation_noise_deg=0",
+    "steering.imu.rate_noise=0",
+]
+PLANT_STATE = "steering.predictive.state_source=plant"
 # The controlled searches: the overrides after START + PREDICTIVE
 VARIANTS = {
     "predictive": [],
@@ -113,28 +120,13 @@ VARIANTS = {
     # A diagnostic: the 85 deg bend with exact attitude and gyro, to split the IMU
     # noise's share of its gap to the oracle's 85 deg threshold from that of its model
     # rebuilt from the sensors and its 10 ms to the command.
-    "predictive_u85_exact_sensors": [
-        "steering.u_max_deg=85",
-        "steering.imu.orientation_noise_deg=0",
-        "steering.imu.rate_noise=0",
-    ],
+    "predictive_u85_exact_sensors": U85_EXACT,
     # Diagnostics: the same with the planner fed the plant's TRUE state
     # (steering.predictive.state_source: plant), and so with the controller every 1 ms
     # (1 ms from the state to the command, as the oracle's bend takes effect at once):
     # what the rebuilt state and the 10 ms to the command cost against the oracle.
-    "predictive_u85_plant_state": [
-        "steering.u_max_deg=85",
-        "steering.imu.orientation_noise_deg=0",
-        "steering.imu.rate_noise=0",
-        "steering.predictive.state_source=plant",
-    ],
-    "predictive_u85_plant_state_1ms": [
-        "steering.u_max_deg=85",
-        "steering.imu.orientation_noise_deg=0",
-        "steering.imu.rate_noise=0",
-        "steering.predictive.state_source=plant",
-        "steering.period=0.001",
-    ],
+    "predictive_u85_plant_state": [*U85_EXACT, PLANT_STATE],
+    "predictive_u85_plant_state_1ms": [*U85_EXACT, PLANT_STATE, "steering.period=0.001"],
 }
 DIAGNOSTICS = (  # not the target
     "predictive_exact_sensors",

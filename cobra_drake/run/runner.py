@@ -99,7 +99,7 @@ class Run:
             self.station.set_initial_state(self.root)
         self._watchers = [a for a in self.station.addons if overrides(a, "monitor")]
         if self._watchers:
-            self.simulator.set_monitor(lambda root: self._monitor(self._watchers, root))
+            self.simulator.set_monitor(self._monitor)
         self._stepped = [
             a for a in self.station.addons if a.step_period and overrides(a, "between_steps")
         ]
@@ -122,10 +122,10 @@ class Run:
         station's own watchers: it may end the run (`advance` returns TERMINATED). Its
         forks are not watched by it (a fork starts with the station's watchers only)."""
         self._watchers.append(addon)
-        self.simulator.set_monitor(lambda root: self._monitor(self._watchers, root))
+        self.simulator.set_monitor(self._monitor)
 
-    def _monitor(self, watchers, root):
-        for addon in watchers:
+    def _monitor(self, root):
+        for addon in self._watchers:
             status = addon.monitor(self.station, root)
             if status is not None and status.severity() != EventStatus.Severity.kDidNothing:
                 return status
