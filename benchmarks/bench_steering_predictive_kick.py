@@ -300,15 +300,17 @@ def run(quick: bool = False) -> dict:
         return run_quick()
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
-    # The 85 deg searches first (the newest), then the scheduled ones (the longest).
+    # The passive searches and the target's variant first, the scheduled ones (the
+    # longest) last: a run stopped partway keeps what the ratio needs, and
+    # COBRA_BENCH_RESUME=1 finishes the rest.
     order = [
-        "predictive_u85_plant_state_1ms",
-        "predictive_u85_plant_state",
-        "predictive_u85_exact_sensors",
-        "predictive_u85",
-        "predictive_scheduled",
         "predictive",
+        "predictive_u85",
         "predictive_exact_sensors",
+        "predictive_u85_exact_sensors",
+        "predictive_u85_plant_state",
+        "predictive_u85_plant_state_1ms",
+        "predictive_scheduled",
     ]
     controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
@@ -317,7 +319,7 @@ def run(quick: bool = False) -> dict:
     states = [state_case(s) for s in SEEDS["predictive"]] + [
         state_case(s, v) for v in OWN_STATES for s in SEEDS[v]
     ]
-    cases = [*controlled, *passive_cases, *states]
+    cases = [*passive_cases, *states, *controlled]
     records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
     by_id = {r["id"]: r for r in records}
 
