@@ -300,18 +300,10 @@ def run(quick: bool = False) -> dict:
         return run_quick()
     if os.environ.get("COBRA_BENCH_RESUME") != "1":
         CASES.unlink(missing_ok=True)
-    # The passive searches and the target's variant first, the scheduled ones (the
-    # longest) last: a run stopped partway keeps what the ratio needs, and
-    # COBRA_BENCH_RESUME=1 finishes the rest.
-    order = [
-        "predictive",
-        "predictive_u85",
-        "predictive_exact_sensors",
-        "predictive_u85_exact_sensors",
-        "predictive_u85_plant_state",
-        "predictive_u85_plant_state_1ms",
-        "predictive_scheduled",
-    ]
+    # The passive searches and the target's variant first (VARIANTS' order), the
+    # scheduled ones (the longest) last: a run stopped partway keeps what the ratio
+    # needs, and COBRA_BENCH_RESUME=1 finishes the rest.
+    order = sorted(VARIANTS, key=lambda v: v == "predictive_scheduled")
     controlled = [kick_case(v, s, side) for v in order for s in SEEDS[v] for side in SIDES]
     passive_cases = [kick_case("passive", None, side) for side in SIDES]
     # the state at the kick, the held bends' also the scheduled ones' (no switches
