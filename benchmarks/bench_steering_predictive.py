@@ -6,9 +6,9 @@ its own model every 0.15 s, and commands the least costly (scenarios/balance_pre
 Full mode: the 35 s balance from a 5 deg lean at IMU seeds SEEDS on the sweep runner
 (studies/steering_runs.py, 2 workers) into out/bench_steering_predictive/cases.jsonl,
 which a full run empties first unless COBRA_BENCH_RESUME=1; per seed and across seeds.
-The target: below 1 deg within 5 s, below 2 deg from then to 35 s. About 50 s of CPU per
-simulated second unpruned (the results'), about 30 with pruned rollouts (measured on the
-heading step): a seed is 20-30 min on one core of this machine.
+The target: below 1 deg within 5 s, below 2 deg from then to 35 s. The rollouts are
+pruned (predictive.prune, the default): 25-27 s of CPU per simulated second (the
+2026-12-25 results; about 50 unpruned), a seed 15-16 min of CPU on this machine.
 
 Quick mode asserts invariants on a 0.45 s run with 3 candidates over 0.3 s: the state
 rebuilt from the noisy sensors leans within 0.5 deg of the plant (the attitude filter's
@@ -21,6 +21,8 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
+
+from steering_bench import PREDICTIVE_SETTINGS
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
@@ -57,12 +59,7 @@ def run(quick: bool = False) -> dict:
     records = SR.run_task_cases(SR.task_cases(["predictive_balance"], SEEDS), CASES, WORKERS)
     return {
         "settings": {
-            "scenario": "scenarios/balance_predictive.yaml",
-            "slope_deg": 10.0,
-            "contact": "point, SAP 1 ms",
-            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
-            "family": "lateral_shift, |bend| <= 60 deg",
-            "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
+            **{k: v for k, v in PREDICTIVE_SETTINGS.items() if k != "overrides"},
             "seeds": list(SEEDS),
             "workers": WORKERS,
             "topple_deg": SM.TOPPLE_DEG,

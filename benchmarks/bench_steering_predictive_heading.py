@@ -7,8 +7,8 @@ otherwise (lateral shift, |bend| <= 60 deg, 13 held bends over 1.2 s every 0.15 
 on L01, 0.5 deg, 0.02 rad/s, 200 Hz). On the sweep runner (2 workers) into
 out/bench_steering_predictive_heading/cases.jsonl, which a full run empties first
 unless COBRA_BENCH_RESUME=1 (then only the cases not in it run, and the elapsed time
-is theirs). About 45-63 s of CPU per simulated second unpruned (the
-results'), 30-31 pruned.
+is theirs). The rollouts are pruned (predictive.prune, the default): 18-29 s of CPU per
+simulated second (the 2026-12-25 results; 45-63 unpruned).
 
 Quick mode asserts on a 0.45 s run of each task with 3 candidates over 0.3 s that the
 effort limit and the latch hold and that the planner's heading command is the task's.
@@ -19,13 +19,15 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from steering_bench import PREDICTIVE_SETTINGS
+
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_heading" / "cases.jsonl"
 STEP_SEEDS = (1, 2, 3, 4, 5)
-# The 20 deg hold is 22 s, about 12 min of CPU a seed pruned.
+# The 20 deg hold is 22 s, 7-11 min of CPU a seed.
 HOLD_SEEDS = (1, 2, 3, 4, 5)
 WORKERS = 2
 QUICK = SR.PREDICTIVE_QUICK
@@ -69,14 +71,8 @@ def run(quick: bool = False) -> dict:
     }
     return {
         "settings": {
-            "scenario": "scenarios/balance_predictive.yaml",
-            "overrides": list(SR.PREDICTIVE_HEADING),
+            **PREDICTIVE_SETTINGS,
             "heading_step": SR.HEADING_STEP,
-            "slope_deg": 10.0,
-            "contact": "point, SAP 1 ms",
-            "imu": "L01, 0.5 deg attitude noise, 0.02 rad/s gyro noise, 200 Hz",
-            "family": "lateral_shift, |bend| <= 60 deg",
-            "planner": "13 held bends, 1.2 s horizon, every 0.15 s",
             "heading": heading_settings(step[0]),
             "workers": WORKERS,
             "step_seeds": list(STEP_SEEDS),

@@ -1,5 +1,5 @@
 """Shared by the predictive steering benches that run tasks on seeds
-(bench_steering_predictive_offset.py, bench_steering_predictive_course.py)."""
+(bench_steering_predictive.py, _heading, _heading_lean4, _offset, _course)."""
 
 from __future__ import annotations
 
