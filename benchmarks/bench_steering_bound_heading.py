@@ -76,6 +76,22 @@ def settings(preview: bool, **changes) -> OracleSettings:
     return OracleSettings(**(base | changes))
 
 
+def settings_record(s: OracleSettings) -> dict:
+    """The oracle settings `s` as a results file records them."""
+    return {
+        "bends_deg": [round(b, 2) for b in s.bends_deg],
+        "horizon_s": s.horizon,
+        "decision_period_s": s.decision_period,
+        "sample_period_s": s.sample_period,
+        "lean_from": s.lean_from,
+        "turn_gain_per_s": s.turn_gain,
+        "turn_per_lean": s.turn_per_lean,
+        "turn_lean_max_deg": s.turn_lean_max_deg,
+        "heading_weight": s.heading_weight,
+        "effort_weight": s.effort_weight,
+    }
+
+
 def scenario(task: str, duration: float, *extra):
     overrides = [f"duration={duration}", f"steering.family={FAMILY}"]
     overrides += [f"steering.u_max_deg={FAMILY_LIMIT[FAMILY]}", *(HOLD if task == "hold" else [])]
@@ -113,19 +129,32 @@ def oracle_case(label: str, task: str, preview: bool, duration: float) -> tuple[
     return label, out
 
 
-def run_quick() -> dict:
-    step = "steering.heading_steps=[{at: 0, heading_deg: 0}, {at: 0.15, heading_deg: 30}]"
+def quick_step(step: str, **changes):
+    """Quick mode's oracle run: 0.45 s with the heading steps `step` (an override), three
+    bends over 0.3 s, `changes` to the settings; its time series, settings and checks
+    (the oracle's invariants, the closure error, the PID's largest command)."""
     config = scenario("step", 0.45, step)
-    s = settings(False, bends_deg=(-15.0, 0.0, 15.0), horizon=0.3)
+    s = settings(False, bends_deg=(-15.0, 0.0, 15.0), horizon=0.3, **changes)
     result = run_oracle(config, s)
     df = result.result.timeseries
+    return (
+        df,
+        s,
+        {
+            "oracle": oracle_invariants(result, config),
+            "max_closure_error_m": float(df["latch_error"].max()),
+            "peak_commanded_torque": float(df["commanded_torque"].max()),
+        },
+    )
+
+
+def run_quick() -> dict:
+    df, _, checks = quick_step(
+        "steering.heading_steps=[{at: 0, heading_deg: 0}, {at: 0.15, heading_deg: 30}]"
+    )
     command = df["heading_command_deg"].to_numpy()
     assert abs(command[0]) < 1e-9 and abs(command[-1] - 30.0) < 1e-9, command
-    return {
-        "oracle": oracle_invariants(result, config),
-        "max_closure_error_m": float(df["latch_error"].max()),
-        "peak_commanded_torque": float(df["commanded_torque"].max()),
-    }
+    return checks
 
 
 def run(quick: bool = False) -> dict:
@@ -139,16 +168,7 @@ def run(quick: bool = False) -> dict:
     return {
         "settings": {
             "scenario": "scenarios/steer_tumble.yaml, open loop, lateral_shift to 60 deg",
-            "bends_deg": [round(b, 2) for b in s.bends_deg],
-            "horizon_s": s.horizon,
-            "decision_period_s": s.decision_period,
-            "sample_period_s": s.sample_period,
-            "lean_from": s.lean_from,
-            "turn_gain_per_s": s.turn_gain,
-            "turn_per_lean": s.turn_per_lean,
-            "turn_lean_max_deg": s.turn_lean_max_deg,
-            "heading_weight": s.heading_weight,
-            "effort_weight": s.effort_weight,
+            **settings_record(s),
             "workers": WORKERS,
         },
         **{label: done[label] for label, *_ in CASES},

@@ -33,7 +33,13 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from bench_steering_bound import oracle_invariants
-from bench_steering_bound_heading import every_half_second, scenario, settings
+from bench_steering_bound_heading import (
+    every_half_second,
+    quick_step,
+    scenario,
+    settings,
+    settings_record,
+)
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
@@ -76,20 +82,12 @@ def step_case(at: float) -> tuple[str, dict]:
 def run_quick() -> dict:
     at = 0.2
     step = f"steering.heading_steps={SR.heading_step(at)}"
-    config = scenario("step", 0.45, step)
-    s = settings(False, bends_deg=(-15.0, 0.0, 15.0), horizon=0.3, turn_lean_max_deg=LEAN_MAX_DEG)
-    result = run_oracle(config, s)
-    df = result.result.timeseries
+    df, s, checks = quick_step(step, turn_lean_max_deg=LEAN_MAX_DEG)
     command = df["heading_command_deg"].to_numpy()
     t = df["t"].to_numpy()
     assert abs(command[t < at - 1e-6]).max() < 1e-9, command
     assert abs(command[t > at + 1e-6] - 30.0).max() < 1e-9, command
-    return {
-        "oracle": oracle_invariants(result, config),
-        "first_decision_to_see_it_s": first_decision_after(at, s.decision_period),
-        "max_closure_error_m": float(df["latch_error"].max()),
-        "peak_commanded_torque": float(df["commanded_torque"].max()),
-    }
+    return {**checks, "first_decision_to_see_it_s": first_decision_after(at, s.decision_period)}
 
 
 def run(quick: bool = False) -> dict:
@@ -104,16 +102,8 @@ def run(quick: bool = False) -> dict:
     return {
         "settings": {
             "scenario": "scenarios/steer_tumble.yaml, open loop, lateral_shift to 60 deg, 12 s",
-            "bends_deg": [round(b, 2) for b in s.bends_deg],
-            "horizon_s": s.horizon,
-            "decision_period_s": s.decision_period,
-            "sample_period_s": s.sample_period,
-            "lean_from": s.lean_from,
-            "turn_gain_per_s": s.turn_gain,
-            "turn_per_lean": s.turn_per_lean,
-            "turn_lean_max_deg": s.turn_lean_max_deg,
+            **settings_record(s),
             "preview_command": s.preview_command,
-            "heading_weight": s.heading_weight,
             "workers": WORKERS,
         },
         "target_met_from_steps_at_s": met,

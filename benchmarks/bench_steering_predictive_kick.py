@@ -158,12 +158,15 @@ def threshold(overrides: list[str]) -> dict:
         "spin_at_kick_rad_s": r.spin_at_kick,
         "tilt_at_kick_deg": r.tilt_at_kick_deg,
         "n_simulations": r.n_simulations,
-        "probes": [
-            {"magnitude_N": p.magnitude, "toppled": p.toppled, "max_tilt_deg": p.max_tilt_deg}
-            for p in probes
-        ],
+        "probes": [probe_record(p) for p in probes],
         "cpu_s": time.process_time() - cpu,
     }
+
+
+def probe_record(p) -> dict:
+    """A topple probe as the results record it: its magnitude (N), whether it toppled,
+    its largest tilt (deg)."""
+    return {"magnitude_N": p.magnitude, "toppled": p.toppled, "max_tilt_deg": p.max_tilt_deg}
 
 
 def state_at_kick(overrides: list[str]) -> dict:

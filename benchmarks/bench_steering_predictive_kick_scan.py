@@ -34,7 +34,13 @@ from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
-from bench_steering_predictive_kick import QUICK, SCENARIO, START, controlled_overrides
+from bench_steering_predictive_kick import (
+    QUICK,
+    SCENARIO,
+    START,
+    controlled_overrides,
+    probe_record,
+)
 
 from cobra_drake.studies.topple import KickProbe, find_threshold, load_topple
 
@@ -61,10 +67,7 @@ def scan(overrides: list[str], magnitudes) -> dict:
     return {
         "tilt_at_kick_deg": runner.tilt_at_kick,
         "spin_at_kick_rad_s": runner.spin_at_kick,
-        "probes": [
-            {"magnitude_N": p.magnitude, "toppled": p.toppled, "max_tilt_deg": p.max_tilt_deg}
-            for p in probes
-        ],
+        "probes": [probe_record(p) for p in probes],
         "cpu_s": time.process_time() - cpu,
     }
 
