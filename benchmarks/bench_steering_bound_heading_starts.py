@@ -15,7 +15,7 @@ four different phases of the tumble at the step.
 
 Measured with the predictive bench's metrics (analysis/steering_metrics.py:
 heading_step_metrics, from the step's time). Two worker processes (the machine has 2
-cores), about 45 s of CPU per simulated second.
+cores), 47-57 s of CPU per simulated second (566-683 s a run, 2026-12-25).
 
 Asserted (also in quick mode): every decision's best is the argmin of its scores and
 every commit reached its best rollout's state (bench_steering_bound.oracle_invariants).

@@ -15,7 +15,7 @@ workers have work (every chunk saves the same state at the kick: the same run). 
 loop: every probe, the smallest magnitude that toppled, the largest below which none
 did, the magnitudes that toppled and the flips; and the controlled loop's smallest
 toppling magnitude over the passive loop's (the issue's 3x read conservatively).
-About 30 s of CPU per controlled probe, 2 per passive one.
+About 44 s of CPU per controlled probe, 0.5 per passive one (2026-12-25, load 3-5).
 
 Asserted (also in quick mode): a scan's probe at a magnitude the bisection tried is
 that probe, bit for bit (each probe starts from the saved state; nothing a probe did
