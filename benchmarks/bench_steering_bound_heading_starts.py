@@ -56,10 +56,20 @@ def first_decision_after(at: float, period: float) -> float:
     return round(math.ceil(at / period - 1e-9) * period, 9)
 
 
+def starts_settings():
+    """The heading bench's oracle settings with the lean to turn within LEAN_MAX_DEG."""
+    return settings(False, turn_lean_max_deg=LEAN_MAX_DEG)
+
+
+def label(at: float) -> str:
+    """The results key of the step at `at` s."""
+    return f"step_at_{at:g}s"
+
+
 def step_case(at: float) -> tuple[str, dict]:
     """One oracle run (in a worker): the step at `at` s; its metrics, invariants, traces."""
     config = scenario("step", DURATION_S, f"steering.heading_steps={SR.heading_step(at)}")
-    s = settings(False, turn_lean_max_deg=LEAN_MAX_DEG)
+    s = starts_settings()
     wall = time.perf_counter()
     result = run_oracle(config, s)
     df = result.result.timeseries
@@ -74,9 +84,8 @@ def step_case(at: float) -> tuple[str, dict]:
         "cpu_s": result.cpu_s,
         "wall_s": time.perf_counter() - wall,
     }
-    label = f"step_at_{at:g}s"
-    print(f"[steering_bound_heading_starts] {label}: {out}", flush=True)
-    return label, out
+    print(f"[steering_bound_heading_starts] {label(at)}: {out}", flush=True)
+    return label(at), out
 
 
 def run_quick() -> dict:
@@ -97,8 +106,8 @@ def run(quick: bool = False) -> dict:
     worker = importlib.import_module(Path(__file__).stem)
     with ProcessPoolExecutor(WORKERS, mp_context=get_context("spawn")) as pool:
         done = dict(pool.map(worker.step_case, STEP_AT_S))
-    s = settings(False, turn_lean_max_deg=LEAN_MAX_DEG)
-    met = [at for at in STEP_AT_S if done[f"step_at_{at:g}s"]["target_met"]]
+    s = starts_settings()
+    met = [at for at in STEP_AT_S if done[label(at)]["target_met"]]
     return {
         "settings": {
             "scenario": "scenarios/steer_tumble.yaml, open loop, lateral_shift to 60 deg, 12 s",
@@ -107,5 +116,5 @@ def run(quick: bool = False) -> dict:
             "workers": WORKERS,
         },
         "target_met_from_steps_at_s": met,
-        **{f"step_at_{at:g}s": done[f"step_at_{at:g}s"] for at in STEP_AT_S},
+        **{label(at): done[label(at)] for at in STEP_AT_S},
     }
