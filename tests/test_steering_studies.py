@@ -4,6 +4,7 @@ agreement and its lag, the summary across seeds, the columns of the estimator's 
 observers' contact, and the oracle lean servo against statics."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
@@ -96,6 +97,27 @@ def test_the_predictive_waypoint_task_runs_the_waypoint_scenarios_course():
     assert config.steering.mode == "predictive"
     assert config.steering.waypoints == course.waypoints
     assert config.steering.waypoint_radius == course.waypoint_radius
+
+
+@pytest.mark.parametrize(
+    "scenario, task",
+    [
+        ("steer_predictive", "predictive_heading_step"),
+        ("waypoints_predictive", "predictive_waypoints_spline_rate"),
+    ],
+)
+def test_the_predictive_scenario_files_are_the_benchmarked_controllers(scenario, task):
+    """The scenario files a user runs (steer_predictive, waypoints_predictive) are the
+    benchmarks' tasks, field for field (the run's name and output switches aside: a
+    sweep's case writes no figures), so the README's numbers are of the file's run."""
+    benched = SR.case_config(SR.task_cases([task], (1,))[0])
+    config = load_scenario(f"scenarios/{scenario}.yaml")
+    assert config.name == scenario
+    assert replace(config, name=benched.name, output=benched.output) == benched
+    assert config.steering.mode == "predictive"
+    # The comparison sees every field: one changed field in the file is caught.
+    changed = load_scenario(f"scenarios/{scenario}.yaml", ["steering.predictive.turn_gain=0.9"])
+    assert replace(changed, name=benched.name, output=benched.output) != benched
 
 
 def test_path_metrics_split_a_miss_into_the_guidance_and_the_dead_reckoning():
