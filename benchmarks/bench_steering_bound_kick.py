@@ -44,8 +44,9 @@ from __future__ import annotations
 
 import dataclasses as dc
 import math
-import os
 from pathlib import Path
+
+import steering_bench
 
 from cobra_drake.studies import sweeps
 from cobra_drake.studies.kick_bound import find_oracle_threshold
@@ -208,11 +209,8 @@ def run_quick() -> dict:
 def run(quick: bool = False) -> dict:
     if quick:
         return run_quick()
-    if os.environ.get("COBRA_BENCH_RESUME") != "1":
-        CASES_FILE.unlink(missing_ok=True)
     cases = [case_of(*c) for c in CASES]
-    records = sweeps.run_sweep(cases, CASES_FILE, workers=WORKERS, fn=run_oracle_case)
-    by_id = {r["id"]: r for r in records}
+    result = steering_bench.case_results(cases, CASES_FILE, WORKERS, run_oracle_case)
     out = {
         "settings": {
             "scenario": "scenarios/topple_paper.yaml",
@@ -222,9 +220,8 @@ def run(quick: bool = False) -> dict:
         },
     }
     for case in cases:
-        r = by_id.get(case["id"], {"error": "not run"})
         key = f"{case['params']['case']}_side_{case['params']['side']:+d}"
-        out[key] = r.get("result") or {"error": r.get("error")}
+        out[key] = result(case)
     searched = [k for k in out if k not in ("settings", "passive_side_+1")]
     # The target's passive threshold is the topple study's (140 N, as the other kick
     # benches'); the oracle's own passive search beside it. Near 135-140 N the outcome is

@@ -47,12 +47,12 @@ the record) reaches the search's state.
 from __future__ import annotations
 
 import math
-import os
 import statistics
 import time
 from pathlib import Path
 
 import numpy as np
+import steering_bench
 
 from cobra_drake.studies import steering_runs as SR
 from cobra_drake.studies import sweeps
@@ -301,8 +301,6 @@ def run_quick() -> dict:
 def run(quick: bool = False) -> dict:
     if quick:
         return run_quick()
-    if os.environ.get("COBRA_BENCH_RESUME") != "1":
-        CASES.unlink(missing_ok=True)
     # The passive searches and the target's variant first (VARIANTS' order), the
     # scheduled ones (the longest) last: a run stopped partway keeps what the ratio
     # needs, and COBRA_BENCH_RESUME=1 finishes the rest.
@@ -315,12 +313,7 @@ def run(quick: bool = False) -> dict:
         state_case(s, v) for v in OWN_STATES for s in SEEDS[v]
     ]
     cases = [*passive_cases, *states, *controlled]
-    records = sweeps.run_sweep(cases, CASES, workers=WORKERS, fn=run_kick_case)
-    by_id = {r["id"]: r for r in records}
-
-    def result(case: dict) -> dict:  # a case that never finished (its workers died): not run
-        r = by_id.get(case["id"], {"error": "not run"})
-        return r.get("result") or {"error": r.get("error")}
+    result = steering_bench.case_results(cases, CASES, WORKERS, run_kick_case)
 
     def states_of(variant: str) -> dict:
         return {

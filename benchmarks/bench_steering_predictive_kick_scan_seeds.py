@@ -31,10 +31,10 @@ gives the same largest tilt, bit for bit (nothing a probe does carries to the ne
 from __future__ import annotations
 
 import math
-import os
 import time
 from pathlib import Path
 
+import steering_bench
 from bench_steering_predictive_kick import (
     QUICK,
     SCENARIO,
@@ -144,19 +144,11 @@ def run_quick() -> dict:
 def run(quick: bool = False) -> dict:
     if quick:
         return run_quick()
-    if os.environ.get("COBRA_BENCH_RESUME") != "1":
-        CASES.unlink(missing_ok=True)
     passive_cases = [scan_case(None, side) for side in SIDES]
     controlled = [scan_case(seed, side) for seed in SEEDS for side in SIDES]
-    records = sweeps.run_sweep(
-        [*passive_cases, *controlled], CASES, workers=WORKERS, fn=run_scan_case
+    result = steering_bench.case_results(
+        [*passive_cases, *controlled], CASES, WORKERS, run_scan_case
     )
-    by_id = {r["id"]: r for r in records}
-
-    def result(case: dict) -> dict:  # a case that never finished: not run
-        r = by_id.get(case["id"], {"error": "not run"})
-        return r.get("result") or {"error": r.get("error")}
-
     passive = weaker({c["params"]["side"]: result(c) for c in passive_cases})
     per_seed = {
         f"seed_{seed}": weaker(

@@ -1,5 +1,6 @@
 """Shared by the predictive steering benches that run tasks on seeds
-(bench_steering_predictive.py, _heading, _heading_lean4, _offset, _course)."""
+(bench_steering_predictive.py, _heading, _heading_lean4, _offset, _course) and by the
+kick benches that run their cases on the sweep runner (case_results)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import os
 
 from cobra_drake.analysis import steering_metrics as SM
 from cobra_drake.studies import steering_runs as SR
+from cobra_drake.studies import sweeps
 
 # What the tasks run on (scenarios/balance_predictive.yaml with PREDICTIVE_HEADING).
 PREDICTIVE_SETTINGS = {
@@ -39,3 +41,19 @@ def run_tasks(tasks, seeds, cases, workers: int) -> list[dict]:
         seeds = dict.fromkeys(tasks, seeds)
     todo = [case for task in tasks for case in SR.task_cases([task], seeds[task])]
     return SR.run_task_cases(todo, cases, workers)
+
+
+def case_results(cases: list[dict], path, workers: int, fn):
+    """Runs `cases` on the sweep runner with `fn` into `path` (a JSON-lines file), emptied
+    first unless COBRA_BENCH_RESUME=1 (then only the cases not in it run). Returns the
+    function from a case to its result: {"error": ...} for a case that failed or never
+    finished (its workers died)."""
+    if os.environ.get("COBRA_BENCH_RESUME") != "1":
+        path.unlink(missing_ok=True)
+    by_id = {r["id"]: r for r in sweeps.run_sweep(cases, path, workers=workers, fn=fn)}
+
+    def result(case: dict) -> dict:
+        r = by_id.get(case["id"], {"error": "not run"})
+        return r.get("result") or {"error": r.get("error")}
+
+    return result

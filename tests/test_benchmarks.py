@@ -1,10 +1,13 @@
 """Each benchmark runs on tiny settings so it cannot rot. Times are not asserted."""
 
 import importlib.util
+import json
 import math
 from pathlib import Path
 
 import pytest
+
+from cobra_drake.studies import sweeps
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,3 +44,33 @@ def test_benchmark_runs_quick(name):
         if isinstance(v, float) and not math.isfinite(v) and "threshold" not in p
     ]  # a threshold search may find none (NaN)
     assert not bad, bad
+
+
+def _half(case):
+    if case["params"]["x"] < 0:
+        raise ValueError("a negative x")
+    return {"half": case["params"]["x"] / 2}
+
+
+def run_half(case):  # a sweep's case function (importable by the spawned worker)
+    return sweeps.run_case(case, fn=_half)
+
+
+def test_case_results_resumes_only_when_asked(tmp_path, monkeypatch):
+    """steering_bench.case_results: with COBRA_BENCH_RESUME=1 a case already in the file
+    keeps its record (a planted 99, not x / 2), without it the file is emptied and the case
+    rerun; a failed case and one never run read as errors, not as results."""
+    import steering_bench  # benchmarks/ is on sys.path since run_all
+
+    cases = [{"id": f"c{x}", "kind": "half", "params": {"x": x}} for x in (2, -1)]
+    path = tmp_path / "cases.jsonl"
+    kept = {**cases[0], "status": "ok", "result": {"half": 99}}
+    path.write_text(json.dumps(kept) + "\n")
+    monkeypatch.setenv("COBRA_BENCH_RESUME", "1")
+    result = steering_bench.case_results(cases, path, 1, run_half)
+    assert result(cases[0]) == {"half": 99}
+    assert result(cases[1])["error"] == "ValueError: a negative x"
+    assert result({"id": "never"}) == {"error": "not run"}
+    monkeypatch.delenv("COBRA_BENCH_RESUME")
+    result = steering_bench.case_results(cases, path, 1, run_half)
+    assert result(cases[0]) == {"half": 1.0}
