@@ -3,8 +3,9 @@
 # (passive: it topples within 1.5 s). Every 0.15 s the robot rebuilds its state from a
 # noisy IMU on L01 (0.5 deg, 0.02 rad/s; its attitude through a complementary filter)
 # and the encoders, simulates 13 held lateral shifts for 1.2 s on its own model, and
-# commands the one that keeps the lean smallest. About 50 s of CPU per simulated second
-# on one core of this workplace's machine. Fields left out keep the defaults.
+# commands the one that keeps the lean smallest. About 25-27 s of CPU per simulated
+# second on one core of this workplace's machine (pruned rollouts; 45-56 unpruned).
+# Fields left out keep the defaults.
 name: balance_predictive
 duration: 35.0
 environment:

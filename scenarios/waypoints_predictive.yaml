@@ -1,11 +1,11 @@
 # The waypoint course with the workbench's best path controller, the predictive bend
 # steered along a spline (docs/steering-predictive.md, "The waypoint course along a
 # path"): three waypoints over 40 m downhill and 8 m across on 10 deg, each to pass
-# within 1 m. The heading command is the spline's direction 6 m ahead of the nearest
-# point on it, and its rate is fed forward to the lean reference (the heading step's
-# predictive bend otherwise, scenarios/steer_predictive.yaml). The bench task
-# predictive_waypoints_spline_rate (studies/steering_runs.py); a test checks the two
-# agree. About 20-30 min of CPU for the 45 s. Fields left out keep the defaults.
+# within 1 m. The heading command is the bearing to the point 6 m along the spline
+# past the nearest point on it, and its rate is fed forward to the lean reference
+# (the heading step's predictive bend otherwise, scenarios/steer_predictive.yaml). The
+# bench task predictive_waypoints_spline_rate (studies/steering_runs.py); a test checks
+# the two agree. About 20-30 min of CPU for the 45 s. Fields left out keep the defaults.
 name: waypoints_predictive
 duration: 45.0
 environment:
