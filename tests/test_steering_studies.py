@@ -10,7 +10,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cobra_drake.analysis.steering_metrics import module_agreement, turn_fit, turn_limit_metrics
+from cobra_drake.analysis.steering_metrics import (
+    heading_step_metrics,
+    module_agreement,
+    turn_fit,
+    turn_limit_metrics,
+)
 from cobra_drake.config import load_scenario
 from cobra_drake.robot.state_kinematics import state_kinematics
 from cobra_drake.run.runner import Run
@@ -281,3 +286,43 @@ def test_turn_fit_recovers_a_loop_that_turns_by_its_lean_from_the_vertical():
         assert fit["fit_turn_per_lean_rate"] == pytest.approx(-0.5, abs=0.02)
         assert fit["fit_lean_shift_deg"] == pytest.approx(shift, abs=0.1)
         assert fit["fit_r2"] > 0.999
+
+
+def _step_response(heading, tilt=None):
+    t = np.round(np.arange(0, 1201) * 0.01, 10)
+    return pd.DataFrame(
+        {
+            "t": t,
+            "heading_deg": heading(t),
+            "heading_command_deg": np.where(t >= 2.0, 30.0, 0.0),
+            "tilt_deg": np.zeros_like(t) if tilt is None else tilt(t),
+            "commanded_torque": np.full_like(t, 5.0),
+            "predicted_torque": np.full_like(t, 4.0),
+            "latch_error": np.full_like(t, 1e-6),
+        }
+    )
+
+
+def test_heading_step_metrics_of_a_response_built_by_hand():
+    """The 30 deg step at 2 s answered by a ramp to 34 deg at 6 s (27 deg, the band's edge,
+    at 2 + 4 x 27/34 s), held at 34 to 8 s, then 31: first within 3 deg 3.18 s after the
+    step, within it to stay from 8 s (6 s after), overshoot 4 deg, 1 deg off at the end:
+    the target met. The same past 45 deg of tilt at 10 s, or never back in the band (34
+    to the end), is not met."""
+
+    def heading(t):
+        ramp = np.clip((t - 2.0) / 4.0, 0.0, 1.0) * 34.0
+        return np.where(t >= 8.0, 31.0, ramp)
+
+    m = heading_step_metrics(_step_response(heading))
+    assert m["first_within_3deg_s"] == pytest.approx(4 * 27 / 34, abs=0.01)
+    assert m["reach_within_3deg_s"] == pytest.approx(6.0, abs=1e-9)
+    assert m["overshoot_deg"] == pytest.approx(4.0)
+    assert m["steady_error_deg"] == pytest.approx(1.0)
+    assert m["target_met"] and not m["toppled"]
+    fell = heading_step_metrics(_step_response(heading, lambda t: np.where(t > 10, 50.0, 0.0)))
+    assert fell["toppled"] and fell["topple_time_s"] == pytest.approx(10.01)
+    assert not fell["target_met"]
+    off = heading_step_metrics(_step_response(lambda t: np.clip((t - 2) / 4, 0, 1) * 34.0))
+    assert math.isnan(off["reach_within_3deg_s"]) and not off["target_met"]
+    assert off["first_within_3deg_s"] == pytest.approx(4 * 27 / 34, abs=0.01)

@@ -77,13 +77,17 @@ def balance_metrics(df, duration: float, after: float = 5.0) -> dict:
 
 def heading_step_metrics(df, step_deg: float = 30.0, at: float = 2.0) -> dict:
     """A heading step to `step_deg` (deg) at `at` s: the time from the step until the
-    error stays within 3 deg (s), the overshoot past the step (deg), the mean |error| over
-    the last 2 s (deg), the RMS error after `at` + 2 s (deg), toppled and when. The
-    target (issue 14): within 3 deg by 8 s, overshoot < 10 deg, steady error < 3 deg."""
+    error stays within 3 deg (s), and until it is first within 3 deg (s), the overshoot
+    past the step (deg), the mean |error| over the last 2 s (deg), the RMS error after
+    `at` + 2 s (deg), toppled and when. The target (issue 14): "reached within 8 s",
+    read as within 3 deg to stay by 8 s (the first entry is the looser reading, recorded
+    beside), overshoot < 10 deg, steady error < 3 deg."""
     t = df.t.to_numpy()
     error = df.heading_deg.to_numpy() - df.heading_command_deg.to_numpy()
     after = t >= at
     reach = settle_time(t, error, 3.0, after=at)
+    inside = after & (np.abs(error) <= 3.0)
+    first = float(t[np.argmax(inside)] - at) if inside.any() else math.nan
     overshoot = (
         float(max(0.0, (df.heading_deg[after] - step_deg).max())) if after.any() else math.nan
     )
@@ -93,6 +97,7 @@ def heading_step_metrics(df, step_deg: float = 30.0, at: float = 2.0) -> dict:
     out = {
         "simulated_s": float(t[-1]),
         "reach_within_3deg_s": reach,
+        "first_within_3deg_s": first,
         "overshoot_deg": overshoot,
         "steady_error_deg": float(np.abs(error[last]).mean()),
         "rms_error_after_4s_deg": float(np.sqrt(np.mean(error[late] ** 2)))
