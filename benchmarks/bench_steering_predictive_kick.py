@@ -236,15 +236,15 @@ def side_key(side: int) -> str:
     return f"side_{side:+d}"
 
 
-def both_sides(results: dict[int, dict]) -> dict:
-    """The searches from each side (results by side) and the weaker side's threshold:
+def both_sides(results: dict[int, dict], key: str = "threshold_N") -> dict:
+    """The searches from each side (results by side) and the weaker side's `key` (N):
     the smaller (NaN if a side has none)."""
-    values = {side: (r or {}).get("threshold_N", math.nan) for side, r in results.items()}
+    values = {side: (r or {}).get(key, math.nan) for side, r in results.items()}
     weaker = min(values, key=lambda side: values[side])
     finite = all(math.isfinite(v) for v in values.values())
     return {
         **{side_key(side): r for side, r in results.items()},
-        "threshold_N": values[weaker] if finite else math.nan,
+        key: values[weaker] if finite else math.nan,
         "weaker_side": weaker if finite else None,
     }
 

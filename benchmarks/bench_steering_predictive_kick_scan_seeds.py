@@ -39,10 +39,10 @@ from bench_steering_predictive_kick import (
     QUICK,
     SCENARIO,
     START,
+    both_sides,
     controlled_overrides,
     probe_record,
     ratios,
-    side_key,
 )
 
 from cobra_drake.studies import sweeps
@@ -56,6 +56,7 @@ CONTROLLED = "predictive"
 WORKERS = 2
 PASSIVE_START, PASSIVE_STEP, PASSIVE_CAP = 80.0, 2.5, 300.0  # N
 CONTROLLED_START, CONTROLLED_STEP, CONTROLLED_CAP = 140.0, 5.0, 600.0  # N
+SMALLEST = "smallest_toppling_N"  # a seed's is its weaker side's (both_sides)
 
 
 def scan_up(overrides: list[str], start: float, step: float, cap: float) -> dict:
@@ -112,19 +113,6 @@ def run_scan_case(case: dict) -> dict:
     return sweeps.run_case(case, fn=_case_result)
 
 
-def weaker(by_side: dict[int, dict]) -> dict:
-    """Both sides' scans and the smaller smallest toppling force (NaN if a side has none,
-    or its scan failed)."""
-    values = {s: (r or {}).get("smallest_toppling_N", math.nan) for s, r in by_side.items()}
-    finite = all(math.isfinite(v) for v in values.values())
-    side = min(values, key=lambda s: values[s]) if finite else None
-    return {
-        **{side_key(s): r for s, r in by_side.items()},
-        "smallest_toppling_N": values[side] if finite else math.nan,
-        "weaker_side": side,
-    }
-
-
 def run_quick() -> dict:
     out = {}
     for name, overrides, grid in (
@@ -149,10 +137,11 @@ def run(quick: bool = False) -> dict:
     result = steering_bench.case_results(
         [*passive_cases, *controlled], CASES, WORKERS, run_scan_case
     )
-    passive = weaker({c["params"]["side"]: result(c) for c in passive_cases})
+    passive = both_sides({c["params"]["side"]: result(c) for c in passive_cases}, SMALLEST)
     per_seed = {
-        f"seed_{seed}": weaker(
-            {c["params"]["side"]: result(c) for c in controlled if c["params"]["seed"] == seed}
+        f"seed_{seed}": both_sides(
+            {c["params"]["side"]: result(c) for c in controlled if c["params"]["seed"] == seed},
+            SMALLEST,
         )
         for seed in SEEDS
     }
