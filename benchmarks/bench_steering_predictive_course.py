@@ -37,10 +37,11 @@ from cobra_drake.studies import steering_runs as SR
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES = REPO_ROOT / "out" / "bench_steering_predictive_course" / "cases.jsonl"
-# The rate's task, the best, on more seeds than the spline alone.
+# The rate's task, the best, on more seeds than the spline alone; first, so that a run
+# stopped early (and resumed with COBRA_BENCH_RESUME=1) has it.
 SEEDS = {
-    "predictive_waypoints_spline": (2, 3),
     "predictive_waypoints_spline_rate": (2, 3, 4, 5),
+    "predictive_waypoints_spline": (2, 3),
     "predictive_waypoints_spline_start_rate": (2, 3, 4, 5),
     "predictive_waypoints_spline_wide_rate": (3, 5, 2, 4),
     "predictive_waypoints_spline_outside_rate": (3, 5),  # stopped there: both worse
