@@ -30,7 +30,6 @@ gives the same largest tilt, bit for bit (nothing a probe does carries to the ne
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
@@ -61,25 +60,16 @@ SMALLEST = "smallest_toppling_N"  # a seed's is its weaker side's (both_sides)
 
 def scan_up(overrides: list[str], start: float, step: float, cap: float) -> dict:
     """The magnitudes start, start + step, ... <= cap (N) kicked from one saved state at
-    the kick, in that order, until the first that topples: its probes and the smallest
-    toppling magnitude (N; NaN if none up to `cap`)."""
+    the kick, in that order, until the first that topples (steering_bench.scan_up), with
+    the loop's tilt (deg) and spin (rad/s) at the kick and the scan's CPU time (s)."""
     config, topple = load_topple(SCENARIO, overrides)
     cpu = time.process_time()
     runner = KickProbe(config, topple)
-    probes = []
-    for k in range(math.floor((cap - start) / step + 1e-9) + 1):
-        probes.append(probe_record(runner.probe(start + k * step)))
-        if probes[-1]["toppled"]:
-            break
-    first = probes[-1]["magnitude_N"] if probes[-1]["toppled"] else math.nan
+    scanned = steering_bench.scan_up(lambda m: probe_record(runner.probe(m)), start, step, cap)
     return {
-        "smallest_toppling_N": first,
-        "largest_upright_below_N": max(
-            (p["magnitude_N"] for p in probes if not p["toppled"]), default=math.nan
-        ),
+        **scanned,
         "tilt_at_kick_deg": runner.tilt_at_kick,
         "spin_at_kick_rad_s": runner.spin_at_kick,
-        "probes": probes,
         "cpu_s": time.process_time() - cpu,
     }
 

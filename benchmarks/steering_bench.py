@@ -1,9 +1,11 @@
 """Shared by the predictive steering benches that run tasks on seeds
-(bench_steering_predictive.py, _heading, _heading_lean4, _offset, _course) and by the
-kick benches that run their cases on the sweep runner (case_results)."""
+(bench_steering_predictive.py, _heading, _heading_lean4, _offset, _course), by the
+kick benches that run their cases on the sweep runner (case_results) and by those that
+scan a grid of magnitudes up to the first that topples (scan_up)."""
 
 from __future__ import annotations
 
+import math
 import os
 
 from cobra_drake.analysis import steering_metrics as SM
@@ -57,3 +59,22 @@ def case_results(cases: list[dict], path, workers: int, fn):
         return r.get("result") or {"error": r.get("error")}
 
     return result
+
+
+def scan_up(probe, start: float, step: float, cap: float) -> dict:
+    """`probe(magnitude)` (a record with "magnitude_N" and "toppled") at start, start +
+    step, ... <= cap (N), in that order, until the first that topples: the probes, the
+    smallest toppling magnitude (N; NaN if none up to `cap`) and the largest upright one
+    below it (N; NaN if the first topples)."""
+    probes = []
+    for k in range(math.floor((cap - start) / step + 1e-9) + 1):
+        probes.append(probe(start + k * step))
+        if probes[-1]["toppled"]:
+            break
+    return {
+        "smallest_toppling_N": probes[-1]["magnitude_N"] if probes[-1]["toppled"] else math.nan,
+        "largest_upright_below_N": max(
+            (p["magnitude_N"] for p in probes if not p["toppled"]), default=math.nan
+        ),
+        "probes": probes,
+    }

@@ -74,3 +74,24 @@ def test_case_results_resumes_only_when_asked(tmp_path, monkeypatch):
     monkeypatch.delenv("COBRA_BENCH_RESUME")
     result = steering_bench.case_results(cases, path, 1, run_half)
     assert result(cases[0]) == {"half": 1.0}
+
+
+def test_scan_up_stops_at_the_first_toppling_magnitude():
+    """steering_bench.scan_up on a hand-built outcome that is not monotone (upright below
+    12 N and at 16 N, toppled at 12, 14 and from 18 N): the scan probes 10, 12 N only and
+    reports 12 N; one starting at 13 N reports 14 N; with none toppling up to the cap,
+    NaN and every grid point probed, the cap included."""
+    import steering_bench
+
+    def probe(m):
+        return {"magnitude_N": m, "toppled": m in (12.0, 14.0) or m >= 18.0}
+
+    scanned = steering_bench.scan_up(probe, 10.0, 2.0, 40.0)
+    assert [p["magnitude_N"] for p in scanned["probes"]] == [10.0, 12.0]
+    assert (scanned["smallest_toppling_N"], scanned["largest_upright_below_N"]) == (12.0, 10.0)
+    assert steering_bench.scan_up(probe, 13.0, 1.0, 40.0)["smallest_toppling_N"] == 14.0
+    first = steering_bench.scan_up(probe, 12.0, 2.0, 40.0)
+    assert first["smallest_toppling_N"] == 12.0 and math.isnan(first["largest_upright_below_N"])
+    none = steering_bench.scan_up(lambda m: {"magnitude_N": m, "toppled": False}, 1.0, 0.5, 3.0)
+    assert math.isnan(none["smallest_toppling_N"]) and none["largest_upright_below_N"] == 3.0
+    assert len(none["probes"]) == 5
