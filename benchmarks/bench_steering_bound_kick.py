@@ -206,19 +206,23 @@ def run_quick() -> dict:
     return out
 
 
+def settings_record(**more) -> dict:
+    """The settings every oracle kick bench records (and `more`)."""
+    return {
+        "scenario": "scenarios/topple_paper.yaml",
+        "overrides": START + OPEN_LOOP,
+        "search": dc.asdict(SEARCH),
+        "workers": WORKERS,
+        **more,
+    }
+
+
 def run(quick: bool = False) -> dict:
     if quick:
         return run_quick()
     cases = [case_of(*c) for c in CASES]
     result = steering_bench.case_results(cases, CASES_FILE, WORKERS, run_oracle_case)
-    out = {
-        "settings": {
-            "scenario": "scenarios/topple_paper.yaml",
-            "overrides": START + OPEN_LOOP,
-            "search": dc.asdict(SEARCH),
-            "workers": WORKERS,
-        },
-    }
+    out = {"settings": settings_record()}
     for case in cases:
         key = f"{case['params']['case']}_side_{case['params']['side']:+d}"
         out[key] = result(case)

@@ -42,15 +42,12 @@ from bench_steering_bound_kick import (
     SEARCH,
     START,
     bends,
+    settings_record,
 )
 from bench_steering_predictive_kick import both_sides
 from bench_steering_predictive_kick_scan_seeds import (
-    CONTROLLED_CAP,
-    CONTROLLED_START,
-    CONTROLLED_STEP,
-    PASSIVE_CAP,
-    PASSIVE_START,
-    PASSIVE_STEP,
+    CONTROLLED_GRID,
+    PASSIVE_GRID,
     SIDES,
     SMALLEST,
     case_overrides,
@@ -65,8 +62,6 @@ from cobra_drake.studies.topple import load_topple
 REPO_ROOT = Path(__file__).resolve().parents[1]
 CASES_FILE = REPO_ROOT / "out" / "bench_steering_bound_kick_scan" / "cases.jsonl"
 WORKERS = 2
-PASSIVE_GRID = (PASSIVE_START, PASSIVE_STEP, PASSIVE_CAP)
-CONTROLLED_GRID = (CONTROLLED_START, CONTROLLED_STEP, CONTROLLED_CAP)
 # (case, oracle settings, side, grid, overrides after OPEN_LOOP); the longest first
 CASES = [
     ("blind", SEARCH, 1, CONTROLLED_GRID, ()),
@@ -162,14 +157,9 @@ def run(quick: bool = False) -> dict:
     cases = [case_of(*c) for c in CASES]
     result = steering_bench.case_results(cases, CASES_FILE, WORKERS, run_scan_case)
     out = {
-        "settings": {
-            "scenario": "scenarios/topple_paper.yaml",
-            "overrides": START + OPEN_LOOP,
-            "search": dc.asdict(SEARCH),
-            "passive_grid_N": list(PASSIVE_GRID),
-            "controlled_grid_N": list(CONTROLLED_GRID),
-            "workers": WORKERS,
-        },
+        "settings": settings_record(
+            passive_grid_N=list(PASSIVE_GRID), controlled_grid_N=list(CONTROLLED_GRID)
+        )
     }
     for case in cases:
         out[f"{case['params']['case']}_side_{case['params']['side']:+d}"] = result(case)

@@ -55,6 +55,8 @@ CONTROLLED = "predictive"
 WORKERS = 2
 PASSIVE_START, PASSIVE_STEP, PASSIVE_CAP = 80.0, 2.5, 300.0  # N
 CONTROLLED_START, CONTROLLED_STEP, CONTROLLED_CAP = 140.0, 5.0, 600.0  # N
+PASSIVE_GRID = (PASSIVE_START, PASSIVE_STEP, PASSIVE_CAP)
+CONTROLLED_GRID = (CONTROLLED_START, CONTROLLED_STEP, CONTROLLED_CAP)
 SMALLEST = "smallest_toppling_N"  # a seed's is its weaker side's (both_sides)
 
 
@@ -84,11 +86,7 @@ def case_overrides(seed: int | None, side: int) -> list[str]:
 def scan_case(seed: int | None, side: int) -> dict:
     """The case of one scan; its id hashes its overrides and grid, so a resumed run finds it."""
     overrides = case_overrides(seed, side)
-    grid = (
-        (PASSIVE_START, PASSIVE_STEP, PASSIVE_CAP)
-        if seed is None
-        else (CONTROLLED_START, CONTROLLED_STEP, CONTROLLED_CAP)
-    )
+    grid = PASSIVE_GRID if seed is None else CONTROLLED_GRID
     named = {"seed": seed, "side": side}
     cid = sweeps.case_id("kick_scan", {"overrides": overrides, "grid": list(grid)}, named)
     return {"id": cid, "kind": "kick_scan", "params": named, "overrides": overrides, "grid": grid}
@@ -144,8 +142,8 @@ def run(quick: bool = False) -> dict:
             "controlled": f"{CONTROLLED} (bench_steering_predictive_kick.py), IMU seeds",
             "imu_seeds": list(SEEDS),
             "sides": list(SIDES),
-            "passive_grid_N": [PASSIVE_START, PASSIVE_STEP, PASSIVE_CAP],
-            "controlled_grid_N": [CONTROLLED_START, CONTROLLED_STEP, CONTROLLED_CAP],
+            "passive_grid_N": list(PASSIVE_GRID),
+            "controlled_grid_N": list(CONTROLLED_GRID),
             "workers": WORKERS,
         },
         "passive": passive,
