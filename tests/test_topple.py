@@ -1,5 +1,6 @@
 """Topple thresholds by full contact simulation (cobra_drake/analysis/topple.py)."""
 
+import dataclasses
 import math
 
 import pytest
@@ -80,6 +81,23 @@ def test_just_below_stays_upright_and_just_above_topples_resimulated(fast):
     probe = [p for p in r.probes if p.magnitude == r.below][0]
     assert below.max_tilt_deg == pytest.approx(probe.max_tilt_deg, abs=0.3)
     assert below.applied_impulse == pytest.approx(r.below * 0.2 * 2 / math.pi, rel=0.02)
+
+
+def test_a_scan_of_the_still_loop_agrees_with_the_bisection_and_whole_runs(still):
+    """topple.search: scan on the still loop, from 1 N by 1 N: every probe below its
+    smallest toppling force stands, and whole runs from t = 0 (recheck, independent of
+    the saved state) stand at the one below and topple at it; where the bisection's
+    probes are monotone (one flip), the scan's flip lies within a step of the
+    bisection's bracket."""
+    config, topple, bisected = still
+    assert all(p.toppled == (p.magnitude >= bisected.threshold) for p in bisected.probes)
+    scan = dataclasses.replace(topple, search="scan", initial_force=1.0, scan_step=1.0)
+    r = find_threshold(config, scan)
+    assert r.status == "ok" and r.threshold - r.below == pytest.approx(1.0)
+    assert [p.toppled for p in r.probes] == [False] * (len(r.probes) - 1) + [True]
+    assert not recheck(config, topple, r.below).toppled
+    assert recheck(config, topple, r.threshold).toppled
+    assert bisected.below - 1.0 < r.threshold <= bisected.threshold + 1.0
 
 
 @pytest.mark.parametrize(

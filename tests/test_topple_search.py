@@ -22,6 +22,7 @@ from cobra_drake.studies.topple import (
     interpolate_search,
     load_topple,
     monotonic_probes,
+    scan_search,
     threshold_row,
 )
 
@@ -324,7 +325,8 @@ def test_interpolating_search_reports_no_threshold_and_a_fall_without_kick():
 
 
 def test_the_search_setting_is_checked():
-    with pytest.raises(ConfigError, match=r"topple\.search: must be one of bisect, interpolate"):
+    match = r"topple\.search: must be one of bisect, interpolate, scan"
+    with pytest.raises(ConfigError, match=match):
         load_topple(SCENARIOS / "topple_paper.yaml", ["topple.search=secant"])
 
 
@@ -784,3 +786,64 @@ def test_threshold_figure_splits_by_swept_fields_and_follows_the_model(tmp_path,
     assert not [ln for ln in ax.lines if ln.get_marker() == "o"]
     (paper,) = [ln for ln in ax.lines if ln.get_linestyle() == "--"]
     np.testing.assert_allclose(paper.get_xdata(), np.linspace(0.25, 10.0, 16))
+
+
+def test_a_scan_finds_the_smallest_toppling_force_where_a_bisection_finds_another_flip():
+    """Topples in [12, 13) and from 30 N: from 10 N by 1 N the scan probes 10, 11, 12 N, in
+    that order, and reports 12 N with 11 N below it; the bisection from 20 N finds the
+    flip near 30 N, not the smaller one."""
+    topples = lambda f: 12.0 <= f < 13.0 or f >= 30.0  # noqa: E731
+    topple = ToppleConfig(initial_force=10.0, search="scan", scan_step=1.0)
+    probe = Outcome(topples)
+    lower, upper, status, _ = scan_search(probe, topple)
+    assert status == "ok" and probe.calls == [10.0, 11.0, 12.0]
+    assert (lower.magnitude, upper.magnitude) == (11.0, 12.0)
+    _, bisected, _, _ = bracket_and_bisect(Outcome(topples), ToppleConfig(initial_force=20.0))
+    assert bisected.magnitude >= 30.0
+    # a seed does not move the scan: it starts from below
+    again = Outcome(topples)
+    assert scan_search(again, topple, seed=29.0)[1].magnitude == 12.0 and again.calls[0] == 10.0
+
+
+def test_a_scan_that_topples_at_its_start_tries_the_zero_kick():
+    topple = ToppleConfig(initial_force=20.0, search="scan", scan_step=5.0)
+    probe = Outcome(lambda f: f >= 1.0)
+    lower, upper, status, _ = scan_search(probe, topple)
+    assert status == "ok" and probe.calls == [20.0, 0.0]
+    assert (lower.magnitude, upper.magnitude) == (0.0, 20.0)
+    probe = Outcome(lambda f: True)
+    lower, upper, status, note = scan_search(probe, topple)
+    assert status == "topples_without_kick" and lower is None and upper.magnitude == 0.0 and note
+
+
+def test_a_scan_ends_at_max_force_or_a_divergence():
+    """No topple: every grid point up to max_force probed, max_force itself when on the
+    grid, none above it; a divergence ends the scan with the last upright one below."""
+    topple = ToppleConfig(initial_force=20.0, max_force=50.0, search="scan", scan_step=10.0)
+    probe = Outcome(lambda f: False)
+    lower, upper, status, note = scan_search(probe, topple)
+    assert status == "no_topple_up_to_max_force" and upper is None and "50" in note
+    assert probe.calls == [20.0, 30.0, 40.0, 50.0] and lower.magnitude == 50.0
+    off_grid = dataclasses.replace(topple, max_force=55.0)
+    probe = Outcome(lambda f: False)
+    scan_search(probe, off_grid)
+    assert max(probe.calls) == 50.0
+    probe = Outcome(lambda f: f >= 45.0, diverges_above=35.0)
+    lower, upper, status, note = scan_search(probe, topple)
+    assert status == "diverged_above" and upper is None and lower.magnitude == 30.0
+    assert "diverged" in note
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["topple.search=scan", "topple.scan_step=0"], r"topple\.scan_step: must be > 0 N"),
+        (
+            ["topple.search=scan", "topple.seed_from_neighbours=true"],
+            r"topple\.seed_from_neighbours: a scan starts from initial_force",
+        ),
+    ],
+)
+def test_the_scan_settings_are_checked(overrides, message):
+    with pytest.raises(ConfigError, match=message):
+        load_topple(SCENARIOS / "topple_paper.yaml", overrides)

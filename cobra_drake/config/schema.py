@@ -875,7 +875,7 @@ def check_commands(
         previous, t_previous = command.mode, command.at
 
 
-TOPPLE_SEARCHES = ("bisect", "interpolate")
+TOPPLE_SEARCHES = ("bisect", "interpolate", "scan")
 
 
 @dc.dataclass
@@ -911,8 +911,11 @@ class ToppleConfig:
     # "bisect": grow the bracket by bracket_factor, then halve it (main's search);
     # "interpolate": grow it as the probes' measured tilts predict, then interpolate on
     # their tilt scores, halving whenever that is slow: fewer probes, the same tolerance
-    # (docs/performance.md).
+    # (docs/performance.md); "scan": every magnitude from initial_force by scan_step up
+    # to the first that topples, the smallest toppling force on that grid, where the
+    # outcome flips more than once in the force (docs/topple.md).
     search: str = "bisect"
+    scan_step: float = 5.0  # N between the scan's magnitudes (search: scan only)
 
     def validate(self, prefix: str = "topple.") -> None:
         finite_fields(self, prefix)
@@ -956,6 +959,12 @@ class ToppleConfig:
         )
         require(
             self.check_period > 0, f"{prefix}check_period: must be > 0 s, got {self.check_period}"
+        )
+        require(self.scan_step > 0, f"{prefix}scan_step: must be > 0 N, got {self.scan_step}")
+        require(
+            self.search != "scan" or not self.seed_from_neighbours,
+            f"{prefix}seed_from_neighbours: a scan starts from initial_force, not from a "
+            "neighbour's threshold; set it false with search: scan",
         )
 
 

@@ -514,7 +514,39 @@ def interpolate_search(
     return lower, upper, "ok", ""
 
 
-SEARCHES = {"bisect": bracket_and_bisect, "interpolate": interpolate_search}
+def scan_search(
+    probe: typing.Callable[[float], Probe], topple: ToppleConfig, seed: float | None = None
+) -> tuple[Probe | None, Probe | None, str, str]:
+    """The search of `topple.search: scan`, on any `probe(magnitude) -> Probe`: the
+    magnitudes initial_force, initial_force + scan_step, ... <= max_force (N), in that
+    order, until the first that topples. Returns what `bracket_and_bisect` returns, read
+    on that grid: status "ok", `upper` the smallest toppling magnitude on it, every
+    smaller one upright, `lower` the one a step below (the zero kick when initial_force
+    itself topples, as in the bisection; "topples_without_kick" if that topples too).
+    Where the outcome flips more than once in the force, this is the smallest toppling
+    force to within a step, and a bisection's threshold, one flip, may lie above it.
+    `seed` is ignored: a scan starts from below. No topple up to max_force and a probe
+    that diverges end it as in the bisection."""
+    lower = None
+    steps = math.floor((topple.max_force - topple.initial_force) / topple.scan_step + 1e-9)
+    for k in range(steps + 1):
+        f = topple.initial_force + k * topple.scan_step
+        try:
+            p = probe(f)
+        except SimulationDiverged as e:
+            return lower, None, "diverged_above", str(e)
+        if p.toppled:
+            if lower is None:
+                zero = probe(0.0)
+                if zero.toppled:
+                    return None, zero, "topples_without_kick", "toppled with no kick"
+                lower = zero
+            return lower, p, "ok", ""
+        lower = p
+    return lower, None, "no_topple_up_to_max_force", f"upright after {lower.magnitude:g} N"
+
+
+SEARCHES = {"bisect": bracket_and_bisect, "interpolate": interpolate_search, "scan": scan_search}
 
 
 def _steps(topple: ToppleConfig, seeded: bool) -> typing.Iterator[float]:
