@@ -169,13 +169,13 @@ def run(quick: bool = False) -> dict:
         SMALLEST,
     )
     out["passive_kick_probe"] = passive
-    blind = {"blind": both_sides({s: out[f"blind_side_{s:+d}"] for s in SIDES}, SMALLEST)}
+    blind = both_sides({s: out[f"blind_side_{s:+d}"] for s in SIDES}, SMALLEST)
     smallest = {
-        "blind": blind["blind"][SMALLEST],
+        "blind": blind[SMALLEST],
         "blind_u85_side_+1": out["blind_u85_side_+1"].get(SMALLEST, math.nan),
         "passive_side_+1": out["passive_side_+1"].get(SMALLEST, math.nan),
     }
-    out["blind_weaker_side"] = blind["blind"]["weaker_side"]
+    out["blind_weaker_side"] = blind["weaker_side"]
     denominator = passive[SMALLEST]
     out["ratio"] = {k: v / denominator for k, v in smallest.items()}
     out["target_3x_met"] = {k: r >= 3.0 for k, r in out["ratio"].items()}
